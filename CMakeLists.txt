@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.25)
+project(shark VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(SHARK_WERROR "Treat warnings as errors (on in CI)" OFF)
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# Determinism: no fused multiply-add contraction, so results do not depend on
+# what the compiler chose to fuse.
+add_compile_options(-ffp-contract=off -Wall -Wextra -Wpedantic)
+if(SHARK_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(box2d REQUIRED CONFIG)
+find_package(yaml-cpp REQUIRED CONFIG)
+find_package(Threads REQUIRED)
+
+# One library per top-level folder; sources are globbed so a new file needs no
+# CMake edit.
+function(shark_library name dir)
+  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+  add_library(shark_${name} STATIC ${srcs})
+  add_library(shark::${name} ALIAS shark_${name})
+  target_include_directories(shark_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+endfunction()
+
+add_library(shark_common INTERFACE)
+add_library(shark::common ALIAS shark_common)
+target_include_directories(shark_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# autonomy is the code that would run on the car: only its own types + Eigen.
+shark_library(autonomy autonomy)
+target_link_libraries(shark_autonomy PUBLIC Eigen3::Eigen)
+
+shark_library(tracks tracks)
+target_link_libraries(shark_tracks PUBLIC shark::common Eigen3::Eigen yaml-cpp)
+
+shark_library(sim sim)
+target_link_libraries(shark_sim PUBLIC shark::common shark::tracks shark::autonomy box2d::box2d Eigen3::Eigen)
+
+shark_library(scenarios scenarios)
+target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::autonomy yaml-cpp)
+target_compile_definitions(shark_scenarios PUBLIC
+  SHARK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(shark ${cli_srcs})
+target_link_libraries(shark PRIVATE shark::scenarios)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
+option(SHARK_BENCH "Build benchmarks" ON)
+if(SHARK_BENCH)
+  add_subdirectory(bench)
+endif()

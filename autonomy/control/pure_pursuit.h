@@ -1,0 +1,40 @@
+// Pure pursuit steering (Coulter 1992) on the rear-axle point, lookahead
+// growing with speed, plus a PI speed controller to throttle/brake.
+#pragma once
+
+#include <vector>
+
+#include "autonomy/io.h"
+
+namespace shark::autonomy {
+
+struct PurePursuitConfig {
+  double lookahead_min_m = 3.0;
+  double lookahead_gain_s = 0.35;   // lookahead = min + gain * speed
+  double lookahead_max_m = 10.0;
+  double wheelbase_m = 1.53;        // the stack's own vehicle model
+  double cg_to_rear_m = 0.73;
+  double max_steer_rad = 0.45;
+  double speed_kp = 0.35;           // throttle per m/s of speed error
+  double speed_ki = 0.05;
+  double brake_kp = 0.25;           // brake per m/s of over-speed
+};
+
+class PurePursuit {
+ public:
+  explicit PurePursuit(const PurePursuitConfig& cfg) : cfg_(cfg) {}
+  // path in world frame, speeds per point; dt since last call for the integrator.
+  ControlCommand control(const VehicleStateEstimate& state, const std::vector<PathPoint>& path,
+                         const std::vector<double>& speeds, double dt_s);
+  double last_lookahead_m() const { return last_lookahead_m_; }
+  double last_target_speed_mps() const { return last_target_speed_mps_; }
+  void reset() { integral_ = 0.0; }
+
+ private:
+  PurePursuitConfig cfg_;
+  double integral_ = 0.0;
+  double last_lookahead_m_ = 0.0;
+  double last_target_speed_mps_ = 0.0;
+};
+
+}  // namespace shark::autonomy

@@ -1,0 +1,60 @@
+// The autonomy stack as the car runs it: mission logic and the AS state
+// machine on top of planning (local centerline from cones, speed profile) and
+// control (pure pursuit + speed control). Built from a StackConfig; step() is
+// called at the stack's rate and never throws.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "autonomy/control/pure_pursuit.h"
+#include "autonomy/io.h"
+#include "autonomy/mission/mission.h"
+#include "autonomy/planning/local_planner.h"
+#include "autonomy/planning/speed_profile.h"
+
+namespace shark::autonomy {
+
+struct StackConfig {
+  double rate_hz = 50.0;  // control loop
+  PlannerConfig planner;
+  SpeedProfileConfig speed;
+  PurePursuitConfig pure_pursuit;
+  MissionConfig mission;
+};
+
+// What the stack shows of itself for telemetry and plots.
+struct StackDiagnostics {
+  AsState as_state = AsState::Off;
+  int laps_counted = 0;           // by the stack's own lap counter
+  double target_speed_mps = 0.0;
+  double lookahead_m = 0.0;
+  std::size_t path_points = 0;
+  bool path_valid = false;
+  std::string status;             // short text: "ok", "no path", "finished", ...
+};
+
+class Stack {
+ public:
+  // known_path: for skidpad/acceleration the rules fix the layout, so the
+  // mission follows it (in world frame); empty for unknown tracks.
+  Stack(const StackConfig& cfg, std::vector<PathPoint> known_path = {});
+  ~Stack();
+
+  ControlCommand step(double t_s, const VehicleStateEstimate& state,
+                      const ConeObservations* cones,  // nullptr when no new frame
+                      const AsSignals& signals);
+
+  AsState state() const;
+  const StackDiagnostics& diagnostics() const;
+  // The stack's current local path in world frame (for plots).
+  const std::vector<PathPoint>& local_path() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace shark::autonomy

@@ -1,0 +1,46 @@
+// shark: the command line. Thin: parses the verb and hands over.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "cli/commands.h"
+
+namespace {
+
+void usage(std::FILE* out) {
+  std::fprintf(out,
+               "usage: shark <verb> [args]\n"
+               "\n"
+               "verbs:\n"
+               "  run SCENARIO [--out DIR] [--set k=v]... [--seed N]   run a scenario, write a report\n"
+               "  compare RUN_DIR...                                   overlay runs, print a table\n"
+               "  track generate|check|render|convert ...              track tools\n"
+               "\n"
+               "'shark <verb> --help' tells more.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(stderr);
+    return 2;
+  }
+  const std::string verb = argv[1];
+  try {
+    if (verb == "run") return shark::cli::cmd_run(argc - 2, argv + 2);
+    if (verb == "compare") return shark::cli::cmd_compare(argc - 2, argv + 2);
+    if (verb == "track") return shark::cli::cmd_track(argc - 2, argv + 2);
+    if (verb == "--help" || verb == "-h" || verb == "help") {
+      usage(stdout);
+      return 0;
+    }
+    std::fprintf(stderr, "shark: unknown verb '%s'\n", verb.c_str());
+    usage(stderr);
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "shark %s: error: %s\n", verb.c_str(), e.what());
+    return 2;
+  }
+}

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package shark uses (the whole dependency set of the
+# project, so later modules need no new set-up). Idempotent: apt is skipped
+# when all packages are already present.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake ninja-build ccache pkg-config clang-format
+  libbox2d-dev libeigen3-dev libyaml-cpp-dev
+  libpcl-dev libopencv-dev coinor-libipopt-dev libosmesa6-dev
+  libtorch-dev libgeographiclib-dev libnlopt-cxx-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  python3 python3-matplotlib python3-numpy
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages present, skipping apt"
+  exit 0
+fi
+
+echo "install-deps: installing ${#missing[@]} missing packages: ${missing[*]}"
+SUDO=""
+[ "$(id -u)" -ne 0 ] && SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "install-deps: done"
