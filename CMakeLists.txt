@@ -32,6 +32,9 @@ find_package(Threads REQUIRED)
 # CMake edit.
 function(shark_library name dir)
   file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+  if(NOT srcs)
+    message(FATAL_ERROR "shark::${name}: no sources under ${dir}/")
+  endif()
   add_library(shark_${name} STATIC ${srcs})
   add_library(shark::${name} ALIAS shark_${name})
   target_include_directories(shark_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -49,7 +52,9 @@ shark_library(tracks tracks)
 target_link_libraries(shark_tracks PUBLIC shark::common Eigen3::Eigen yaml-cpp)
 
 shark_library(sim sim)
-target_link_libraries(shark_sim PUBLIC shark::common shark::tracks shark::autonomy box2d::box2d Eigen3::Eigen)
+# sim produces autonomy's input types (autonomy/io.h is header-only) but never
+# links the stack itself.
+target_link_libraries(shark_sim PUBLIC shark::common shark::tracks box2d::box2d Eigen3::Eigen)
 
 shark_library(scenarios scenarios)
 target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::autonomy yaml-cpp)

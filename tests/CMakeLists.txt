@@ -6,7 +6,18 @@ file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*_test.cp
 foreach(src ${test_srcs})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE shark::scenarios GTest::gtest_main)
+  # The file name's prefix picks the lowest library the test needs, so a
+  # module's tests build without the modules above it.
+  if(name MATCHES "^tracks_")
+    set(lib shark::tracks)
+  elseif(name MATCHES "^sim_")
+    set(lib shark::sim)
+  elseif(name MATCHES "^autonomy_")
+    set(lib shark::autonomy)
+  else()
+    set(lib shark::scenarios)
+  endif()
+  target_link_libraries(${name} PRIVATE ${lib} GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE
     SHARK_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
     SHARK_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
