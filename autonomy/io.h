@@ -55,13 +55,27 @@ struct AsSignals {
 // The stack's command to the actuators.
 struct ControlCommand {
   double stamp_s = 0.0;
-  double steer_rad = 0.0;     // front wheel angle request
-  double throttle = 0.0;      // 0..1 drive torque request fraction
-  double brake = 0.0;         // 0..1 brake pressure fraction
-  bool ebs = false;           // emergency brake system triggered
+  double steer_rad = 0.0;  // front wheel angle request
+  double throttle = 0.0;   // 0..1 drive torque request fraction
+  double brake = 0.0;      // 0..1 brake pressure fraction
+  bool ebs = false;        // emergency brake system triggered
 };
 
 enum class AsState : std::uint8_t { Off, Ready, Driving, Finished, Emergency };
-const char* to_string(AsState s);
+inline const char* to_string(AsState s) {
+  switch (s) {
+    case AsState::Off:
+      return "off";
+    case AsState::Ready:
+      return "ready";
+    case AsState::Driving:
+      return "driving";
+    case AsState::Finished:
+      return "finished";
+    case AsState::Emergency:
+      return "emergency";
+  }
+  return "?";
+}
 
 }  // namespace shark::autonomy

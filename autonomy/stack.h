@@ -2,6 +2,11 @@
 // machine on top of planning (local centerline from cones, speed profile) and
 // control (pure pursuit + speed control). Built from a StackConfig; step() is
 // called at the stack's rate and never throws.
+// Mission end: loops count laps when the car passes its Driving start point
+// again (within lap_gate_radius_m, after lap_min_distance_m); after the last
+// lap it drives finish_run_out_m on, then brakes with finish_brake.
+// Acceleration ends acceleration_length_m (+ run-out) along the known path from
+// the start; skidpad skidpad_stop_m before the route's end.
 #pragma once
 
 #include <memory>
@@ -23,17 +28,20 @@ struct StackConfig {
   SpeedProfileConfig speed;
   PurePursuitConfig pure_pursuit;
   MissionConfig mission;
+  double no_path_fault_s = 2.0;  // Driving without a valid path this long -> fault (EBS) [s]
+  double known_path_window_m =
+      50.0;  // known route: length of the window ahead that is followed [m]
 };
 
 // What the stack shows of itself for telemetry and plots.
 struct StackDiagnostics {
   AsState as_state = AsState::Off;
-  int laps_counted = 0;           // by the stack's own lap counter
+  int laps_counted = 0;  // by the stack's own lap counter
   double target_speed_mps = 0.0;
   double lookahead_m = 0.0;
   std::size_t path_points = 0;
   bool path_valid = false;
-  std::string status;             // short text: "ok", "no path", "finished", ...
+  std::string status;  // short text: "ok", "no path", "finished", ...
 };
 
 class Stack {

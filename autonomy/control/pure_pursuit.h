@@ -1,5 +1,11 @@
 // Pure pursuit steering (Coulter 1992) on the rear-axle point, lookahead
 // growing with speed, plus a PI speed controller to throttle/brake.
+//   l_d   = clamp(lookahead_min + lookahead_gain * v, lookahead_min, lookahead_max)
+//   alpha = bearing of the path point at distance l_d from the rear axle
+//   delta = atan(2 L sin(alpha) / l_d)       (Snider 2009, eq. 2)
+// so on a circle of radius R through the rear axle delta = atan(L / R).
+// Speed: e = v_target - v; throttle = kp e + ki int(e) (conditional
+// integration as anti-windup); brake = brake_kp (-e) beyond a small deadband.
 #pragma once
 
 #include <vector>
@@ -10,14 +16,17 @@ namespace shark::autonomy {
 
 struct PurePursuitConfig {
   double lookahead_min_m = 3.0;
-  double lookahead_gain_s = 0.35;   // lookahead = min + gain * speed
+  double lookahead_gain_s = 0.25;  // lookahead = min + gain * speed
   double lookahead_max_m = 10.0;
-  double wheelbase_m = 1.53;        // the stack's own vehicle model
+  double wheelbase_m = 1.53;  // the stack's own vehicle model
   double cg_to_rear_m = 0.73;
   double max_steer_rad = 0.45;
-  double speed_kp = 0.35;           // throttle per m/s of speed error
+  double speed_kp = 0.35;  // throttle per m/s of speed error
   double speed_ki = 0.05;
   double brake_kp = 0.25;           // brake per m/s of over-speed
+  double brake_deadband_mps = 0.3;  // over-speed tolerated before braking [m/s]
+  double speed_preview_m = 1.0;     // target speed taken this far past the nearest point [m],
+                                    // so a profile starting at the current speed still accelerates
 };
 
 class PurePursuit {

@@ -1,6 +1,18 @@
 // Local centerline from observed cones: pairs left/right boundary cones seen
 // in the body frame, takes their midpoints, orders them ahead of the car and
 // smooths them into a path in world frame.
+//   1. cones -> world frame with the state; a short memory (memory_s) bridges
+//      frames; orange cones take the side of the nearest boundary cone.
+//   2. each Left cone pairs with its nearest Right cone (and vice versa) when
+//      min_pair_distance <= d <= max_pair_distance and the pair is not skewed
+//      (pair_max_skew_rad from the boundary normal); midpoints, deduplicated.
+//   3. greedy walk from the car forwards: the nearest midpoint that is ahead,
+//      within max_step_m, turns by less than max_turn_rad and whose pair is
+//      not reversed (the other leg of a hairpin); where no midpoint fits, an
+//      unpaired boundary cone offset towards the inside by the mean half
+//      width of this frame's pairs (single_side_offset_m when there are none).
+//   4. centripetal Catmull-Rom spline through the walk, resampled every
+//      path_spacing_m; widths from the pairs.
 #pragma once
 
 #include <vector>
@@ -10,12 +22,17 @@
 namespace shark::autonomy {
 
 struct PlannerConfig {
-  double max_pair_distance_m = 6.5;   // left-right cone pairing limit
+  double max_pair_distance_m = 6.5;  // left-right cone pairing limit
   double min_pair_distance_m = 2.0;
-  double single_side_offset_m = 1.6;  // when only one boundary is seen: offset from it
+  double single_side_offset_m = 1.6;  // no pair seen at all: offset from the one boundary [m]
   double max_step_m = 6.0;            // max gap between successive path points
   double path_spacing_m = 0.5;        // resampled path spacing
   double memory_s = 1.0;              // keep cones seen this recently (world frame)
+  double pair_max_skew_rad = 0.8;     // max angle of a pair from the boundary normal
+  double max_turn_rad = 1.0;          // max heading change between successive walk steps
+  double max_range_m = 30.0;          // ignore cones farther than this from the car
+  double merge_radius_m = 0.7;        // a re-seen cone within this of a remembered one updates it
+  int max_points = 40;                // walk length cap (midpoints)
 };
 
 class LocalPlanner {
@@ -33,6 +50,21 @@ class LocalPlanner {
     ObservedColor color;
   };
   std::vector<Remembered> memory_;
+  // Per-update work buffers, kept to avoid allocation in the loop.
+  struct WorkCone {
+    double x, y;
+    int side;  // 0 left, 1 right
+    bool paired;
+  };
+  struct Node {
+    double x, y, tx, ty, wl, wr;  // position, track direction (0 if unknown), widths
+    bool used;
+  };
+  std::vector<WorkCone> cones_;
+  std::vector<Node> mids_;
+  std::vector<Node> walk_;
+  std::vector<PathPoint> fine_;
+  std::vector<double> fine_s_;
 };
 
 }  // namespace shark::autonomy

@@ -1,0 +1,264 @@
+#include "autonomy/planning/local_planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace shark::autonomy {
+
+namespace {
+
+bool is_orange(ObservedColor c) {
+  return c == ObservedColor::SmallOrange || c == ObservedColor::BigOrange;
+}
+
+// Centripetal Catmull-Rom (Barry-Goldman pyramid, alpha = 0.5) on the
+// segment p1-p2 at u in [0, 1]; it does not overshoot on uneven spacing.
+void catmull_rom(const double p[4][2], double u, double out[2]) {
+  double t[4] = {0.0, 0.0, 0.0, 0.0};
+  for (int i = 1; i < 4; ++i)
+    t[i] = t[i - 1] +
+           std::max(1e-6, std::sqrt(std::hypot(p[i][0] - p[i - 1][0], p[i][1] - p[i - 1][1])));
+  const double tt = t[1] + u * (t[2] - t[1]);
+  auto lerp = [](const double* a, const double* b, double ta, double tb, double x, double* r) {
+    const double w = (x - ta) / (tb - ta);
+    r[0] = a[0] + w * (b[0] - a[0]);
+    r[1] = a[1] + w * (b[1] - a[1]);
+  };
+  double a1[2], a2[2], a3[2], b1[2], b2[2];
+  lerp(p[0], p[1], t[0], t[1], tt, a1);
+  lerp(p[1], p[2], t[1], t[2], tt, a2);
+  lerp(p[2], p[3], t[2], t[3], tt, a3);
+  lerp(a1, a2, t[0], t[2], tt, b1);
+  lerp(a2, a3, t[1], t[3], tt, b2);
+  lerp(b1, b2, t[1], t[2], tt, out);
+}
+
+}  // namespace
+
+bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservations& frame) {
+  const double c = std::cos(state.yaw_rad), s = std::sin(state.yaw_rad);
+  const double now = frame.stamp_s;
+
+  // 1. Memory in world frame: forget old cones, merge re-seen ones.
+  // Cones far away or well behind are dropped too, so memory stays small.
+  const double keep2 = (cfg_.max_range_m + 10.0) * (cfg_.max_range_m + 10.0);
+  std::erase_if(memory_, [&](const Remembered& m) {
+    const double dx = m.x_m - state.x_m, dy = m.y_m - state.y_m;
+    return m.stamp_s < now - cfg_.memory_s || dx * dx + dy * dy > keep2 || c * dx + s * dy < -5.0;
+  });
+  const double merge2 = cfg_.merge_radius_m * cfg_.merge_radius_m;
+  for (const ConeObservation& o : frame.cones) {
+    if (o.color == ObservedColor::Unknown) continue;
+    const double wx = state.x_m + c * o.x_m - s * o.y_m;
+    const double wy = state.y_m + s * o.x_m + c * o.y_m;
+    bool merged = false;
+    for (Remembered& m : memory_) {
+      const double dx = m.x_m - wx, dy = m.y_m - wy;
+      if (m.color == o.color && dx * dx + dy * dy < merge2) {
+        m = {wx, wy, now, o.color};
+        merged = true;
+        break;
+      }
+    }
+    if (!merged) memory_.push_back({wx, wy, now, o.color});
+  }
+
+  // Working set: cones near the car and not well behind it.
+  cones_.clear();
+  auto body_x = [&](double x, double y) { return c * (x - state.x_m) + s * (y - state.y_m); };
+  auto body_y = [&](double x, double y) { return -s * (x - state.x_m) + c * (y - state.y_m); };
+  const double range2 = cfg_.max_range_m * cfg_.max_range_m;
+  for (const Remembered& m : memory_) {
+    const double dx = m.x_m - state.x_m, dy = m.y_m - state.y_m;
+    if (dx * dx + dy * dy > range2 || body_x(m.x_m, m.y_m) < -3.0) continue;
+    if (m.color == ObservedColor::Left) cones_.push_back({m.x_m, m.y_m, 0, false});
+    if (m.color == ObservedColor::Right) cones_.push_back({m.x_m, m.y_m, 1, false});
+  }
+  // Orange cones join the side of the nearest boundary cone (the car's side
+  // when no boundary is seen); one standing next to a boundary cone is ignored.
+  const std::size_t n_boundary = cones_.size();
+  for (const Remembered& m : memory_) {
+    if (!is_orange(m.color)) continue;
+    const double dx = m.x_m - state.x_m, dy = m.y_m - state.y_m;
+    if (dx * dx + dy * dy > range2 || body_x(m.x_m, m.y_m) < -3.0) continue;
+    double best = std::numeric_limits<double>::infinity();
+    int side = body_y(m.x_m, m.y_m) >= 0.0 ? 0 : 1;
+    for (std::size_t i = 0; i < n_boundary; ++i) {
+      const double d = std::hypot(cones_[i].x - m.x_m, cones_[i].y - m.y_m);
+      if (d < best) best = d, side = cones_[i].side;
+    }
+    if (best < 0.8) continue;
+    if (best > cfg_.max_pair_distance_m) side = body_y(m.x_m, m.y_m) >= 0.0 ? 0 : 1;
+    cones_.push_back({m.x_m, m.y_m, side, false});
+  }
+
+  // 2. Pairs: each cone with its nearest cone of the other side.
+  mids_.clear();
+  for (std::size_t i = 0; i < cones_.size(); ++i) {
+    std::size_t best_j = cones_.size();
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < cones_.size(); ++j) {
+      if (cones_[j].side == cones_[i].side) continue;
+      const double d = std::hypot(cones_[j].x - cones_[i].x, cones_[j].y - cones_[i].y);
+      if (d < best) best = d, best_j = j;
+    }
+    if (best_j == cones_.size() || best < cfg_.min_pair_distance_m ||
+        best > cfg_.max_pair_distance_m)
+      continue;
+    // A cone whose partner is unseen would pair diagonally with the next one:
+    // the pair must cross the boundary (tangent = nearest same-side cone) at
+    // no more than pair_max_skew_rad from its normal.
+    {
+      const WorkCone& a = cones_[i];
+      double nb = 7.0, tx = 0.0, ty = 0.0;
+      for (const WorkCone& o : cones_) {
+        if (o.side != a.side || &o == &a) continue;
+        const double d = std::hypot(o.x - a.x, o.y - a.y);
+        if (d > 1e-6 && d < nb) nb = d, tx = (o.x - a.x) / d, ty = (o.y - a.y) / d;
+      }
+      const double px = (cones_[best_j].x - a.x) / best, py = (cones_[best_j].y - a.y) / best;
+      if (std::abs(px * tx + py * ty) > std::sin(cfg_.pair_max_skew_rad)) continue;
+    }
+    cones_[i].paired = cones_[best_j].paired = true;
+    const WorkCone& l = cones_[i].side == 0 ? cones_[i] : cones_[best_j];
+    const WorkCone& r = cones_[i].side == 0 ? cones_[best_j] : cones_[i];
+    const double mx = 0.5 * (l.x + r.x), my = 0.5 * (l.y + r.y);
+    bool dup = false;
+    for (const Node& m : mids_) dup = dup || std::hypot(m.x - mx, m.y - my) < 1.0;
+    if (dup) continue;
+    // Track direction: L - R turned by -90 deg (left cone on the left).
+    const double lx = l.x - r.x, ly = l.y - r.y, len = std::hypot(lx, ly);
+    mids_.push_back({mx, my, ly / len, -lx / len, 0.5 * len, 0.5 * len, false});
+  }
+
+  // One-side offset: the half width seen in this frame's pairs, else the default.
+  double offset = cfg_.single_side_offset_m;
+  if (!mids_.empty()) {
+    double sum = 0.0;
+    for (const Node& m : mids_) sum += m.wl;
+    offset = sum / static_cast<double>(mids_.size());
+  }
+
+  // 3. Greedy walk from the car.
+  walk_.clear();
+  double cx = state.x_m, cy = state.y_m, dx = c, dy = s;
+  const double cos_turn = std::cos(cfg_.max_turn_rad);
+  while (static_cast<int>(walk_.size()) < cfg_.max_points) {
+    const bool first = walk_.empty();
+    // The first point may sit beside or just behind the car (from memory).
+    const double min_progress = first ? -1.5 : 0.3;
+    Node* best = nullptr;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (Node& m : mids_) {
+      if (m.used) continue;
+      const double ex = m.x - cx, ey = m.y - cy, d = std::hypot(ex, ey);
+      const double progress = ex * dx + ey * dy;
+      if (d > cfg_.max_step_m || progress < min_progress || d >= best_d) continue;
+      const bool turn_ok = (first && d < 2.0) || progress > cos_turn * d;
+      if (!turn_ok || m.tx * dx + m.ty * dy < 0.0) continue;
+      best = &m;
+      best_d = d;
+    }
+    Node single{};
+    if (best == nullptr) {
+      // One side only: offset an unpaired boundary cone towards the inside.
+      for (const WorkCone& k : cones_) {
+        if (k.paired) continue;
+        double tx = dx, ty = dy, nb = std::numeric_limits<double>::infinity();
+        for (const WorkCone& o : cones_) {
+          if (&o == &k || o.side != k.side) continue;
+          const double d = std::hypot(o.x - k.x, o.y - k.y);
+          if (d > 1e-6 && d < 7.0 && d < nb) nb = d, tx = (o.x - k.x) / d, ty = (o.y - k.y) / d;
+        }
+        if (tx * dx + ty * dy < 0.0) tx = -tx, ty = -ty;
+        const double sgn = k.side == 0 ? -1.0 : 1.0;  // left cone: inside is to the right
+        const double px = k.x - sgn * ty * offset;
+        const double py = k.y + sgn * tx * offset;
+        const double ex = px - cx, ey = py - cy, d = std::hypot(ex, ey);
+        const double progress = ex * dx + ey * dy;
+        if (d > cfg_.max_step_m || progress < std::max(min_progress, 0.3) || d >= best_d) continue;
+        if (progress < cos_turn * d) continue;
+        bool near_used = false;
+        for (const Node& w : walk_) near_used = near_used || std::hypot(w.x - px, w.y - py) < 1.0;
+        if (near_used) continue;
+        single = {px, py, tx, ty, offset, offset, false};
+        best_d = d;
+      }
+      if (!std::isfinite(best_d)) break;
+      best = &single;
+    }
+    best->used = true;
+    if (!first || best_d >= 2.0) {
+      dx = (best->x - cx) / best_d;
+      dy = (best->y - cy) / best_d;
+    } else if (best->tx != 0.0 || best->ty != 0.0) {
+      dx = best->tx;
+      dy = best->ty;
+    }
+    cx = best->x;
+    cy = best->y;
+    walk_.push_back(*best);
+  }
+
+  path_.clear();
+  if (walk_.size() < 2) return false;
+
+  // 4. Spline through the walk, sampled finely, then resampled by arc length.
+  fine_.clear();
+  fine_s_.clear();
+  const std::size_t nw = walk_.size();
+  for (std::size_t i = 0; i + 1 < nw; ++i) {
+    double p[4][2];
+    p[1][0] = walk_[i].x, p[1][1] = walk_[i].y;
+    p[2][0] = walk_[i + 1].x, p[2][1] = walk_[i + 1].y;
+    // Phantom end points by quadratic extrapolation, so the end segments keep
+    // the walk's curvature instead of flattening to a chord.
+    auto wx = [&](std::size_t j) { return walk_[j].x; };
+    auto wy = [&](std::size_t j) { return walk_[j].y; };
+    if (i > 0) {
+      p[0][0] = wx(i - 1), p[0][1] = wy(i - 1);
+    } else if (nw >= 3) {
+      p[0][0] = 3 * wx(0) - 3 * wx(1) + wx(2), p[0][1] = 3 * wy(0) - 3 * wy(1) + wy(2);
+    } else {
+      p[0][0] = 2 * p[1][0] - p[2][0], p[0][1] = 2 * p[1][1] - p[2][1];
+    }
+    if (i + 2 < nw) {
+      p[3][0] = wx(i + 2), p[3][1] = wy(i + 2);
+    } else if (nw >= 3) {
+      p[3][0] = 3 * wx(i + 1) - 3 * wx(i) + wx(i - 1);
+      p[3][1] = 3 * wy(i + 1) - 3 * wy(i) + wy(i - 1);
+    } else {
+      p[3][0] = 2 * p[2][0] - p[1][0], p[3][1] = 2 * p[2][1] - p[1][1];
+    }
+    const double len = std::hypot(p[2][0] - p[1][0], p[2][1] - p[1][1]);
+    const int m = std::max(2, static_cast<int>(std::ceil(len / 0.1)));
+    for (int j = (i == 0 ? 0 : 1); j <= m; ++j) {
+      const double u = static_cast<double>(j) / m;
+      double q[2];
+      catmull_rom(p, u, q);
+      const double wl = walk_[i].wl + u * (walk_[i + 1].wl - walk_[i].wl);
+      const double wr = walk_[i].wr + u * (walk_[i + 1].wr - walk_[i].wr);
+      const double sc = fine_.empty() ? 0.0
+                                      : fine_s_.back() + std::hypot(q[0] - fine_.back().x_m,
+                                                                    q[1] - fine_.back().y_m);
+      fine_.push_back({q[0], q[1], wl, wr});
+      fine_s_.push_back(sc);
+    }
+  }
+  const double total = fine_s_.back();
+  std::size_t k = 0;
+  for (double sp = 0.0; sp <= total + 1e-9; sp += cfg_.path_spacing_m) {
+    while (k + 2 < fine_.size() && fine_s_[k + 1] < sp) ++k;
+    const double span = fine_s_[k + 1] - fine_s_[k];
+    const double w = span > 1e-12 ? std::clamp((sp - fine_s_[k]) / span, 0.0, 1.0) : 0.0;
+    const PathPoint& a = fine_[k];
+    const PathPoint& b = fine_[k + 1];
+    path_.push_back({a.x_m + w * (b.x_m - a.x_m), a.y_m + w * (b.y_m - a.y_m),
+                     a.width_left_m + w * (b.width_left_m - a.width_left_m),
+                     a.width_right_m + w * (b.width_right_m - a.width_right_m)});
+  }
+  return path_.size() >= 2;
+}
+
+}  // namespace shark::autonomy

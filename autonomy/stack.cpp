@@ -1,0 +1,230 @@
+#include "autonomy/stack.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace shark::autonomy {
+
+namespace {
+
+// Linear resampling of a polyline at even spacing (the known route may come
+// at any spacing; the controller and the profile want it even).
+std::vector<PathPoint> resample(const std::vector<PathPoint>& in, double spacing) {
+  std::vector<PathPoint> out;
+  if (in.empty()) return out;
+  out.push_back(in.front());
+  double carry = 0.0;  // distance since the last emitted point
+  for (std::size_t i = 0; i + 1 < in.size(); ++i) {
+    const PathPoint& a = in[i];
+    const PathPoint& b = in[i + 1];
+    const double len = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+    double pos = spacing - carry;
+    for (; pos <= len; pos += spacing) {
+      const double w = pos / len;
+      out.push_back({a.x_m + w * (b.x_m - a.x_m), a.y_m + w * (b.y_m - a.y_m),
+                     a.width_left_m + w * (b.width_left_m - a.width_left_m),
+                     a.width_right_m + w * (b.width_right_m - a.width_right_m)});
+    }
+    carry = len - (pos - spacing);
+  }
+  if (carry > 1e-6) out.push_back(in.back());
+  return out;
+}
+
+}  // namespace
+
+struct Stack::Impl {
+  StackConfig cfg;
+  LocalPlanner planner;
+  PurePursuit pp;
+  AsStateMachine as;
+  std::vector<PathPoint> known;  // resampled known route (may be empty)
+  std::vector<double> known_s;   // arc length at each known point
+  std::size_t known_idx = 0;
+  std::vector<PathPoint> path;  // what is being followed (local path or known window)
+  std::vector<double> speeds;
+  StackDiagnostics diag;
+
+  double last_t = std::numeric_limits<double>::quiet_NaN();
+  double last_path_t = 0.0;
+  bool started = false;  // Driving has begun
+  double start_x = 0.0, start_y = 0.0, last_x = 0.0, last_y = 0.0;
+  double start_s = 0.0;  // known route arc length at the start
+  double since_lap_m = 0.0, since_final_m = 0.0;
+  int laps = 0;
+  bool mission_done = false;
+
+  Impl(const StackConfig& c, std::vector<PathPoint> route)
+      : cfg(c), planner(c.planner), pp(c.pure_pursuit), as(c.mission) {
+    known = resample(route, std::max(0.05, c.planner.path_spacing_m));
+    known_s.resize(known.size(), 0.0);
+    for (std::size_t i = 1; i < known.size(); ++i)
+      known_s[i] = known_s[i - 1] +
+                   std::hypot(known[i].x_m - known[i - 1].x_m, known[i].y_m - known[i - 1].y_m);
+    const std::size_t window =
+        static_cast<std::size_t>(c.known_path_window_m / std::max(0.05, c.planner.path_spacing_m));
+    path.reserve(std::max<std::size_t>(256, window + 16));
+    speeds.reserve(path.capacity());
+  }
+
+  // Nearest known point, searching only forwards (the skidpad route crosses itself).
+  double track_known(const VehicleStateEstimate& st) {
+    std::size_t best_i = known_idx;
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = known_idx; i < known.size() && known_s[i] <= known_s[known_idx] + 10.0;
+         ++i) {
+      const double d = std::hypot(known[i].x_m - st.x_m, known[i].y_m - st.y_m);
+      if (d < best) best = d, best_i = i;
+    }
+    known_idx = best_i;
+    return known_s[known_idx];
+  }
+
+  // The lap counter and the known-route progress start where Driving begins.
+  void begin_driving(double t, const VehicleStateEstimate& st) {
+    started = true;
+    start_x = last_x = st.x_m;
+    start_y = last_y = st.y_m;
+    last_path_t = t;
+    pp.reset();
+    if (!known.empty()) start_s = track_known(st);
+  }
+
+  void update_laps(const VehicleStateEstimate& st) {
+    const double step = std::hypot(st.x_m - last_x, st.y_m - last_y);
+    last_x = st.x_m;
+    last_y = st.y_m;
+    since_lap_m += step;
+    if (laps >= mission_laps(cfg.mission.kind)) since_final_m += step;
+    const double ex = start_x - st.x_m, ey = start_y - st.y_m;
+    const bool passed = ex * std::cos(st.yaw_rad) + ey * std::sin(st.yaw_rad) < 0.0;
+    if (since_lap_m >= cfg.mission.lap_min_distance_m &&
+        std::hypot(ex, ey) < cfg.mission.lap_gate_radius_m && passed) {
+      ++laps;
+      since_lap_m = 0.0;
+    }
+  }
+
+  bool check_done(const VehicleStateEstimate& st) {
+    const MissionKind k = cfg.mission.kind;
+    if (!known.empty() && (k == MissionKind::Acceleration || k == MissionKind::Skidpad)) {
+      const double s_now = known_s[known_idx];
+      if (k == MissionKind::Acceleration)
+        return s_now - start_s >=
+               cfg.mission.acceleration_length_m + cfg.mission.acceleration_run_out_m;
+      return s_now >= known_s.back() - cfg.mission.skidpad_stop_m;
+    }
+    if (k == MissionKind::Acceleration) {
+      // No known route: straight-line distance from the start.
+      return std::hypot(st.x_m - start_x, st.y_m - start_y) >=
+             cfg.mission.acceleration_length_m + cfg.mission.acceleration_run_out_m;
+    }
+    return laps >= mission_laps(k) && since_final_m >= cfg.mission.finish_run_out_m;
+  }
+
+  ControlCommand drive(double t, double dt, const VehicleStateEstimate& st,
+                       const ConeObservations* cones) {
+    const double v = st.vx_mps;
+    bool closed_end = false;
+    if (!known.empty()) {
+      track_known(st);
+      const std::size_t from = known_idx >= 4 ? known_idx - 4 : 0;
+      std::size_t to = from;
+      while (to < known.size() && known_s[to] <= known_s[known_idx] + cfg.known_path_window_m) ++to;
+      path.assign(known.begin() + static_cast<std::ptrdiff_t>(from),
+                  known.begin() + static_cast<std::ptrdiff_t>(to));
+      closed_end = to == known.size();
+      last_path_t = t;
+    } else if (cones != nullptr && planner.update(st, *cones)) {
+      path.assign(planner.path().begin(), planner.path().end());
+      last_path_t = t;
+    }
+    diag.path_valid = path.size() >= 2 && t - last_path_t <= cfg.no_path_fault_s;
+    if (!diag.path_valid) {
+      ControlCommand cmd;
+      cmd.stamp_s = t;
+      cmd.brake = cfg.mission.finish_brake;
+      diag.status = "no path";
+      diag.target_speed_mps = 0.0;
+      return cmd;
+    }
+    SpeedProfileConfig sc = cfg.speed;
+    // A known route is known beyond the window; only its true end is a stop.
+    if (!known.empty()) sc.end_speed_mps = closed_end ? 0.0 : sc.max_speed_mps;
+    speed_profile(path, sc, v, false, speeds);
+    ControlCommand cmd = pp.control(st, path, speeds, dt);
+    diag.lookahead_m = pp.last_lookahead_m();
+    diag.target_speed_mps = pp.last_target_speed_mps();
+    diag.status = t - last_path_t > 0.0 ? "old path" : "ok";
+    if (mission_done) {
+      cmd.throttle = 0.0;
+      cmd.brake = cfg.mission.finish_brake;
+      diag.target_speed_mps = 0.0;
+      diag.status = "stopping";
+    }
+    return cmd;
+  }
+};
+
+Stack::Stack(const StackConfig& cfg, std::vector<PathPoint> known_path)
+    : impl_(std::make_unique<Impl>(cfg, std::move(known_path))) {}
+Stack::~Stack() = default;
+
+ControlCommand Stack::step(double t_s, const VehicleStateEstimate& state,
+                           const ConeObservations* cones, const AsSignals& signals) {
+  Impl& m = *impl_;
+  const double dt =
+      std::isnan(m.last_t) ? 1.0 / std::max(1.0, m.cfg.rate_hz) : std::max(0.0, t_s - m.last_t);
+  m.last_t = t_s;
+  const bool standstill =
+      std::hypot(state.vx_mps, state.vy_mps) < m.cfg.mission.standstill_speed_mps;
+
+  if (m.as.state() == AsState::Driving) {
+    if (!m.started) m.begin_driving(t_s, state);
+    m.update_laps(state);
+    if (!m.known.empty()) m.track_known(state);
+    m.mission_done = m.mission_done || m.check_done(state);
+  }
+  const bool fault =
+      m.started && m.as.state() == AsState::Driving && t_s - m.last_path_t > m.cfg.no_path_fault_s;
+  m.as.update(t_s, signals, m.mission_done, standstill, fault);
+
+  ControlCommand cmd;
+  cmd.stamp_s = t_s;
+  switch (m.as.state()) {
+    case AsState::Off:
+    case AsState::Ready:
+      cmd.brake = 1.0;
+      m.diag.status = to_string(m.as.state());
+      break;
+    case AsState::Finished:
+      cmd.brake = m.cfg.mission.finish_brake;
+      m.diag.status = "finished";
+      break;
+    case AsState::Emergency:
+      cmd.ebs = true;
+      cmd.brake = m.cfg.mission.ebs_brake;
+      m.diag.status = "emergency";
+      break;
+    case AsState::Driving:
+      // Entered Driving this very step: begin from here.
+      if (!m.started) m.begin_driving(t_s, state);
+      cmd = m.drive(t_s, dt, state, cones);
+      cmd.stamp_s = t_s;
+      break;
+  }
+  if (m.as.state() != AsState::Driving) {
+    m.diag.target_speed_mps = 0.0;
+  }
+  m.diag.as_state = m.as.state();
+  m.diag.laps_counted = m.laps;
+  m.diag.path_points = m.path.size();
+  return cmd;
+}
+
+AsState Stack::state() const { return impl_->as.state(); }
+const StackDiagnostics& Stack::diagnostics() const { return impl_->diag; }
+const std::vector<PathPoint>& Stack::local_path() const { return impl_->path; }
+
+}  // namespace shark::autonomy

@@ -1,0 +1,192 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "autonomy/planning/local_planner.h"
+#include "autonomy_test_util.h"
+
+using namespace shark::autonomy;
+using namespace shark::autonomy::testutil;
+
+namespace {
+
+double path_length(const std::vector<PathPoint>& p) {
+  double len = 0.0;
+  for (std::size_t i = 1; i < p.size(); ++i)
+    len += std::hypot(p[i].x_m - p[i - 1].x_m, p[i].y_m - p[i - 1].y_m);
+  return len;
+}
+
+double dist_to_polyline(double x, double y, const std::vector<std::pair<double, double>>& line) {
+  double best = 1e9;
+  for (std::size_t i = 0; i + 1 < line.size(); ++i) {
+    const double ax = line[i].first, ay = line[i].second;
+    const double dx = line[i + 1].first - ax, dy = line[i + 1].second - ay;
+    const double t = std::clamp(((x - ax) * dx + (y - ay) * dy) / (dx * dx + dy * dy), 0.0, 1.0);
+    best = std::min(best, std::hypot(x - ax - t * dx, y - ay - t * dy));
+  }
+  return best;
+}
+
+std::vector<WorldCone> corridor(double half_width, bool left, bool right) {
+  std::vector<WorldCone> cones;
+  for (double x = -10.0; x <= 60.0; x += 5.0) {
+    if (left) cones.push_back({x, half_width, ObservedColor::Left});
+    if (right) cones.push_back({x, -half_width, ObservedColor::Right});
+  }
+  return cones;
+}
+
+}  // namespace
+
+TEST(LocalPlanner, StraightCorridorGivesTheMiddle) {
+  const auto cones = corridor(1.5, true, true);
+  // Same corridor seen from a rotated, shifted car: the path is the world midline.
+  for (double yaw : {0.0, 0.7, -2.5}) {
+    LocalPlanner planner({});
+    const double c = std::cos(yaw), s = std::sin(yaw);
+    std::vector<WorldCone> rotated;
+    for (const auto& k : cones)
+      rotated.push_back({3.0 + c * k.x - s * k.y, -4.0 + s * k.x + c * k.y, k.color});
+    const auto st = pose(3.0 + c * 0.2, -4.0 + s * 0.2, yaw);
+    ASSERT_TRUE(planner.update(st, observe(rotated, st.x_m, st.y_m, yaw, 0.0)));
+    const auto& path = planner.path();
+    ASSERT_GE(path_length(path), 15.0);
+    double prev_along = -1e9;
+    for (const auto& p : path) {
+      const double along = c * (p.x_m - 3.0) + s * (p.y_m + 4.0);
+      const double lateral = -s * (p.x_m - 3.0) + c * (p.y_m + 4.0);
+      EXPECT_NEAR(lateral, 0.0, 1e-6);
+      EXPECT_GT(along, prev_along);  // ordered forwards
+      prev_along = along;
+      EXPECT_NEAR(p.width_left_m, 1.5, 1e-6);
+      EXPECT_NEAR(p.width_right_m, 1.5, 1e-6);
+    }
+    // Starts at the first pair ahead (the sensor sees only x > 0, pairs are 5 m apart).
+    EXPECT_NEAR(c * (path.front().x_m - st.x_m) + s * (path.front().y_m - st.y_m), 4.8, 1e-6);
+    // Even spacing.
+    for (std::size_t i = 1; i + 1 < path.size(); ++i)
+      EXPECT_NEAR(std::hypot(path[i].x_m - path[i - 1].x_m, path[i].y_m - path[i - 1].y_m), 0.5,
+                  1e-6);
+  }
+}
+
+TEST(LocalPlanner, OneSideOnlyIsOffsetTowardsTheInside) {
+  PlannerConfig cfg;
+  for (bool left : {true, false}) {
+    LocalPlanner planner(cfg);
+    const auto cones = corridor(1.5, left, !left);
+    const auto st = pose(0.0, 0.0, 0.0);
+    ASSERT_TRUE(planner.update(st, observe(cones, 0, 0, 0, 0.0)));
+    ASSERT_GE(path_length(planner.path()), 10.0);
+    const double expect = left ? 1.5 - cfg.single_side_offset_m : -1.5 + cfg.single_side_offset_m;
+    for (const auto& p : planner.path()) EXPECT_NEAR(p.y_m, expect, 1e-6) << left;
+  }
+}
+
+TEST(LocalPlanner, TestFieldCircleAllTheWayRound) {
+  const auto cones = test_field();
+  LocalPlanner planner({});
+  // 200 frames round the 15 m circle (20 Hz at ~9 m/s), car on the centerline.
+  int valid = 0;
+  for (int i = 0; i < 200; ++i) {
+    const double a = 2.0 * std::numbers::pi * i / 200.0;
+    const auto st = pose(15.0 * std::cos(a), 15.0 * std::sin(a), a + std::numbers::pi / 2.0);
+    if (!planner.update(st, observe(cones, st.x_m, st.y_m, st.yaw_rad, 0.05 * i))) continue;
+    ++valid;
+    const auto& path = planner.path();
+    EXPECT_GE(path_length(path), 10.0) << i;
+    double prev = -1e9;
+    for (const auto& p : path) {
+      EXPECT_NEAR(std::hypot(p.x_m, p.y_m), 15.0, 0.12) << "frame " << i;
+      // Counter-clockwise: the angle relative to the car grows along the path.
+      double rel = std::atan2(p.y_m, p.x_m) - a;
+      while (rel < -1.0) rel += 2.0 * std::numbers::pi;
+      EXPECT_GT(rel, prev);
+      prev = rel;
+    }
+  }
+  EXPECT_EQ(valid, 200);
+}
+
+TEST(LocalPlanner, TightHairpin) {
+  // 15 m straight, 180 deg left hairpin of 5 m centerline radius, 3 m wide,
+  // outer cones 4 m apart, inner ones closer; then back. Centerline polyline too.
+  std::vector<WorldCone> cones;
+  std::vector<std::pair<double, double>> center;
+  const double r = 5.0, w = 1.5;
+  for (double x = -5.0; x <= 15.0; x += 4.0) {
+    cones.push_back({x, w, ObservedColor::Left});
+    cones.push_back({x, -w, ObservedColor::Right});
+  }
+  for (double x = -5.0; x <= 15.0; x += 0.5) center.push_back({x, 0.0});
+  const double cx = 15.0, cy = r;  // hairpin centre
+  for (int i = 1; i <= 8; ++i) {
+    const double a = -std::numbers::pi / 2 + std::numbers::pi * i / 8.0;
+    cones.push_back({cx + (r + w) * std::cos(a), cy + (r + w) * std::sin(a), ObservedColor::Right});
+  }
+  for (int i = 1; i <= 5; ++i) {
+    const double a = -std::numbers::pi / 2 + std::numbers::pi * i / 5.0;
+    cones.push_back({cx + (r - w) * std::cos(a), cy + (r - w) * std::sin(a), ObservedColor::Left});
+  }
+  for (int i = 1; i <= 40; ++i) {
+    const double a = -std::numbers::pi / 2 + std::numbers::pi * i / 40.0;
+    center.push_back({cx + r * std::cos(a), cy + r * std::sin(a)});
+  }
+  for (double x = 15.0; x >= -5.0; x -= 4.0) {
+    cones.push_back({x, 2 * r + w, ObservedColor::Right});
+    cones.push_back({x, 2 * r - w, ObservedColor::Left});
+  }
+  for (double x = 14.5; x >= -5.0; x -= 0.5) center.push_back({x, 2 * r});
+
+  // Drive the centerline; every frame's path must stay near the centerline.
+  LocalPlanner planner({});
+  double max_err = 0.0;
+  int valid = 0, frames = 0;
+  for (std::size_t k = 10; k + 20 < center.size(); k += 2, ++frames) {
+    const double x = center[k].first, y = center[k].second;
+    const double yaw = std::atan2(center[k + 1].second - y, center[k + 1].first - x);
+    const auto st = pose(x, y, yaw);
+    if (!planner.update(st, observe(cones, x, y, yaw, 0.05 * frames))) {
+      ADD_FAILURE() << "no path at " << x << ", " << y;
+      continue;
+    }
+    ++valid;
+    EXPECT_GE(path_length(planner.path()), 5.0) << k;
+    for (const auto& p : planner.path())
+      max_err = std::max(max_err, dist_to_polyline(p.x_m, p.y_m, center));
+  }
+  EXPECT_EQ(valid, frames);
+  // Midpoints of 3 m wide staggered pairs on a 5 m radius are not exactly on
+  // the centerline; they must stay well inside the 1.5 m half width.
+  EXPECT_LT(max_err, 0.5);
+  std::printf("hairpin: max path distance from the centerline %.3f m\n", max_err);
+}
+
+TEST(LocalPlanner, OrangeStartConesBridgeTheGap) {
+  // Corridor with the pair at x = 5 replaced by big orange cones.
+  auto cones = corridor(1.5, true, true);
+  for (auto& k : cones)
+    if (k.x == 5.0) k.color = ObservedColor::BigOrange;
+  LocalPlanner planner({});
+  ASSERT_TRUE(planner.update(pose(0, 0, 0), observe(cones, 0, 0, 0, 0.0)));
+  // Pairs at x = 5 (orange), 10, 15 are in the 20 m range.
+  EXPECT_NEAR(planner.path().front().x_m, 5.0, 1e-9);
+  EXPECT_NEAR(planner.path().back().x_m, 15.0, 1e-9);
+  for (const auto& p : planner.path()) EXPECT_NEAR(p.y_m, 0.0, 1e-6);
+}
+
+TEST(LocalPlanner, MemoryBridgesAnEmptyFrameAndForgets) {
+  PlannerConfig cfg;
+  LocalPlanner planner(cfg);
+  const auto cones = corridor(1.5, true, true);
+  ASSERT_TRUE(planner.update(pose(0, 0, 0), observe(cones, 0, 0, 0, 0.0)));
+  ConeObservations empty;
+  empty.stamp_s = 0.5;
+  EXPECT_TRUE(planner.update(pose(1, 0, 0), empty));
+  empty.stamp_s = 0.5 + cfg.memory_s + 0.1;
+  EXPECT_FALSE(planner.update(pose(1, 0, 0), empty));
+  EXPECT_TRUE(planner.path().empty());
+}
