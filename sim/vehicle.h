@@ -11,12 +11,12 @@ namespace shark::sim {
 // Defaults describe a typical FS electric car (about 200 kg + driver-less
 // ballast, 1.53 m wheelbase, 80 kW limit). Sources are in docs/vehicle.md.
 struct VehicleParams {
-  double mass_kg = 230.0;             // car without driver, DV kit fitted
-  double yaw_inertia_kgm2 = 110.0;    // Izz
+  double mass_kg = 230.0;           // car without driver, DV kit fitted
+  double yaw_inertia_kgm2 = 110.0;  // Izz
   double wheelbase_m = 1.53;
-  double cg_to_front_m = 0.80;        // lf; lr = wheelbase - lf
+  double cg_to_front_m = 0.80;  // lf; lr = wheelbase - lf
   double cg_height_m = 0.28;
-  double track_width_m = 1.22;        // for wheel positions (OC) and the body box
+  double track_width_m = 1.22;  // for wheel positions (OC) and the body box
   double body_length_m = 2.9;
   double body_width_m = 1.40;
   double wheel_radius_m = 0.23;
@@ -24,8 +24,8 @@ struct VehicleParams {
   // Brush tyre (per axle, both tyres together)
   double cornering_stiffness_front_npr = 40000.0;  // N/rad, axle
   double cornering_stiffness_rear_npr = 45000.0;   // N/rad, axle
-  double mu = 1.5;                                  // peak friction coefficient
-  double mu_slide_ratio = 1.0;                      // sliding/peak friction (1 = classic Fiala)
+  double mu = 1.5;                                 // peak friction coefficient
+  double mu_slide_ratio = 1.0;                     // sliding/peak friction (1 = classic Fiala)
 
   // Powertrain and brakes
   double max_drive_force_n = 3200.0;  // at the contact patch, torque limit (rear wheel drive)
@@ -88,6 +88,22 @@ struct VehicleState {
 // Body-frame forces and yaw moment from the tyres, aero and resistances for a
 // state and input (the right-hand side of the 3-DoF model). Pure function;
 // fills the diagnostic fields (alpha, fx, fy, fz) of out_state.
+//
+// Model (U, V, r body-frame velocities, delta = s.steer_rad the actual wheel
+// angle; in.steer_rad is not used here, the actuator lives in the World):
+//   alpha_f = atan((V + lf r)/U) - delta, alpha_r = atan((V - lr r)/U)   (paper eq. 19-20)
+//     computed from the wheel-frame velocity with |U| floored at 1 m/s, so at
+//     standstill the tyres are a bounded damper and a steered car at rest
+//     feels no force.
+//   Fz_f = m g lr/L - m ax h/L + ab D,  Fz_r = m g lf/L + m ax h/L + (1-ab) D,
+//     D = 0.5 rho ClA U^2, ax = s.ax_mps2 (the previous step's).
+//   Fx_r = throttle min(F_drive, eta P / max(U, 1)) - (1-bias) F_brake sgn(U),
+//   Fx_f = -bias F_brake sgn(U); sgn is linear inside +-0.1 m/s so brakes and
+//     rolling resistance never reverse the car.
+//   Friction ellipse: |Fx| <= mu Fz, then Fy = fiala(alpha, C, sqrt((mu Fz)^2 - Fx^2)).
+//   Body: fx = Fx_f cos d - Fy_f sin d + Fx_r - 0.5 rho CdA U|U| - c_rr (Fz_f + Fz_r) sgn(U)
+//         fy = Fx_f sin d + Fy_f cos d + Fy_r,   mz = lf (Fx_f sin d + Fy_f cos d) - lr Fy_r.
+// Diagnostics: fx/fy of an axle are in that axle's wheel frame.
 struct BodyForces {
   double fx_n = 0.0;
   double fy_n = 0.0;

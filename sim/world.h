@@ -2,6 +2,16 @@
 // body that receives the tyre forces each step; cones are dynamic bodies held
 // by ground friction (b2FrictionJoint to a static ground body), so a hit cone
 // slides. Fixed step; the same inputs give the same state hash.
+//
+// Step: commands due after the actuation delay reach the actuators (EBS =
+// full brake, no throttle); the steering follows a first-order lag, then the
+// rate limit, then the end stops; compute_forces() on the state; the force is
+// applied at the CoG with the yaw moment; Box2D integrates (semi-implicit
+// Euler). VehicleState ax/ay are the applied force per mass in the body frame,
+// what an accelerometer at the CoG reads (cone impacts excluded).
+// Cones only get a Box2D body while the car or a sliding cone is near them
+// (Box2D walks all its bodies each step); cones() always holds every cone.
+// Box2D stores positions in float: about 1e-5 m resolution at 100 m.
 #pragma once
 
 #include <cstdint>
@@ -16,23 +26,23 @@
 namespace shark::sim {
 
 struct WorldConfig {
-  double dt_s = 0.001;                 // physics step
-  double cone_mass_kg = 0.6;           // FS small cone (~0.6 kg); big cone below
+  double dt_s = 0.001;        // physics step
+  double cone_mass_kg = 0.6;  // FS small cone (~0.6 kg); big cone below
   double big_cone_mass_kg = 1.6;
-  double cone_ground_friction = 0.6;   // cone base on asphalt (Coulomb coefficient)
-  double doo_displacement_m = 0.15;    // base leaves its box: moved farther than this
-  double doo_impulse_ns = 2.0;         // a hit harder than this counts as DOO
+  double cone_ground_friction = 0.6;  // cone base on asphalt (Coulomb coefficient)
+  double doo_displacement_m = 0.15;   // base leaves its box: moved farther than this
+  double doo_impulse_ns = 2.0;        // a hit harder than this counts as DOO
   int velocity_iterations = 4;
   int position_iterations = 2;
 };
 
 struct ConeStatus {
-  double x_m = 0.0, y_m = 0.0;        // current position
-  double x0_m = 0.0, y0_m = 0.0;      // where it was placed
+  double x_m = 0.0, y_m = 0.0;    // current position
+  double x0_m = 0.0, y0_m = 0.0;  // where it was placed
   tracks::ConeRole role = tracks::ConeRole::Left;
-  double max_impulse_ns = 0.0;        // hardest hit so far
-  bool down_or_out = false;           // DOO: latched once displaced or hit too hard
-  double doo_time_s = -1.0;           // when it became DOO
+  double max_impulse_ns = 0.0;  // hardest hit so far
+  bool down_or_out = false;     // DOO: latched once displaced or hit too hard
+  double doo_time_s = -1.0;     // when it became DOO
 };
 
 class World {
