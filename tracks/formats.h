@@ -25,3 +25,13 @@ Track parse_pacsim_yaml(const std::string& text, const std::string& origin_name)
 std::string write_pacsim_yaml(const Track& track);
 
 }  // namespace shark::tracks
+
+namespace shark::tracks {
+
+// The track as JSON for the plotting scripts (plots/track_plot.py and the run
+// plots): name, kind, scheme, length_m, closed, cones [{x, y, role, color}],
+// centerline {s, x, y, width_left, width_right} as arrays, start {x, y, yaw},
+// start_finish [[ax, ay], [bx, by]], sectors [[[ax, ay], [bx, by]], ...].
+std::string track_to_json(const Track& track);
+
+}  // namespace shark::tracks

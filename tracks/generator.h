@@ -16,7 +16,7 @@ struct GeneratorConfig {
   double min_corner_radius_m = 5.0;  // centerline radius; outer hairpin diameter >= 2 (r + w/2)
   double cone_spacing_m = 4.5;       // along each boundary, <= rules gap
   ColorScheme scheme = ColorScheme::FSAC;
-  RulesConfig rules;                 // the check every generated track must pass
+  RulesConfig rules;  // the check every generated track must pass
   int max_attempts = 200;
 };
 

@@ -13,6 +13,7 @@ namespace shark::tracks {
 // 5 m between cone pairs), "acceleration", "skidpad", "autocross_a",
 // "autocross_b", "autocross_c".
 std::vector<std::string> stock_track_names();
-Track stock_track(const std::string& name, ColorScheme scheme = ColorScheme::FSAC);  // throws on unknown name
+Track stock_track(const std::string& name,
+                  ColorScheme scheme = ColorScheme::FSAC);  // throws on unknown name
 
 }  // namespace shark::tracks

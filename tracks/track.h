@@ -82,7 +82,8 @@ struct Track {
   GeoOrigin origin;
 
   double length_m() const;  // centerline length (closed: including the closing segment)
-  std::vector<Eigen::Vector2d> boundary(ConeRole side) const;  // cone positions of one side, in order
+  std::vector<Eigen::Vector2d> boundary(
+      ConeRole side) const;  // cone positions of one side, in order
 };
 
 ConeColor cone_color(ConeRole role, ColorScheme scheme);

@@ -1,0 +1,4 @@
+name: bad
+kind: loop
+cones:
+  - {x: 0.0, y: 1.0, role: purple}
