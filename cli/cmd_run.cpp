@@ -1,0 +1,131 @@
+// shark run SCENARIO [--out DIR] [--set k=v]... [--seed N] [--no-plots]
+#include <unistd.h>
+
+#include <cctype>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+#include "scenarios/config_io.h"
+#include "scenarios/runner/report.h"
+
+namespace shark::cli {
+
+namespace {
+
+void run_usage(std::FILE* out) {
+  std::fprintf(
+      out,
+      "usage: shark run SCENARIO [--out DIR] [--set KEY=VALUE]... [--seed N] [--no-plots]\n"
+      "\n"
+      "Runs a scenario file (e.g. scenarios/fsac_test_field.yaml) in closed loop and\n"
+      "writes report.json, telemetry.csv, resolved.yaml, track.json and PNG plots.\n"
+      "\n"
+      "  --out DIR        output folder (default runs/<scenario-name>-<seed>)\n"
+      "  --set KEY=VALUE  override any scenario field, e.g. --set vehicle.mass_kg=250\n"
+      "                   or --set track.stock=autocross_a (repeatable, applied in order)\n"
+      "  --seed N         the run's seed (same as --set seed=N)\n"
+      "  --no-plots       skip the PNG plots\n"
+      "\n"
+      "exit code: 0 pass, 1 criteria failed, 2 bad input or error\n");
+}
+
+void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
+  std::printf("scenario %s: track %s, mission %s, seed %llu\n", o.scenario_name.c_str(),
+              o.track_name.c_str(), o.mission.c_str(), static_cast<unsigned long long>(o.seed));
+  for (std::size_t i = 0; i < o.laps.size(); ++i) {
+    std::printf("  lap %zu: %8.3f s", i + 1, o.laps[i].time_s);
+    for (const double s : o.laps[i].sectors_s) std::printf("  [%.3f]", s);
+    std::printf("\n");
+  }
+  if (o.laps.empty()) std::printf("  no lap completed\n");
+  if (o.penalties.empty()) std::printf("  penalties: none\n");
+  for (const auto& p : o.penalties)
+    std::printf("  penalty %s at t=%.3f s, (%.2f, %.2f)\n", p.kind.c_str(), p.time_s, p.x_m, p.y_m);
+  if (o.result != "error") {
+    std::printf("  total %.3f s (laps %.3f s + penalties %.1f s)\n", o.total_time_s, o.lap_total_s,
+                o.penalty_s);
+    const auto& m = o.metrics;
+    std::printf(
+        "  avg speed %.2f m/s, lateral error mean %.3f m rms %.3f m, a_y std %.2f m/s^2 max %.2f "
+        "m/s^2, sideslip %.4f rad\n",
+        m.avg_speed_mps, m.lateral_error_mean_m, m.lateral_error_rms_m, m.lat_accel_std_mps2,
+        m.max_lat_accel_mps2, m.avg_sideslip_rad);
+    std::printf("  sim %.2f s in %.3f s wall (%.0fx real time), state hash %s\n", o.sim_time_s,
+                o.wall_time_s, o.realtime_factor, scenarios::hash_hex(o.state_hash).c_str());
+  }
+  std::string verdict = o.result;
+  for (auto& c : verdict) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  std::printf("result: %s (%s)\n", verdict.c_str(), o.reason.c_str());
+  std::printf("output: %s\n", dir.c_str());
+}
+
+}  // namespace
+
+int cmd_run(int argc, char** argv) {
+  std::string path, out_dir;
+  std::vector<std::string> sets;
+  bool plots = true;
+  for (int i = 0; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* opt) -> std::string {
+      if (i + 1 >= argc) throw std::runtime_error(std::string(opt) + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      run_usage(stdout);
+      return 0;
+    } else if (a == "--out") {
+      out_dir = value("--out");
+    } else if (a == "--set") {
+      sets.push_back(value("--set"));
+    } else if (a.rfind("--set=", 0) == 0) {
+      sets.push_back(a.substr(6));
+    } else if (a == "--seed") {
+      sets.push_back("seed=" + value("--seed"));
+    } else if (a == "--no-plots") {
+      plots = false;
+    } else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "shark run: unknown option '%s'\n", a.c_str());
+      run_usage(stderr);
+      return 2;
+    } else if (path.empty()) {
+      path = a;
+    } else {
+      std::fprintf(stderr, "shark run: more than one scenario given ('%s')\n", a.c_str());
+      return 2;
+    }
+  }
+  if (path.empty()) {
+    run_usage(stderr);
+    return 2;
+  }
+  scenarios::Scenario scenario;
+  try {
+    scenario = scenarios::load_scenario(path);
+    for (const auto& s : sets) scenarios::apply_override(scenario, s);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "shark run: %s\n", e.what());
+    return 2;
+  }
+  scenarios::RunOptions opt;
+  opt.out_dir = out_dir.empty() ? scenarios::default_out_dir(scenario) : out_dir;
+  opt.plots = plots;
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  if (tty)
+    opt.progress = [](double t, double limit) {
+      std::fprintf(stderr, "\r  sim time %7.1f s / %.0f s", t, limit);
+      std::fflush(stderr);
+    };
+  const scenarios::RunOutcome o = scenarios::run_scenario(scenario, opt);
+  if (tty) std::fprintf(stderr, "\r%60s\r", "");
+  print_summary(o, opt.out_dir);
+  if (o.result == "pass") return 0;
+  if (o.result == "fail") return 1;
+  return 2;
+}
+
+}  // namespace shark::cli

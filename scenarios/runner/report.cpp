@@ -1,0 +1,204 @@
+#include "scenarios/runner/report.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "scenarios/config_io.h"
+#include "tracks/formats.h"
+
+namespace shark::scenarios {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string fixed(double v, int digits = 6) {
+  if (!std::isfinite(v)) return "null";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  // "-0.000000" and "0.000000" must not differ between runs that differ in the last bit.
+  std::string s(buf);
+  if (s.find_first_not_of("-0.") == std::string::npos) s = std::string(buf + (buf[0] == '-'));
+  return s;
+}
+
+std::string quote(const std::string& s) {
+  std::string o = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += ch;
+    } else if (c < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      o += buf;
+    } else {
+      o += ch;
+    }
+  }
+  return o + "\"";
+}
+
+void write_file(const fs::path& p, const std::string& text) {
+  std::ofstream f(p, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot write '" + p.string() + "'");
+  f << text;
+  if (!f) throw std::runtime_error("error writing '" + p.string() + "'");
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string o = "'";
+  for (const char c : s) o += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return o + "'";
+}
+
+bool run_python(const std::string& args, const std::string& what) {
+  const std::string script = std::string(SHARK_SOURCE_DIR) + "/plots/run_plots.py";
+  const std::string cmd = "/usr/bin/python3 " + shell_quote(script) + " " + args;
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    std::fprintf(stderr, "warning: %s failed (exit %d): %s\n", what.c_str(), rc, cmd.c_str());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::string hash_hex(std::uint64_t h) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+std::string report_json(const RunOutcome& o) {
+  std::ostringstream j;
+  j << "{\n";
+  j << "  \"result\": " << quote(o.result) << ",\n";
+  j << "  \"reason\": " << quote(o.reason) << ",\n";
+  j << "  \"scenario\": " << quote(o.scenario_name) << ",\n";
+  j << "  \"track\": " << quote(o.track_name) << ",\n";
+  j << "  \"seed\": " << o.seed << ",\n";
+  j << "  \"mission\": " << quote(o.mission) << ",\n";
+  j << "  \"laps_required\": " << o.laps_required << ",\n";
+  j << "  \"laps\": [";
+  for (std::size_t i = 0; i < o.laps.size(); ++i) {
+    j << (i ? ",\n" : "\n") << "    {\"time_s\": " << fixed(o.laps[i].time_s);
+    if (!o.laps[i].sectors_s.empty()) {
+      j << ", \"sectors_s\": [";
+      for (std::size_t k = 0; k < o.laps[i].sectors_s.size(); ++k)
+        j << (k ? ", " : "") << fixed(o.laps[i].sectors_s[k]);
+      j << "]";
+    }
+    j << "}";
+  }
+  j << (o.laps.empty() ? "],\n" : "\n  ],\n");
+  j << "  \"penalties\": [";
+  for (std::size_t i = 0; i < o.penalties.size(); ++i) {
+    const auto& p = o.penalties[i];
+    j << (i ? ",\n" : "\n") << "    {\"kind\": " << quote(p.kind)
+      << ", \"time_s\": " << fixed(p.time_s) << ", \"x\": " << fixed(p.x_m)
+      << ", \"y\": " << fixed(p.y_m) << "}";
+  }
+  j << (o.penalties.empty() ? "],\n" : "\n  ],\n");
+  const Metrics& m = o.metrics;
+  j << "  \"metrics\": {\n";
+  j << "    \"avg_speed_mps\": " << fixed(m.avg_speed_mps) << ",\n";
+  j << "    \"lateral_error_mean_m\": " << fixed(m.lateral_error_mean_m) << ",\n";
+  j << "    \"lateral_error_rms_m\": " << fixed(m.lateral_error_rms_m) << ",\n";
+  j << "    \"lateral_error_max_m\": " << fixed(m.max_lateral_error_m) << ",\n";
+  j << "    \"lat_accel_std_mps2\": " << fixed(m.lat_accel_std_mps2) << ",\n";
+  j << "    \"max_lat_accel_mps2\": " << fixed(m.max_lat_accel_mps2) << ",\n";
+  j << "    \"avg_sideslip_rad\": " << fixed(m.avg_sideslip_rad) << ",\n";
+  j << "    \"cones_hit\": " << m.cones_hit << ",\n";
+  j << "    \"off_course\": " << m.off_course << "\n";
+  j << "  },\n";
+  j << "  \"lap_total_s\": " << fixed(o.lap_total_s) << ",\n";
+  j << "  \"penalty_s\": " << fixed(o.penalty_s) << ",\n";
+  j << "  \"total_time_s\": " << fixed(o.total_time_s) << ",\n";
+  j << "  \"final_as_state\": " << quote(o.final_as_state) << ",\n";
+  j << "  \"physics_steps\": " << o.physics_steps << ",\n";
+  j << "  \"sim_time_s\": " << fixed(o.sim_time_s) << ",\n";
+  j << "  \"wall_time_s\": " << fixed(o.wall_time_s) << ",\n";
+  j << "  \"realtime_factor\": " << fixed(o.realtime_factor, 1) << ",\n";
+  j << "  \"state_hash\": " << quote(hash_hex(o.state_hash)) << "\n";
+  j << "}\n";
+  return j.str();
+}
+
+std::string telemetry_csv(const std::vector<TelemetryRow>& rows) {
+  std::string out =
+      "time,x,y,yaw,U,V,r,delta,a_x,a_y,e_y,e_psi,sideslip,steer_cmd,throttle,brake,as_state,s\n";
+  out.reserve(out.size() + rows.size() * 160);
+  for (const auto& r : rows) {
+    const double vals[] = {
+        r.t_s,       r.x_m,     r.y_m,     r.yaw_rad, r.vx_mps,    r.vy_mps,       r.yaw_rate_radps,
+        r.steer_rad, r.ax_mps2, r.ay_mps2, r.e_y_m,   r.e_psi_rad, r.sideslip_rad, r.steer_cmd_rad,
+        r.throttle,  r.brake};
+    for (const double v : vals) {
+      out += fixed(v);
+      out += ',';
+    }
+    out += autonomy::to_string(r.as_state);
+    out += ',';
+    out += fixed(r.s_m);
+    out += '\n';
+  }
+  return out;
+}
+
+std::string default_out_dir(const Scenario& s) {
+  return "runs/" + s.name + "-" + std::to_string(s.seed);
+}
+
+bool make_run_plots(const std::string& run_dir) {
+  return run_python(shell_quote(run_dir), "plots for " + run_dir);
+}
+
+bool make_compare_plots(const std::vector<std::string>& run_dirs, const std::string& out_dir) {
+  std::string args = "--compare ";
+  args += shell_quote(out_dir);
+  for (const auto& d : run_dirs) {
+    args += ' ';
+    args += shell_quote(d);
+  }
+  return run_python(args, "compare plots");
+}
+
+RunOutcome run_scenario(const Scenario& scenario, const RunOptions& opt) {
+  const fs::path dir =
+      opt.out_dir.empty() ? fs::path(default_out_dir(scenario)) : fs::path(opt.out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec)
+    throw std::runtime_error("cannot create output folder '" + dir.string() + "': " + ec.message());
+  write_file(dir / "resolved.yaml", write_scenario(scenario));
+
+  RunOutcome out;
+  try {
+    const tracks::Track track = make_track(scenario);
+    write_file(dir / "track.json", tracks::track_to_json(track));
+    out = simulate(scenario, track, opt.progress);
+  } catch (const std::exception& e) {
+    out = RunOutcome{};
+    out.result = "error";
+    out.reason = e.what();
+    out.scenario_name = scenario.name;
+    if (scenario.track.kind == TrackSourceKind::Stock) out.track_name = scenario.track.stock;
+    out.mission = mission_name(scenario.mission);
+    out.seed = scenario.seed;
+  }
+  write_file(dir / "report.json", report_json(out));
+  if (out.result != "error") {
+    write_file(dir / "telemetry.csv", telemetry_csv(out.telemetry));
+    if (opt.plots && scenario.output.plots) make_run_plots(dir.string());
+  }
+  return out;
+}
+
+}  // namespace shark::scenarios

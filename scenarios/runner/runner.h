@@ -1,0 +1,61 @@
+// The lockstep loop: one thread, fixed physics step; the cone sensor and the
+// autonomy stack run every N physics steps (N from their rates); RES go and
+// events at their times. A run ends when the AS is Finished, in Emergency at
+// standstill, on a DNF, or at the time limit.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "scenarios/runner/scoring.h"
+#include "scenarios/scenario.h"
+#include "tracks/track.h"
+
+namespace shark::scenarios {
+
+struct TelemetryRow {
+  double t_s, x_m, y_m, yaw_rad, vx_mps, vy_mps, yaw_rate_radps, steer_rad;
+  double ax_mps2, ay_mps2, e_y_m, e_psi_rad, sideslip_rad;
+  double steer_cmd_rad, throttle, brake;
+  autonomy::AsState as_state;
+  double s_m;  // progress along the centerline from the start (unwrapped on loops)
+};
+
+struct RunOutcome {
+  std::string result;  // "pass" | "fail" | "error"
+  std::string reason;
+  std::string scenario_name;
+  std::string track_name;
+  std::string mission;
+  std::uint64_t seed = 0;
+  int laps_required = 0;
+  std::vector<LapTime> laps;
+  std::vector<Penalty> penalties;
+  Metrics metrics;
+  double lap_total_s = 0.0;   // sum of lap times
+  double penalty_s = 0.0;     // DOO and OC penalties
+  double total_time_s = 0.0;  // laps + penalties
+  double sim_time_s = 0.0;
+  double wall_time_s = 0.0;  // measured outside the loop; the only non-deterministic fields
+  double realtime_factor = 0.0;
+  std::uint64_t state_hash = 0;  // sim::World::state_hash() at the end
+  std::uint64_t physics_steps = 0;
+  std::string final_as_state;
+  std::vector<TelemetryRow> telemetry;
+};
+
+// The track a scenario names (stock, file or generated), in its colour scheme.
+tracks::Track make_track(const Scenario& scenario);
+
+// Progress callback: simulation time so far and the time limit; called about
+// once per simulated second.
+using Progress = std::function<void(double sim_time_s, double time_limit_s)>;
+
+// Runs the closed loop. Throws only on bad input before the loop starts
+// (e.g. a track without a finish gate); the loop itself does not throw.
+RunOutcome simulate(const Scenario& scenario, const tracks::Track& track,
+                    const Progress& progress = {});
+
+}  // namespace shark::scenarios

@@ -1,0 +1,3 @@
+name: bad_mission
+track: {stock: test_field}
+mission: endurance

@@ -1,0 +1,4 @@
+name: missing_track_file
+mission: autocross
+track:
+  file: no_such_track.yaml

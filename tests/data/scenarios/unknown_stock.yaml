@@ -1,0 +1,2 @@
+name: unknown_stock
+track: {stock: test_feild}
