@@ -46,7 +46,7 @@ target_include_directories(shark_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # autonomy is the code that would run on the car: only its own types + Eigen.
 shark_library(autonomy autonomy)
-target_link_libraries(shark_autonomy PUBLIC Eigen3::Eigen)
+target_link_libraries(shark_autonomy PUBLIC shark::common Eigen3::Eigen)
 
 shark_library(tracks tracks)
 target_link_libraries(shark_tracks PUBLIC shark::common Eigen3::Eigen yaml-cpp)

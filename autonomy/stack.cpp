@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include "common/math.h"
 
 namespace shark::autonomy {
 
@@ -18,7 +19,7 @@ std::vector<PathPoint> resample(const std::vector<PathPoint>& in, double spacing
   for (std::size_t i = 0; i + 1 < in.size(); ++i) {
     const PathPoint& a = in[i];
     const PathPoint& b = in[i + 1];
-    const double len = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+    const double len = norm2d(b.x_m - a.x_m, b.y_m - a.y_m);
     double pos = spacing - carry;
     for (; pos <= len; pos += spacing) {
       const double w = pos / len;
@@ -54,14 +55,16 @@ struct Stack::Impl {
   double since_lap_m = 0.0, since_final_m = 0.0;
   int laps = 0;
   bool mission_done = false;
+  double done_t = std::numeric_limits<double>::quiet_NaN();  // when the mission was done
+  double done_v = 0.0;                                       // speed then
 
   Impl(const StackConfig& c, std::vector<PathPoint> route)
       : cfg(c), planner(c.planner), pp(c.pure_pursuit), as(c.mission) {
     known = resample(route, std::max(0.05, c.planner.path_spacing_m));
     known_s.resize(known.size(), 0.0);
     for (std::size_t i = 1; i < known.size(); ++i)
-      known_s[i] = known_s[i - 1] +
-                   std::hypot(known[i].x_m - known[i - 1].x_m, known[i].y_m - known[i - 1].y_m);
+      known_s[i] =
+          known_s[i - 1] + norm2d(known[i].x_m - known[i - 1].x_m, known[i].y_m - known[i - 1].y_m);
     const std::size_t window =
         static_cast<std::size_t>(c.known_path_window_m / std::max(0.05, c.planner.path_spacing_m));
     path.reserve(std::max<std::size_t>(256, window + 16));
@@ -74,7 +77,7 @@ struct Stack::Impl {
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t i = known_idx; i < known.size() && known_s[i] <= known_s[known_idx] + 10.0;
          ++i) {
-      const double d = std::hypot(known[i].x_m - st.x_m, known[i].y_m - st.y_m);
+      const double d = norm2d(known[i].x_m - st.x_m, known[i].y_m - st.y_m);
       if (d < best) best = d, best_i = i;
     }
     known_idx = best_i;
@@ -92,7 +95,7 @@ struct Stack::Impl {
   }
 
   void update_laps(const VehicleStateEstimate& st) {
-    const double step = std::hypot(st.x_m - last_x, st.y_m - last_y);
+    const double step = norm2d(st.x_m - last_x, st.y_m - last_y);
     last_x = st.x_m;
     last_y = st.y_m;
     since_lap_m += step;
@@ -100,7 +103,7 @@ struct Stack::Impl {
     const double ex = start_x - st.x_m, ey = start_y - st.y_m;
     const bool passed = ex * std::cos(st.yaw_rad) + ey * std::sin(st.yaw_rad) < 0.0;
     if (since_lap_m >= cfg.mission.lap_min_distance_m &&
-        std::hypot(ex, ey) < cfg.mission.lap_gate_radius_m && passed) {
+        norm2d(ex, ey) < cfg.mission.lap_gate_radius_m && passed) {
       ++laps;
       since_lap_m = 0.0;
     }
@@ -117,7 +120,7 @@ struct Stack::Impl {
     }
     if (k == MissionKind::Acceleration) {
       // No known route: straight-line distance from the start.
-      return std::hypot(st.x_m - start_x, st.y_m - start_y) >=
+      return norm2d(st.x_m - start_x, st.y_m - start_y) >=
              cfg.mission.acceleration_length_m + cfg.mission.acceleration_run_out_m;
     }
     return laps >= mission_laps(k) && since_final_m >= cfg.mission.finish_run_out_m;
@@ -149,20 +152,22 @@ struct Stack::Impl {
       diag.target_speed_mps = 0.0;
       return cmd;
     }
-    SpeedProfileConfig sc = cfg.speed;
-    // A known route is known beyond the window; only its true end is a stop.
-    if (!known.empty()) sc.end_speed_mps = closed_end ? 0.0 : sc.max_speed_mps;
-    speed_profile(path, sc, v, false, speeds);
+    if (mission_done) {
+      // Controlled stop: a speed target that ramps down, tracked by the speed
+      // controller, with steering still following the path.
+      if (std::isnan(done_t)) done_t = t, done_v = std::max(0.0, v);
+      const double ramp = std::max(0.0, done_v - cfg.mission.finish_decel_mps2 * (t - done_t));
+      speeds.assign(path.size(), ramp);
+    } else {
+      SpeedProfileConfig sc = cfg.speed;
+      // A known route is known beyond the window; only its true end is a stop.
+      if (!known.empty()) sc.end_speed_mps = closed_end ? 0.0 : sc.max_speed_mps;
+      speed_profile(path, sc, v, false, speeds);
+    }
     ControlCommand cmd = pp.control(st, path, speeds, dt);
     diag.lookahead_m = pp.last_lookahead_m();
     diag.target_speed_mps = pp.last_target_speed_mps();
-    diag.status = t - last_path_t > 0.0 ? "old path" : "ok";
-    if (mission_done) {
-      cmd.throttle = 0.0;
-      cmd.brake = cfg.mission.finish_brake;
-      diag.target_speed_mps = 0.0;
-      diag.status = "stopping";
-    }
+    diag.status = mission_done ? "stopping" : (t - last_path_t > 0.0 ? "old path" : "ok");
     return cmd;
   }
 };
@@ -177,8 +182,7 @@ ControlCommand Stack::step(double t_s, const VehicleStateEstimate& state,
   const double dt =
       std::isnan(m.last_t) ? 1.0 / std::max(1.0, m.cfg.rate_hz) : std::max(0.0, t_s - m.last_t);
   m.last_t = t_s;
-  const bool standstill =
-      std::hypot(state.vx_mps, state.vy_mps) < m.cfg.mission.standstill_speed_mps;
+  const bool standstill = norm2d(state.vx_mps, state.vy_mps) < m.cfg.mission.standstill_speed_mps;
 
   if (m.as.state() == AsState::Driving) {
     if (!m.started) m.begin_driving(t_s, state);

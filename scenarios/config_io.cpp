@@ -358,6 +358,12 @@ const Table<autonomy::PlannerConfig>& planner_table() {
       real("max_step_m", &P::max_step_m, 0.1, 50.0, "m"),
       real("path_spacing_m", &P::path_spacing_m, 0.05, 10.0, "m"),
       real("memory_s", &P::memory_s, 0.0, 1000.0, "s"),
+      real("pair_max_skew_rad", &P::pair_max_skew_rad, 0.0, 1.6, "rad",
+           "pair angle from the boundary normal"),
+      real("max_turn_rad", &P::max_turn_rad, 0.0, 3.2, "rad", "between successive walk steps"),
+      real("max_range_m", &P::max_range_m, 0.5, 500.0, "m"),
+      real("merge_radius_m", &P::merge_radius_m, 0.0, 10.0, "m"),
+      integer("max_points", &P::max_points, 2, 10000, "midpoints in a walk"),
   };
   return t;
 }
@@ -370,6 +376,7 @@ const Table<autonomy::SpeedProfileConfig>& speed_table() {
       real("max_accel_mps2", &S::max_accel_mps2, 0.1, 50.0, "m/s^2"),
       real("max_decel_mps2", &S::max_decel_mps2, 0.1, 50.0, "m/s^2"),
       real("end_speed_mps", &S::end_speed_mps, 0.0, 100.0, "m/s"),
+      real("curvature_stencil_m", &S::curvature_stencil_m, 0.01, 50.0, "m"),
   };
   return t;
 }
@@ -386,6 +393,8 @@ const Table<autonomy::PurePursuitConfig>& pure_pursuit_table() {
       real("speed_kp", &P::speed_kp, 0.0, 100.0, "1/(m/s)"),
       real("speed_ki", &P::speed_ki, 0.0, 100.0, "1/m"),
       real("brake_kp", &P::brake_kp, 0.0, 100.0, "1/(m/s)"),
+      real("brake_deadband_mps", &P::brake_deadband_mps, 0.0, 10.0, "m/s"),
+      real("speed_preview_m", &P::speed_preview_m, 0.0, 100.0, "m"),
   };
   return t;
 }
@@ -396,11 +405,15 @@ const Table<autonomy::MissionConfig>& mission_table() {
   static const Table<M> t = {
       real("ready_wait_s", &M::ready_wait_s, 0.0, 100.0, "s"),
       real("standstill_speed_mps", &M::standstill_speed_mps, 0.0, 10.0, "m/s"),
+      real("finish_decel_mps2", &M::finish_decel_mps2, 0.1, 50.0, "m/s^2"),
       real("finish_brake", &M::finish_brake, 0.0, 1.0, ""),
       real("ebs_brake", &M::ebs_brake, 0.0, 1.0, ""),
       real("lap_min_distance_m", &M::lap_min_distance_m, 0.0, 1e5, "m"),
       real("lap_gate_radius_m", &M::lap_gate_radius_m, 0.1, 100.0, "m"),
       real("acceleration_length_m", &M::acceleration_length_m, 1.0, 1e4, "m"),
+      real("acceleration_run_out_m", &M::acceleration_run_out_m, 0.0, 100.0, "m"),
+      real("finish_run_out_m", &M::finish_run_out_m, 0.0, 100.0, "m"),
+      real("skidpad_stop_m", &M::skidpad_stop_m, 0.0, 100.0, "m"),
   };
   return t;
 }
@@ -409,6 +422,8 @@ const Table<autonomy::StackConfig>& stack_table() {
   using S = autonomy::StackConfig;
   static const Table<S> t = {
       real("rate_hz", &S::rate_hz, 1.0, 10000.0, "Hz", "control loop"),
+      real("no_path_fault_s", &S::no_path_fault_s, 0.0, 100.0, "s"),
+      real("known_path_window_m", &S::known_path_window_m, 1.0, 1e4, "m"),
       nested("planner", &S::planner, &planner_table),
       nested("speed", &S::speed, &speed_table),
       nested("pure_pursuit", &S::pure_pursuit, &pure_pursuit_table),

@@ -12,12 +12,6 @@ time_limit_s: 90.0
 res_go_time_s: 5.5
 sensor:
   range_m: 20.0
-autonomy:
-  mission:
-    # Braking at the default 0.6 while still on the 15 m circle at ~10 m/s
-    # saturates the tyres and the car spins into a cone after the finish
-    # (measured: 1 DOO); 0.4 stops within the 30 m.
-    finish_brake: 0.4
 criteria:
   must_finish: true
   max_doo: 0

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include "common/math.h"
 
 namespace shark::sim {
 
@@ -47,7 +48,7 @@ double lateral_capacity(double mu_fz_n, double fx_n) {
 }
 
 double VehicleState::sideslip_rad() const {
-  if (std::hypot(vx_mps, vy_mps) < 0.1) return 0.0;
+  if (norm2d(vx_mps, vy_mps) < 0.1) return 0.0;
   return std::atan2(vy_mps, vx_mps);
 }
 

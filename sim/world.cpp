@@ -9,6 +9,7 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include "common/math.h"
 
 namespace shark::sim {
 
@@ -197,7 +198,7 @@ struct World::Impl : public b2ContactListener {
         auto& v = cells[iy * gnx + ix];
         for (std::size_t k = 0; k < v.size();) {
           const std::size_t i = v[k];
-          const double d = std::hypot((*cones)[i].x_m - x, (*cones)[i].y_m - y);
+          const double d = norm2d((*cones)[i].x_m - x, (*cones)[i].y_m - y);
           if (d <= reach + radius[i]) {
             embody(i);  // removes v[k]; the next cone moved into slot k
           } else {
@@ -240,7 +241,7 @@ struct World::Impl : public b2ContactListener {
   // reach during it; bodies of resting cones far from the car go.
   void prepare(double car_x, double car_y) {
     const double reach = car_reach + 2.0 * kRequery + 0.3;
-    if (!queried || std::hypot(car_x - qx, car_y - qy) > kRequery) {
+    if (!queried || norm2d(car_x - qx, car_y - qy) > kRequery) {
       qx = car_x;
       qy = car_y;
       queried = true;
@@ -249,7 +250,7 @@ struct World::Impl : public b2ContactListener {
       // car may be the one it is about to hit.
       for (std::size_t k = 0; active.empty() && k < embodied.size();) {
         const std::size_t i = embodied[k];
-        const double d = std::hypot((*cones)[i].x_m - car_x, (*cones)[i].y_m - car_y);
+        const double d = norm2d((*cones)[i].x_m - car_x, (*cones)[i].y_m - car_y);
         if (!is_active[i] && !body[i]->IsAwake() && d > reach + 1.0) {
           disembody(k);
         } else {
@@ -260,7 +261,7 @@ struct World::Impl : public b2ContactListener {
     for (std::size_t k = 0; k < active.size(); ++k) {
       const std::size_t i = active[k];
       const ConeStatus& c = (*cones)[i];
-      if (std::hypot(c.x_m - cone_qx[i], c.y_m - cone_qy[i]) > kRequery) {
+      if (norm2d(c.x_m - cone_qx[i], c.y_m - cone_qy[i]) > kRequery) {
         cone_qx[i] = c.x_m;
         cone_qy[i] = c.y_m;
         query(c.x_m, c.y_m, 2.0 * kRequery + 0.3);
@@ -298,7 +299,7 @@ World::World(const tracks::Track& track, const VehicleParams& vehicle, const Wor
   const double half_w = 0.5 * params_.body_width_m;
   box.SetAsBox(static_cast<float>(half_l), static_cast<float>(half_w),
                b2Vec2(static_cast<float>(box_cx), 0.0f), 0.0f);
-  im.car_reach = std::hypot(std::abs(box_cx) + half_l, half_w);
+  im.car_reach = norm2d(std::abs(box_cx) + half_l, half_w);
   b2FixtureDef cfix;
   cfix.shape = &box;
   cfix.density = 1.0f;
@@ -444,7 +445,7 @@ void World::step() {
     c.x_m = p.x;
     c.y_m = p.y;
     if (!c.down_or_out) {
-      const double moved = std::hypot(c.x_m - c.x0_m, c.y_m - c.y0_m);
+      const double moved = norm2d(c.x_m - c.x0_m, c.y_m - c.y0_m);
       if (moved > cfg_.doo_displacement_m || c.max_impulse_ns > cfg_.doo_impulse_ns) {
         c.down_or_out = true;
         c.doo_time_s = time_s_;

@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "common/math.h"
 #include "common/rng.h"
 #include "tracks/geometry.h"
 
@@ -76,7 +77,7 @@ bool too_close(const std::vector<CenterlinePoint>& cl, double min_dist, double m
       double sep = cl[j].s_m - cl[i].s_m;
       sep = std::min(sep, L - sep);
       if (sep < min_sep_s) continue;
-      if (std::hypot(cl[i].x_m - cl[j].x_m, cl[i].y_m - cl[j].y_m) < min_dist) return true;
+      if (norm2d(cl[i].x_m - cl[j].x_m, cl[i].y_m - cl[j].y_m) < min_dist) return true;
     }
   return false;
 }

@@ -6,6 +6,7 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "common/math.h"
 #include "tracks/geometry.h"
 
 namespace shark::tracks {
@@ -16,8 +17,7 @@ double Track::length_m() const {
   if (centerline.size() < 2) return 0.0;
   const auto& last = centerline.back();
   if (!centerline_closed) return last.s_m;
-  return last.s_m +
-         std::hypot(centerline.front().x_m - last.x_m, centerline.front().y_m - last.y_m);
+  return last.s_m + norm2d(centerline.front().x_m - last.x_m, centerline.front().y_m - last.y_m);
 }
 
 std::vector<Eigen::Vector2d> Track::boundary(ConeRole side) const {
@@ -190,17 +190,17 @@ std::vector<CenterlinePoint> resample_centerline(const std::vector<CenterlinePoi
   std::vector<CenterlinePoint> pts;
   pts.reserve(raw.size());
   for (const auto& p : raw)
-    if (pts.empty() || std::hypot(p.x_m - pts.back().x_m, p.y_m - pts.back().y_m) > 1e-9)
+    if (pts.empty() || norm2d(p.x_m - pts.back().x_m, p.y_m - pts.back().y_m) > 1e-9)
       pts.push_back(p);
   if (closed && pts.size() > 1 &&
-      std::hypot(pts.front().x_m - pts.back().x_m, pts.front().y_m - pts.back().y_m) <= 1e-9)
+      norm2d(pts.front().x_m - pts.back().x_m, pts.front().y_m - pts.back().y_m) <= 1e-9)
     pts.pop_back();
   if (pts.size() < 2 || (closed && pts.size() < 3))
     throw std::invalid_argument("resample_centerline: need at least 2 (open) or 3 (closed) points");
   if (closed) pts.push_back(pts.front());
   std::vector<double> cum(pts.size(), 0.0);
   for (std::size_t i = 1; i < pts.size(); ++i)
-    cum[i] = cum[i - 1] + std::hypot(pts[i].x_m - pts[i - 1].x_m, pts[i].y_m - pts[i - 1].y_m);
+    cum[i] = cum[i - 1] + norm2d(pts[i].x_m - pts[i - 1].x_m, pts[i].y_m - pts[i - 1].y_m);
   const double total = cum.back();
   const auto nseg =
       static_cast<std::size_t>(std::max(closed ? 3.0 : 1.0, std::round(total / spacing_m)));

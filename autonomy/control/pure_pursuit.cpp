@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include "common/math.h"
 
 namespace shark::autonomy {
 
@@ -62,7 +63,7 @@ ControlCommand PurePursuit::control(const VehicleStateEstimate& state,
   }
   const double bx = c * (tx - rx) + s * (ty - ry);
   const double by = -s * (tx - rx) + c * (ty - ry);
-  const double ld_eff = std::hypot(bx, by);
+  const double ld_eff = norm2d(bx, by);
   if (ld_eff > 1e-3) {
     const double alpha = std::atan2(by, bx);
     cmd.steer_rad = std::atan(2.0 * cfg_.wheelbase_m * std::sin(alpha) / ld_eff);
@@ -72,7 +73,7 @@ ControlCommand PurePursuit::control(const VehicleStateEstimate& state,
   // Speed target a short preview past the nearest point.
   std::size_t ip = nearest;
   for (double acc = 0.0; ip + 1 < n && acc < cfg_.speed_preview_m; ++ip)
-    acc += std::hypot(path[ip + 1].x_m - path[ip].x_m, path[ip + 1].y_m - path[ip].y_m);
+    acc += norm2d(path[ip + 1].x_m - path[ip].x_m, path[ip + 1].y_m - path[ip].y_m);
   const double target = speeds[ip];
   last_target_speed_mps_ = target;
 

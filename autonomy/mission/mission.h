@@ -16,7 +16,10 @@ struct MissionConfig {
   MissionKind kind = MissionKind::FSAC;
   double ready_wait_s = 5.0;          // rules: go accepted only 5 s after Ready
   double standstill_speed_mps = 0.1;  // below this the car counts as stopped
-  double finish_brake = 0.6;          // brake after the mission is done
+  double finish_decel_mps2 = 5.0;     // after the mission: the speed target falls at this rate
+                                      // while the car keeps steering along its path, so it
+                                      // stops on the track without locking wheels in a curve
+  double finish_brake = 0.6;          // brake that holds the car once stopped (and in Finished)
   double ebs_brake = 1.0;
   double lap_min_distance_m = 50.0;  // a lap needs at least this much travel before it counts
   double lap_gate_radius_m = 4.0;    // start area radius for the stack's lap counter

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include "common/math.h"
 
 namespace shark::autonomy {
 
@@ -17,8 +18,8 @@ bool is_orange(ObservedColor c) {
 void catmull_rom(const double p[4][2], double u, double out[2]) {
   double t[4] = {0.0, 0.0, 0.0, 0.0};
   for (int i = 1; i < 4; ++i)
-    t[i] = t[i - 1] +
-           std::max(1e-6, std::sqrt(std::hypot(p[i][0] - p[i - 1][0], p[i][1] - p[i - 1][1])));
+    t[i] =
+        t[i - 1] + std::max(1e-6, std::sqrt(norm2d(p[i][0] - p[i - 1][0], p[i][1] - p[i - 1][1])));
   const double tt = t[1] + u * (t[2] - t[1]);
   auto lerp = [](const double* a, const double* b, double ta, double tb, double x, double* r) {
     const double w = (x - ta) / (tb - ta);
@@ -85,7 +86,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     double best = std::numeric_limits<double>::infinity();
     int side = body_y(m.x_m, m.y_m) >= 0.0 ? 0 : 1;
     for (std::size_t i = 0; i < n_boundary; ++i) {
-      const double d = std::hypot(cones_[i].x - m.x_m, cones_[i].y - m.y_m);
+      const double d = norm2d(cones_[i].x - m.x_m, cones_[i].y - m.y_m);
       if (d < best) best = d, side = cones_[i].side;
     }
     if (best < 0.8) continue;
@@ -100,7 +101,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t j = 0; j < cones_.size(); ++j) {
       if (cones_[j].side == cones_[i].side) continue;
-      const double d = std::hypot(cones_[j].x - cones_[i].x, cones_[j].y - cones_[i].y);
+      const double d = norm2d(cones_[j].x - cones_[i].x, cones_[j].y - cones_[i].y);
       if (d < best) best = d, best_j = j;
     }
     if (best_j == cones_.size() || best < cfg_.min_pair_distance_m ||
@@ -114,7 +115,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
       double nb = 7.0, tx = 0.0, ty = 0.0;
       for (const WorkCone& o : cones_) {
         if (o.side != a.side || &o == &a) continue;
-        const double d = std::hypot(o.x - a.x, o.y - a.y);
+        const double d = norm2d(o.x - a.x, o.y - a.y);
         if (d > 1e-6 && d < nb) nb = d, tx = (o.x - a.x) / d, ty = (o.y - a.y) / d;
       }
       const double px = (cones_[best_j].x - a.x) / best, py = (cones_[best_j].y - a.y) / best;
@@ -125,10 +126,10 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     const WorkCone& r = cones_[i].side == 0 ? cones_[best_j] : cones_[i];
     const double mx = 0.5 * (l.x + r.x), my = 0.5 * (l.y + r.y);
     bool dup = false;
-    for (const Node& m : mids_) dup = dup || std::hypot(m.x - mx, m.y - my) < 1.0;
+    for (const Node& m : mids_) dup = dup || norm2d(m.x - mx, m.y - my) < 1.0;
     if (dup) continue;
     // Track direction: L - R turned by -90 deg (left cone on the left).
-    const double lx = l.x - r.x, ly = l.y - r.y, len = std::hypot(lx, ly);
+    const double lx = l.x - r.x, ly = l.y - r.y, len = norm2d(lx, ly);
     mids_.push_back({mx, my, ly / len, -lx / len, 0.5 * len, 0.5 * len, false});
   }
 
@@ -152,7 +153,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     double best_d = std::numeric_limits<double>::infinity();
     for (Node& m : mids_) {
       if (m.used) continue;
-      const double ex = m.x - cx, ey = m.y - cy, d = std::hypot(ex, ey);
+      const double ex = m.x - cx, ey = m.y - cy, d = norm2d(ex, ey);
       const double progress = ex * dx + ey * dy;
       if (d > cfg_.max_step_m || progress < min_progress || d >= best_d) continue;
       const bool turn_ok = (first && d < 2.0) || progress > cos_turn * d;
@@ -168,19 +169,19 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
         double tx = dx, ty = dy, nb = std::numeric_limits<double>::infinity();
         for (const WorkCone& o : cones_) {
           if (&o == &k || o.side != k.side) continue;
-          const double d = std::hypot(o.x - k.x, o.y - k.y);
+          const double d = norm2d(o.x - k.x, o.y - k.y);
           if (d > 1e-6 && d < 7.0 && d < nb) nb = d, tx = (o.x - k.x) / d, ty = (o.y - k.y) / d;
         }
         if (tx * dx + ty * dy < 0.0) tx = -tx, ty = -ty;
         const double sgn = k.side == 0 ? -1.0 : 1.0;  // left cone: inside is to the right
         const double px = k.x - sgn * ty * offset;
         const double py = k.y + sgn * tx * offset;
-        const double ex = px - cx, ey = py - cy, d = std::hypot(ex, ey);
+        const double ex = px - cx, ey = py - cy, d = norm2d(ex, ey);
         const double progress = ex * dx + ey * dy;
         if (d > cfg_.max_step_m || progress < std::max(min_progress, 0.3) || d >= best_d) continue;
         if (progress < cos_turn * d) continue;
         bool near_used = false;
-        for (const Node& w : walk_) near_used = near_used || std::hypot(w.x - px, w.y - py) < 1.0;
+        for (const Node& w : walk_) near_used = near_used || norm2d(w.x - px, w.y - py) < 1.0;
         if (near_used) continue;
         single = {px, py, tx, ty, offset, offset, false};
         best_d = d;
@@ -231,7 +232,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     } else {
       p[3][0] = 2 * p[2][0] - p[1][0], p[3][1] = 2 * p[2][1] - p[1][1];
     }
-    const double len = std::hypot(p[2][0] - p[1][0], p[2][1] - p[1][1]);
+    const double len = norm2d(p[2][0] - p[1][0], p[2][1] - p[1][1]);
     const int m = std::max(2, static_cast<int>(std::ceil(len / 0.1)));
     for (int j = (i == 0 ? 0 : 1); j <= m; ++j) {
       const double u = static_cast<double>(j) / m;
@@ -239,9 +240,9 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
       catmull_rom(p, u, q);
       const double wl = walk_[i].wl + u * (walk_[i + 1].wl - walk_[i].wl);
       const double wr = walk_[i].wr + u * (walk_[i + 1].wr - walk_[i].wr);
-      const double sc = fine_.empty() ? 0.0
-                                      : fine_s_.back() + std::hypot(q[0] - fine_.back().x_m,
-                                                                    q[1] - fine_.back().y_m);
+      const double sc =
+          fine_.empty() ? 0.0
+                        : fine_s_.back() + norm2d(q[0] - fine_.back().x_m, q[1] - fine_.back().y_m);
       fine_.push_back({q[0], q[1], wl, wr});
       fine_s_.push_back(sc);
     }

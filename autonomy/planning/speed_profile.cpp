@@ -2,13 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include "common/math.h"
 
 namespace shark::autonomy {
 
 namespace {
 
 double seg_len(const PathPoint& a, const PathPoint& b) {
-  return std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
+  return norm2d(b.x_m - a.x_m, b.y_m - a.y_m);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "autonomy/stack.h"
+#include "common/math.h"
 #include "common/rng.h"
 #include "scenarios/config_io.h"
 #include "sim/cone_sensor.h"
@@ -34,7 +35,7 @@ std::vector<autonomy::PathPoint> known_route(const tracks::Track& t) {
 
 double wheel_reach(const sim::VehicleParams& p) {
   const double lon = std::max(p.cg_to_front_m, p.lr());
-  return std::hypot(lon, 0.5 * p.track_width_m);
+  return norm2d(lon, 0.5 * p.track_width_m);
 }
 
 }  // namespace

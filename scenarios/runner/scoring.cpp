@@ -5,6 +5,7 @@
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
+#include "common/math.h"
 
 namespace shark::scenarios {
 
@@ -235,7 +236,7 @@ void Scorer::on_sample(const ScoreSample& s) {
   }
   in_excursion_ = all_out;
 
-  const double speed = std::hypot(v.vx_mps, v.vy_mps);
+  const double speed = norm2d(v.vx_mps, v.vy_mps);
   const bool driving = s.as_state == autonomy::AsState::Driving;
   if (driving) driving_seen_ = true;
   if (driving && !finished()) {

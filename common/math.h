@@ -1,0 +1,12 @@
+// Small numeric helpers shared by every module.
+#pragma once
+
+#include <cmath>
+
+namespace shark {
+
+// Euclidean length of (x, y). std::hypot guards against overflow we never
+// meet at track scale and is several times slower; it showed as 13% of a lap.
+inline double norm2d(double x, double y) { return std::sqrt(x * x + y * y); }
+
+}  // namespace shark
