@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(shark VERSION 0.1.0 LANGUAGES CXX)
+project(shark VERSION 0.1.0 LANGUAGES C CXX)  # C: PCL's VTK dependency looks for MPI_C
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -27,6 +27,18 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(box2d REQUIRED CONFIG)
 find_package(yaml-cpp REQUIRED CONFIG)
 find_package(Threads REQUIRED)
+# GeographicLib: Debian ships only a Find module outside CMake's path.
+find_library(GEOGRAPHICLIB_LIBRARY GeographicLib REQUIRED)
+find_path(GEOGRAPHICLIB_INCLUDE_DIR GeographicLib/LocalCartesian.hpp REQUIRED)
+add_library(geographiclib INTERFACE)
+target_link_libraries(geographiclib INTERFACE ${GEOGRAPHICLIB_LIBRARY})
+target_include_directories(geographiclib SYSTEM INTERFACE ${GEOGRAPHICLIB_INCLUDE_DIR})
+# PCL (LiDAR odometry now, cone detection later): only the components used.
+find_package(PCL 1.13 REQUIRED COMPONENTS common filters kdtree search registration)
+add_library(pcl_deps INTERFACE)
+target_include_directories(pcl_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
+target_link_libraries(pcl_deps INTERFACE ${PCL_LIBRARIES})
+target_compile_definitions(pcl_deps INTERFACE ${PCL_DEFINITIONS})
 
 # One library per top-level folder; sources are globbed so a new file needs no
 # CMake edit.
@@ -46,7 +58,7 @@ target_include_directories(shark_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # autonomy is the code that would run on the car: only its own types + Eigen.
 shark_library(autonomy autonomy)
-target_link_libraries(shark_autonomy PUBLIC shark::common Eigen3::Eigen)
+target_link_libraries(shark_autonomy PUBLIC shark::common Eigen3::Eigen geographiclib PRIVATE pcl_deps)
 
 shark_library(tracks tracks)
 target_link_libraries(shark_tracks PUBLIC shark::common Eigen3::Eigen yaml-cpp)
@@ -54,7 +66,7 @@ target_link_libraries(shark_tracks PUBLIC shark::common Eigen3::Eigen yaml-cpp)
 shark_library(sim sim)
 # sim produces autonomy's input types (autonomy/io.h is header-only) but never
 # links the stack itself.
-target_link_libraries(shark_sim PUBLIC shark::common shark::tracks box2d::box2d Eigen3::Eigen)
+target_link_libraries(shark_sim PUBLIC shark::common shark::tracks box2d::box2d Eigen3::Eigen geographiclib)
 
 shark_library(scenarios scenarios)
 target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::autonomy yaml-cpp)

@@ -3,6 +3,7 @@
 // sensor issues add point clouds, images, IMU, GNSS and wheel speeds here.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -44,6 +45,85 @@ struct PathPoint {
   double y_m = 0.0;
   double width_left_m = 1.5;
   double width_right_m = 1.5;
+};
+
+// ---- Raw sensor messages (what the car's drivers publish) ----------------
+// Every message carries the time it was measured (stamp_s, simulation
+// clock). A sensor with a fault may deliver late, repeat itself or carry NaN:
+// the stack must check.
+
+// Where a sensor sits on the car: position of its origin in the body frame
+// (x forward, y left, z up from the ground under the CoG) and its attitude.
+struct SensorMount {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double z_m = 0.0;
+  double roll_rad = 0.0;
+  double pitch_rad = 0.0;
+  double yaw_rad = 0.0;
+};
+
+// One LiDAR return in the sensor frame at the moment of its own firing
+// (motion distortion is left in, as a real driver delivers it).
+struct LidarPoint {
+  float x_m = 0.0f;
+  float y_m = 0.0f;
+  float z_m = 0.0f;
+  float intensity = 0.0f;      // 0..255, from the material's reflectivity
+  std::uint16_t ring = 0;      // laser channel, 0 = lowest elevation
+  float time_offset_s = 0.0f;  // firing time minus the scan's stamp_s (>= 0)
+};
+
+// A full revolution. stamp_s is the time of the first firing.
+struct LidarScan {
+  double stamp_s = 0.0;
+  double duration_s = 0.1;  // one revolution
+  std::vector<LidarPoint> points;
+};
+
+// IMU in the body frame at the CoG: specific force and angular rate.
+struct ImuSample {
+  double stamp_s = 0.0;
+  std::array<double, 3> accel_mps2{};  // x, y, z (z reads +9.81 at rest)
+  std::array<double, 3> gyro_radps{};  // roll, pitch, yaw rates
+};
+
+// GNSS receiver output: WGS84 position, ENU velocity, optional dual-antenna
+// heading, with the receiver's own 1-sigma estimates.
+struct GnssFix {
+  double stamp_s = 0.0;
+  double lat_deg = 0.0;
+  double lon_deg = 0.0;
+  double alt_m = 0.0;
+  std::array<double, 3> vel_enu_mps{};
+  bool has_heading = false;
+  double heading_rad = 0.0;  // yaw of the car, ENU (counter-clockwise from east)
+  double pos_std_m = 0.02;   // horizontal, per axis
+  double vel_std_mps = 0.05;
+  double heading_std_rad = 0.01;
+};
+
+// Wheel speeds at the contact patch (omega * r), m/s: FL, FR, RL, RR.
+struct WheelSpeeds {
+  double stamp_s = 0.0;
+  std::array<double, 4> speed_mps{};
+};
+
+struct SteeringAngle {
+  double stamp_s = 0.0;
+  double angle_rad = 0.0;  // front wheel angle
+};
+
+// Everything that arrived for the stack since its last step, oldest first
+// within each list. Pointers/empty lists where nothing arrived.
+struct SensorInputs {
+  const VehicleStateEstimate* ground_truth = nullptr;  // only for ground-truth localization
+  const ConeObservations* cones = nullptr;
+  const LidarScan* lidar = nullptr;
+  std::vector<ImuSample> imu;
+  std::vector<GnssFix> gnss;
+  std::vector<WheelSpeeds> wheels;
+  std::vector<SteeringAngle> steering;
 };
 
 // Remote emergency system and mission signals from the car's side.

@@ -16,6 +16,7 @@
 
 #include "autonomy/control/pure_pursuit.h"
 #include "autonomy/io.h"
+#include "autonomy/localization/localizer.h"
 #include "autonomy/mission/mission.h"
 #include "autonomy/planning/local_planner.h"
 #include "autonomy/planning/speed_profile.h"
@@ -51,9 +52,17 @@ class Stack {
   Stack(const StackConfig& cfg, std::vector<PathPoint> known_path = {});
   ~Stack();
 
+  // One control step: localization consumes the sensor inputs (or takes
+  // in.ground_truth in GroundTruth mode), then planning and control.
+  ControlCommand step(double t_s, const SensorInputs& in, const AsSignals& signals);
+  // Shortcut with a given state (ground truth) and cone frame, for tests and
+  // experiments that bypass localization.
   ControlCommand step(double t_s, const VehicleStateEstimate& state,
                       const ConeObservations* cones,  // nullptr when no new frame
                       const AsSignals& signals);
+  // The state estimate the stack drove on in its last step.
+  const VehicleStateEstimate& estimate() const;
+  const Localizer& localizer() const;
 
   AsState state() const;
   const StackDiagnostics& diagnostics() const;

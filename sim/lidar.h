@@ -1,0 +1,90 @@
+// Ray-cast LiDAR against the 3-D scene: cones with their real shapes (FS small
+// cone 228 x 228 x 325 mm, big cone 285 x 285 x 505 mm, white/black stripes of
+// other reflectivity), the ground (flat, sloped and gently undulating) and
+// boxes a scenario places. A spinning multi-channel sensor: each azimuth
+// column fires at its own time, from where the car is at that time (motion
+// distortion), so the simulator steps it with the physics.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "autonomy/io.h"
+#include "common/rng.h"
+#include "sim/faults.h"
+#include "sim/world.h"
+
+namespace shark::sim {
+
+// A box obstacle standing on the ground (a barrier, a marshal post).
+struct SceneBox {
+  double x_m = 0.0, y_m = 0.0, yaw_rad = 0.0;
+  double length_m = 1.0, width_m = 1.0, height_m = 1.0;
+  double reflectivity = 0.5;  // 0..1
+};
+
+// The ground height z(x, y) = slope_x * x + slope_y * y
+//   + undulation_amplitude_m * sin(2 pi x / L) * cos(2 pi y / L).
+struct GroundConfig {
+  double slope_x = 0.0;  // dz/dx (rise over run)
+  double slope_y = 0.0;
+  double undulation_amplitude_m = 0.0;
+  double undulation_wavelength_m = 25.0;
+  double reflectivity = 0.15;  // asphalt
+  double height(double x, double y) const;
+};
+
+struct SceneConfig {
+  GroundConfig ground;
+  std::vector<SceneBox> boxes;
+  double cone_reflectivity = 0.6;         // coloured body
+  double cone_stripe_reflectivity = 0.9;  // white/black stripe band (retro-reflective tape)
+};
+
+struct LidarConfig {
+  int channels = 16;
+  std::vector<double> elevations_rad;  // per channel, low to high; empty: uniform min..max
+  double min_elevation_rad = -0.2617993877991494;        // -15 deg
+  double max_elevation_rad = 0.2617993877991494;         // +15 deg
+  double azimuth_resolution_rad = 0.003490658503988659;  // 0.2 deg
+  double rate_hz = 10.0;                                 // revolutions per second
+  double max_range_m = 100.0;
+  double min_range_m = 0.5;
+  autonomy::SensorMount mount{1.0, 0.0, 0.75, 0.0, 0.0, 0.0};  // on the main hoop / nose
+  double range_noise_m = 0.02;                                 // 1-sigma
+  double dropout_probability = 0.0;                            // per ray, returns lost at random
+  double beam_divergence_rad = 0.003;  // full angle; widens the footprint (edge hits)
+  bool motion_distortion = true;       // false: the whole scan from the pose at its start
+  FaultSchedule faults;
+};
+
+// "vlp16" (16 ch, +-15 deg, 0.2 deg at 10 Hz, 100 m), "hdl32" (32 ch,
+// -30.67..+10.67 deg), "os64" (64 ch, +-22.5 deg). Throws on an unknown name.
+LidarConfig lidar_preset(const std::string& name);
+
+class LidarSim {
+ public:
+  LidarSim(const LidarConfig& cfg, const SceneConfig& scene);
+  ~LidarSim();
+  // Fires the columns whose time falls in the physics step that just ended
+  // (world.time_s() - dt, world.time_s()]; returns a scan when a revolution
+  // completes (and the faults let it through).
+  std::optional<autonomy::LidarScan> step(const World& world, Rng& rng);
+  // One ray in world frame against the scene (cones as placed in `world`):
+  // distance to the first hit or nullopt. For tests and the benchmark.
+  struct Hit {
+    double range_m;
+    double intensity;
+  };
+  std::optional<Hit> cast(const World& world, const double origin[3], const double dir[3]) const;
+  const LidarConfig& config() const { return cfg_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  LidarConfig cfg_;
+};
+
+}  // namespace shark::sim
