@@ -60,6 +60,24 @@ struct LidarConfig {
   FaultSchedule faults;
 };
 
+// The cone shapes the ray caster uses, after the FS cone specification
+// (FSG Competition Handbook, "Cones": small cone 228 x 228 mm base, 325 mm
+// high; big cone 285 x 285 mm base, 505 mm high). Modelled as a square base
+// plate (aligned with the world axes: cones carry no yaw) under a right
+// circular frustum; the body radii and the plate thickness are our reading of
+// the pictured cones, not rule text. Stripe bands are fractions of the body
+// height above the plate: one band on small cones, two on big cones.
+struct ConeShape {
+  double base_half_m;      // half side of the square base plate
+  double base_height_m;    // plate thickness
+  double bottom_radius_m;  // frustum radius at the plate top
+  double top_radius_m;     // frustum radius at the top (flat cap)
+  double height_m;         // ground to top
+  double stripe_lo[2];     // stripe bands (fraction of the body height), lo < hi
+  double stripe_hi[2];     // a band with lo == hi is absent
+};
+const ConeShape& cone_shape(tracks::ConeRole role);
+
 // "vlp16" (16 ch, +-15 deg, 0.2 deg at 10 Hz, 100 m), "hdl32" (32 ch,
 // -30.67..+10.67 deg), "os64" (64 ch, +-22.5 deg). Throws on an unknown name.
 LidarConfig lidar_preset(const std::string& name);
@@ -70,15 +88,25 @@ class LidarSim {
   ~LidarSim();
   // Fires the columns whose time falls in the physics step that just ended
   // (world.time_s() - dt, world.time_s()]; returns a scan when a revolution
-  // completes (and the faults let it through).
+  // completes (and the faults let it through). Column k of revolution r fires
+  // at (r N + k) / (N rate_hz), N = columns(), from the car's pose
+  // interpolated between the last two steps; revolutions start at t = 0
+  // looking backwards and sweep clockwise. Faults are judged at the time a
+  // revolution completes; a delayed scan comes out of a later step().
   std::optional<autonomy::LidarScan> step(const World& world, Rng& rng);
-  // One ray in world frame against the scene (cones as placed in `world`):
-  // distance to the first hit or nullopt. For tests and the benchmark.
+  // One ray in world frame against the scene (cones as placed in `world`;
+  // compares them with the stored grid first, O(cones)): distance to the
+  // first hit within max_range_m, or nullopt. For tests and tools.
   struct Hit {
     double range_m;
     double intensity;
   };
   std::optional<Hit> cast(const World& world, const double origin[3], const double dir[3]) const;
+  // A whole revolution at once from the car's current pose (a car at rest:
+  // no motion distortion, no faults), stamped world.time_s(). For tests,
+  // tools and the benchmark; noise and dropouts as configured.
+  autonomy::LidarScan scan_now(const World& world, Rng& rng) const;
+  int columns() const;  // azimuth columns per revolution
   const LidarConfig& config() const { return cfg_; }
 
  private:
