@@ -33,6 +33,21 @@ std::vector<PathPoint> resample(const std::vector<PathPoint>& in, double spacing
   return out;
 }
 
+// "ok", or the channels that are not healthy ("gnss timeout, imu frozen").
+std::string localization_status(LocalizationMode mode, const LocalizationHealth& h) {
+  if (mode == LocalizationMode::GroundTruth) return h.ok ? "ground truth" : "no ground truth";
+  std::string s;
+  for (int c = 0; c < static_cast<int>(SensorChannel::Count); ++c) {
+    const ChannelHealth& ch = h.channel[c];
+    if (ch.healthy) continue;
+    if (!s.empty()) s += ", ";
+    s += to_string(static_cast<SensorChannel>(c));
+    s += ch.frozen ? " frozen" : (ch.timed_out ? " timeout" : " bad");
+  }
+  if (s.empty()) return "ok";
+  return (h.ok ? "degraded: " : "lost: ") + s;
+}
+
 }  // namespace
 
 struct Stack::Impl {
@@ -46,6 +61,10 @@ struct Stack::Impl {
   std::vector<PathPoint> path;  // what is being followed (local path or known window)
   std::vector<double> speeds;
   StackDiagnostics diag;
+  Localizer loc;
+  VehicleStateEstimate est;
+  double loc_bad_since = std::numeric_limits<double>::quiet_NaN();
+  bool loc_fault_seen = false;  // the emergency came from localization
 
   double last_t = std::numeric_limits<double>::quiet_NaN();
   double last_path_t = 0.0;
@@ -59,7 +78,10 @@ struct Stack::Impl {
   double done_v = 0.0;                                       // speed then
 
   Impl(const StackConfig& c, std::vector<PathPoint> route)
-      : cfg(c), planner(c.planner), pp(c.pure_pursuit), as(c.mission) {
+      : cfg(c), planner(c.planner), pp(c.pure_pursuit), as(c.mission), loc(c.localization) {
+    est.x_m = c.localization.initial_x_m;
+    est.y_m = c.localization.initial_y_m;
+    est.yaw_rad = c.localization.initial_yaw_rad;
     known = resample(route, std::max(0.05, c.planner.path_spacing_m));
     known_s.resize(known.size(), 0.0);
     for (std::size_t i = 1; i < known.size(); ++i)
@@ -170,15 +192,41 @@ struct Stack::Impl {
     diag.status = mission_done ? "stopping" : (t - last_path_t > 0.0 ? "old path" : "ok");
     return cmd;
   }
+
+  ControlCommand step(double t_s, const VehicleStateEstimate& state, const ConeObservations* cones,
+                      const AsSignals& signals, bool loc_fault);
 };
 
 Stack::Stack(const StackConfig& cfg, std::vector<PathPoint> known_path)
     : impl_(std::make_unique<Impl>(cfg, std::move(known_path))) {}
 Stack::~Stack() = default;
 
+ControlCommand Stack::step(double t_s, const SensorInputs& in, const AsSignals& signals) {
+  Impl& m = *impl_;
+  m.loc.process(t_s, in);
+  const LocalizationHealth& h = m.loc.health();
+  if (h.ok) {
+    m.loc_bad_since = std::numeric_limits<double>::quiet_NaN();
+  } else if (std::isnan(m.loc_bad_since)) {
+    m.loc_bad_since = t_s;
+  }
+  const bool loc_fault =
+      !std::isnan(m.loc_bad_since) && t_s - m.loc_bad_since > m.cfg.localization_fault_s;
+  const ControlCommand cmd = m.step(t_s, m.loc.estimate(), in.cones, signals, loc_fault);
+  m.diag.localization = localization_status(m.cfg.localization.mode, h);
+  return cmd;
+}
+
 ControlCommand Stack::step(double t_s, const VehicleStateEstimate& state,
                            const ConeObservations* cones, const AsSignals& signals) {
-  Impl& m = *impl_;
+  return impl_->step(t_s, state, cones, signals, false);
+}
+
+ControlCommand Stack::Impl::step(double t_s, const VehicleStateEstimate& state,
+                                 const ConeObservations* cones, const AsSignals& signals,
+                                 bool loc_fault) {
+  Impl& m = *this;
+  m.est = state;
   const double dt =
       std::isnan(m.last_t) ? 1.0 / std::max(1.0, m.cfg.rate_hz) : std::max(0.0, t_s - m.last_t);
   m.last_t = t_s;
@@ -190,8 +238,9 @@ ControlCommand Stack::step(double t_s, const VehicleStateEstimate& state,
     if (!m.known.empty()) m.track_known(state);
     m.mission_done = m.mission_done || m.check_done(state);
   }
-  const bool fault =
-      m.started && m.as.state() == AsState::Driving && t_s - m.last_path_t > m.cfg.no_path_fault_s;
+  const bool driving = m.started && m.as.state() == AsState::Driving;
+  const bool fault = driving && (t_s - m.last_path_t > m.cfg.no_path_fault_s || loc_fault);
+  if (driving && loc_fault) m.loc_fault_seen = true;
   m.as.update(t_s, signals, m.mission_done, standstill, fault);
 
   ControlCommand cmd;
@@ -209,7 +258,7 @@ ControlCommand Stack::step(double t_s, const VehicleStateEstimate& state,
     case AsState::Emergency:
       cmd.ebs = true;
       cmd.brake = m.cfg.mission.ebs_brake;
-      m.diag.status = "emergency";
+      m.diag.status = m.loc_fault_seen ? "emergency: localization" : "emergency";
       break;
     case AsState::Driving:
       // Entered Driving this very step: begin from here.
@@ -227,6 +276,8 @@ ControlCommand Stack::step(double t_s, const VehicleStateEstimate& state,
   return cmd;
 }
 
+const VehicleStateEstimate& Stack::estimate() const { return impl_->est; }
+const Localizer& Stack::localizer() const { return impl_->loc; }
 AsState Stack::state() const { return impl_->as.state(); }
 const StackDiagnostics& Stack::diagnostics() const { return impl_->diag; }
 const std::vector<PathPoint>& Stack::local_path() const { return impl_->path; }

@@ -7,6 +7,9 @@
 // lap it drives finish_run_out_m on, then brakes with finish_brake.
 // Acceleration ends acceleration_length_m (+ run-out) along the known path from
 // the start; skidpad skidpad_stop_m before the route's end.
+// Localization (autonomy/localization/localizer.h) gives the pose the stack
+// drives on; its health not ok for localization_fault_s while Driving is a
+// fault (AS Emergency, EBS).
 #pragma once
 
 #include <memory>
@@ -29,9 +32,11 @@ struct StackConfig {
   SpeedProfileConfig speed;
   PurePursuitConfig pure_pursuit;
   MissionConfig mission;
-  double no_path_fault_s = 2.0;  // Driving without a valid path this long -> fault (EBS) [s]
+  LocalizationConfig localization;  // EKF (default) or ground truth
+  double no_path_fault_s = 2.0;     // Driving without a valid path this long -> fault (EBS) [s]
   double known_path_window_m =
       50.0;  // known route: length of the window ahead that is followed [m]
+  double localization_fault_s = 0.5;  // Driving with localization not ok this long -> fault [s]
 };
 
 // What the stack shows of itself for telemetry and plots.
@@ -43,6 +48,9 @@ struct StackDiagnostics {
   std::size_t path_points = 0;
   bool path_valid = false;
   std::string status;  // short text: "ok", "no path", "finished", ...
+  // Localization: "ok", "ground truth", "degraded: lidar timeout", "lost: ..."
+  // (empty when the ground-truth step() shortcut is used).
+  std::string localization;
 };
 
 class Stack {

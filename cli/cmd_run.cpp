@@ -54,6 +54,14 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
         "m/s^2, sideslip %.4f rad\n",
         m.avg_speed_mps, m.lateral_error_mean_m, m.lateral_error_rms_m, m.lat_accel_std_mps2,
         m.max_lat_accel_mps2, m.avg_sideslip_rad);
+    const auto& L = o.localization;
+    std::printf(
+        "  localization %s: rmse %.4f m, max %.4f m, heading rmse %.5f rad, NEES mean %.2f "
+        "(95%% band %.2f..%.2f)\n",
+        L.mode.c_str(), L.rmse_m, L.max_error_m, L.heading_rmse_rad, L.nees.mean, L.nees.band_lo,
+        L.nees.band_hi);
+    for (const auto& c : L.checks)
+      std::printf("    check %s: %s\n", c.check.name.c_str(), c.passed ? "ok" : c.why.c_str());
     std::printf("  sim %.2f s in %.3f s wall (%.0fx real time), state hash %s\n", o.sim_time_s,
                 o.wall_time_s, o.realtime_factor, scenarios::hash_hex(o.state_hash).c_str());
   }

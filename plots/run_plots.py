@@ -1,5 +1,10 @@
 #!/usr/bin/python3
-"""Plots of a shark run folder (like the paper's Fig. 16-21).
+"""Plots of a shark run folder (like the paper's Fig. 13 and 16-21).
+
+localization.png: the paper's Fig. 13 picture - LiDAR odometry, GNSS fixes
+and the fused (EKF) track over the true path, with the stretches driven
+during sensor fault windows marked; localization_error.png: position and
+heading error of the estimate over time with the fault windows shaded.
 
     run_plots.py RUN_DIR                     -> RUN_DIR/*.png
     run_plots.py --compare OUT_DIR RUN_DIR...  -> OUT_DIR/*.png, runs overlaid
@@ -46,7 +51,8 @@ def read_run(run_dir):
                 if k == "as_state":
                     cols[k].append(v)
                 else:
-                    cols[k].append(float(v))
+                    # empty: no value yet (e.g. no GNSS fix received)
+                    cols[k].append(float(v) if v != "" else float("nan"))
     # distance travelled by the CoG
     dist = [0.0]
     for i in range(1, len(cols["x"])):
@@ -119,9 +125,100 @@ def plot_series(runs, column, ylabel, out_path):
     plt.close(fig)
 
 
+def fault_windows(report, t_end):
+    """(sensor, kind, start, end) of every fault window; end clipped to the run."""
+    out = []
+    for f in report.get("localization", {}).get("faults", []):
+        end = f.get("end_s")
+        if end is None or not math.isfinite(end):
+            end = t_end
+        out.append((f["sensor"], f["kind"], f["start_s"], min(end, t_end)))
+    return out
+
+
+FAULT_COLORS = {"lidar": "tab:purple", "gnss": "tab:red", "imu": "tab:orange",
+                "wheels": "tab:brown", "steering": "tab:gray"}
+
+
+def plot_localization(run, out_path):
+    c = run["cols"]
+    if "est_x" not in c:
+        return
+    fig, ax = plt.subplots(figsize=(8, 8))
+    draw_map(ax, run["track"])
+    ax.plot(c["x"], c["y"], color="k", lw=2.2, alpha=0.35, label="true path")
+    lo = [(x, y) for x, y in zip(c["lo_x"], c["lo_y"]) if math.isfinite(x)]
+    if lo:
+        ax.plot([p[0] for p in lo], [p[1] for p in lo], color="tab:green", lw=1.0,
+                label="LiDAR odometry")
+    # GNSS: one dot per new fix (the column holds the last fix).
+    gx, gy, last = [], [], None
+    for x, y in zip(c["gnss_x"], c["gnss_y"]):
+        if math.isfinite(x) and (x, y) != last:
+            gx.append(x)
+            gy.append(y)
+            last = (x, y)
+    if gx:
+        ax.plot(gx, gy, ".", color="tab:red", ms=2.5, label="GNSS")
+    ax.plot(c["est_x"], c["est_y"], color="tab:blue", lw=1.0, label="fused (EKF)")
+    t = c["time"]
+    for sensor, kind, t0, t1 in fault_windows(run["report"], t[-1] if t else 0.0):
+        idx = [i for i, ti in enumerate(t) if t0 <= ti <= t1]
+        if not idx:
+            continue
+        col = FAULT_COLORS.get(sensor, "k")
+        ax.plot([c["x"][i] for i in idx], [c["y"][i] for i in idx], color=col, lw=5,
+                alpha=0.25, label="%s %s %.1f-%.1f s" % (sensor, kind, t0, t1))
+        ax.plot(c["x"][idx[0]], c["y"][idx[0]], "v", color=col, ms=8)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x east (m)")
+    ax.set_ylabel("y north (m)")
+    m = run["report"].get("metrics", {})
+    ax.set_title("localization (%s): RMSE %.3f m, max %.3f m" % (
+        run["report"].get("localization", {}).get("mode", "?"),
+        m.get("localization_rmse_m", float("nan")),
+        m.get("localization_max_error_m", float("nan"))))
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_path, dpi=120)
+    plt.close(fig)
+
+
+def plot_localization_error(run, out_path):
+    c = run["cols"]
+    if "pos_err" not in c:
+        return
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    t = c["time"]
+    a1.plot(t, c["pos_err"], lw=1.0, color="tab:blue")
+    a1.set_ylabel("position error (m)")
+    a2.plot(t, [math.degrees(abs(v)) for v in c["yaw_err"]], lw=1.0, color="tab:blue")
+    a2.set_ylabel("|heading error| (deg)")
+    a2.set_xlabel("time (s)")
+    seen = set()
+    for sensor, kind, t0, t1 in fault_windows(run["report"], t[-1] if t else 0.0):
+        col = FAULT_COLORS.get(sensor, "k")
+        label = "%s %s" % (sensor, kind)
+        for ax in (a1, a2):
+            ax.axvspan(t0, t1, color=col, alpha=0.15,
+                       label=label if (ax is a1 and label not in seen) else None)
+        seen.add(label)
+    for ax in (a1, a2):
+        ax.grid(True, lw=0.3)
+    if seen:
+        a1.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_path, dpi=120)
+    plt.close(fig)
+
+
 def make_plots(runs, out_dir):
     os.makedirs(out_dir, exist_ok=True)
     plot_trajectory(runs, os.path.join(out_dir, "trajectory.png"))
+    if len(runs) == 1:
+        plot_localization(runs[0], os.path.join(out_dir, "localization.png"))
+        plot_localization_error(runs[0], os.path.join(out_dir, "localization_error.png"))
     for column, ylabel, name in SERIES:
         plot_series(runs, column, ylabel, os.path.join(out_dir, name))
 

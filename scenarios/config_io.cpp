@@ -418,16 +418,601 @@ const Table<autonomy::MissionConfig>& mission_table() {
   return t;
 }
 
+// ---- generic helpers for sub-objects reached through a getter and lists ---
+
+template <class T, class S>
+Field<T> sub(const char* key, S& (*get)(T&), const S& (*cget)(const T&),
+             const Table<S>& (*table)()) {
+  Field<T> f;
+  f.key = key;
+  f.nested = true;
+  f.load = [=](const YAML::Node& n, T& o, const Ctx& c, const std::string& k) {
+    load_table(n, get(o), table(), c, k);
+  };
+  f.write = [=](YAML::Emitter& e, const T& o) { write_table(e, cget(o), table()); };
+  return f;
+}
+
+// A double that may be infinite: null in YAML ("until the end").
+template <class T>
+Field<T> real_or_inf(const char* key, double T::*m, double lo, const char* unit, const char* help) {
+  Field<T> f;
+  f.key = key;
+  f.help = std::string(unit) + ", " + help;
+  f.load = [=](const YAML::Node& n, T& o, const Ctx& c, const std::string& k) {
+    o.*m =
+        n.IsNull() ? std::numeric_limits<double>::infinity() : read_double(n, c, k, lo, kBig, unit);
+  };
+  f.write = [=](YAML::Emitter& e, const T& o) {
+    if (std::isinf(o.*m))
+      e << YAML::Null;
+    else
+      e << format_double(o.*m);
+  };
+  return f;
+}
+
+template <class T>
+Field<T> real_list(const char* key, std::vector<double> T::*m, double lo, double hi,
+                   const char* unit, const char* help) {
+  Field<T> f;
+  f.key = key;
+  f.help = std::string(unit) + ", " + help;
+  f.load = [=](const YAML::Node& n, T& o, const Ctx& c, const std::string& k) {
+    if (n.IsNull()) {
+      (o.*m).clear();
+      return;
+    }
+    if (!n.IsSequence()) fail(c, n, k, "wrong type: expected a list of numbers");
+    std::vector<double> v;
+    for (std::size_t i = 0; i < n.size(); ++i)
+      v.push_back(read_double(n[i], c, k + "[" + std::to_string(i) + "]", lo, hi, unit));
+    o.*m = v;
+  };
+  f.write = [=](YAML::Emitter& e, const T& o) {
+    e << YAML::Flow << YAML::BeginSeq;
+    for (const double x : o.*m) e << format_double(x);
+    e << YAML::EndSeq;
+  };
+  return f;
+}
+
+// A list of table-described items; `check` validates one item (after loading).
+template <class T, class I>
+Field<T> item_list(
+    const char* key, std::vector<I>& (*get)(T&), const std::vector<I>& (*cget)(const T&),
+    const Table<I>& (*table)(),
+    std::function<void(const YAML::Node&, const I&, const Ctx&, const std::string&)> check = {}) {
+  Field<T> f;
+  f.key = key;
+  f.nested = true;
+  f.load = [=](const YAML::Node& n, T& o, const Ctx& c, const std::string& k) {
+    if (n.IsNull()) {
+      get(o).clear();
+      return;
+    }
+    if (!n.IsSequence()) fail(c, n, k, "wrong type: expected a list of mappings");
+    std::vector<I> out;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      const std::string ik = k + "[" + std::to_string(i) + "]";
+      const YAML::Node item = n[i];
+      if (!item.IsMap()) fail(c, item, ik, "wrong type: expected a mapping");
+      I v;
+      load_table(item, v, table(), c, ik);
+      if (check) check(item, v, c, ik);
+      out.push_back(v);
+    }
+    get(o) = out;
+  };
+  f.write = [=](YAML::Emitter& e, const T& o) {
+    e << YAML::BeginSeq;
+    for (const auto& v : cget(o)) write_table(e, v, table());
+    e << YAML::EndSeq;
+  };
+  return f;
+}
+
+// ---- sensors --------------------------------------------------------------
+
+const Names<sim::FaultKind>& fault_names() {
+  static const Names<sim::FaultKind> n = {{"off", sim::FaultKind::Off},
+                                          {"frozen", sim::FaultKind::Frozen},
+                                          {"noise_scaled", sim::FaultKind::NoiseScaled},
+                                          {"delayed", sim::FaultKind::Delayed},
+                                          {"rate_reduced", sim::FaultKind::RateReduced},
+                                          {"bad_values", sim::FaultKind::BadValues},
+                                          {"jump", sim::FaultKind::Jump}};
+  return n;
+}
+
+const Table<sim::FaultWindow>& fault_table() {
+  using F = sim::FaultWindow;
+  static const Table<F> t = {
+      enumeration("kind", &F::kind, fault_names(),
+                  "off | frozen | noise_scaled | delayed | rate_reduced | bad_values | jump"),
+      real("start_s", &F::start_s, 0.0, kBig, "s"),
+      real_or_inf("end_s", &F::end_s, 0.0, "s", "null: stays until the end"),
+      real("factor", &F::factor, 0.0, 1e6, "",
+           "noise_scaled: multiplier; rate_reduced: keep 1 in N"),
+      real("delay_s", &F::delay_s, 0.0, 1e3, "s", "delayed"),
+      real("jump_east_m", &F::jump_east_m, -1e4, 1e4, "m", "jump (GNSS)"),
+      real("jump_north_m", &F::jump_north_m, -1e4, 1e4, "m", "jump (GNSS)"),
+  };
+  return t;
+}
+
+void check_fault(const YAML::Node& item, const sim::FaultWindow& w, const Ctx& c,
+                 const std::string& k, bool allow_jump) {
+  if (!item["kind"]) fail(c, item, k, "a fault needs 'kind'");
+  if (w.end_s <= w.start_s) fail(c, item, k + ".end_s", "must be greater than start_s");
+  if (w.kind == sim::FaultKind::Jump && !allow_jump)
+    fail(c, item["kind"], k + ".kind", "'jump' applies to the GNSS only");
+  if (w.kind == sim::FaultKind::RateReduced && w.factor < 1.0)
+    fail(c, item, k + ".factor", "rate_reduced needs factor >= 1 (keep 1 message in N)");
+}
+
+template <class C, bool Jump>
+Field<C> faults_field() {
+  Field<C> f;
+  f.key = "faults";
+  f.nested = true;
+  f.load = [](const YAML::Node& n, C& o, const Ctx& c, const std::string& k) {
+    if (n.IsNull()) {
+      o.faults.windows.clear();
+      return;
+    }
+    if (!n.IsSequence()) fail(c, n, k, "wrong type: expected a list of {kind, start_s, ...}");
+    std::vector<sim::FaultWindow> out;
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      const std::string ik = k + "[" + std::to_string(i) + "]";
+      const YAML::Node item = n[i];
+      if (!item.IsMap()) fail(c, item, ik, "wrong type: expected a mapping {kind, start_s, ...}");
+      sim::FaultWindow w;
+      load_table(item, w, fault_table(), c, ik);
+      check_fault(item, w, c, ik, Jump);
+      out.push_back(w);
+    }
+    o.faults.windows = out;
+  };
+  f.write = [](YAML::Emitter& e, const C& o) {
+    e << YAML::BeginSeq;
+    for (const auto& w : o.faults.windows) write_table(e, w, fault_table());
+    e << YAML::EndSeq;
+  };
+  return f;
+}
+
+const Table<autonomy::SensorMount>& mount_table() {
+  using M = autonomy::SensorMount;
+  static const Table<M> t = {
+      real("x", &M::x_m, -10.0, 10.0, "m", "forward of the CoG"),
+      real("y", &M::y_m, -10.0, 10.0, "m", "left"),
+      real("z", &M::z_m, -1.0, 10.0, "m", "above the ground"),
+      real("roll", &M::roll_rad, -3.2, 3.2, "rad"),
+      real("pitch", &M::pitch_rad, -3.2, 3.2, "rad"),
+      real("yaw", &M::yaw_rad, -3.2, 3.2, "rad"),
+  };
+  return t;
+}
+
+const Table<sim::LidarConfig>& lidar_table() {
+  using L = sim::LidarConfig;
+  static const Table<L> t = {
+      integer("channels", &L::channels, 1, 256),
+      real_list("elevations", &L::elevations_rad, -1.57, 1.57, "rad",
+                "per channel low to high; [] = uniform min..max"),
+      real("min_elevation_rad", &L::min_elevation_rad, -1.57, 1.57, "rad"),
+      real("max_elevation_rad", &L::max_elevation_rad, -1.57, 1.57, "rad"),
+      real("azimuth_resolution_rad", &L::azimuth_resolution_rad, 1e-4, 1.0, "rad"),
+      real("rate_hz", &L::rate_hz, 0.5, 100.0, "Hz", "revolutions per second"),
+      real("max_range_m", &L::max_range_m, 1.0, 1000.0, "m"),
+      real("min_range_m", &L::min_range_m, 0.0, 100.0, "m"),
+      nested("mount", &L::mount, &mount_table),
+      real("range_noise_m", &L::range_noise_m, 0.0, 10.0, "m", "1-sigma"),
+      real("dropout_probability", &L::dropout_probability, 0.0, 1.0, "", "per ray"),
+      real("beam_divergence_rad", &L::beam_divergence_rad, 0.0, 0.1, "rad", "full angle"),
+      flag("motion_distortion", &L::motion_distortion, "false: whole scan from the start pose"),
+      faults_field<L, false>(),
+  };
+  return t;
+}
+
+// `lidar:` = enabled, preset (applied before the other fields, whatever
+// their order in the file; it keeps the mount and the faults), the fields.
+void load_lidar(const YAML::Node& n, LidarSetup& l, const Ctx& c, const std::string& k) {
+  if (n.IsNull()) return;
+  if (!n.IsMap()) fail(c, n, k, "wrong type: expected a mapping of keys");
+  YAML::Node rest(YAML::NodeType::Map);
+  for (const auto& kv : n) {
+    const std::string key = kv.first.Scalar();
+    if (key == "enabled") {
+      l.enabled = read_bool(kv.second, c, join(k, key));
+    } else if (key == "preset") {
+      require_scalar(kv.second, c, join(k, key), "a preset name");
+      sim::LidarConfig p;
+      try {
+        p = sim::lidar_preset(kv.second.Scalar());
+      } catch (const std::exception&) {
+        fail(c, kv.second, join(k, key),
+             "unknown LiDAR preset '" + kv.second.Scalar() + "'" +
+                 suggestion(kv.second.Scalar(), {"vlp16", "hdl32", "os64"}) +
+                 "; one of: vlp16, hdl32, os64");
+      }
+      p.mount = l.config.mount;
+      p.faults = l.config.faults;
+      l.config = p;
+      l.preset = kv.second.Scalar();
+    } else {
+      rest[kv.first] = kv.second;
+    }
+  }
+  load_table(rest, l.config, lidar_table(), c, k);
+}
+
+void write_fields_inline(YAML::Emitter& e, const auto& obj, const auto& table) {
+  for (const auto& f : table) {
+    e << YAML::Key << f.key << YAML::Value;
+    f.write(e, obj);
+    if (!f.nested && !f.help.empty()) e << YAML::Comment(f.help);
+  }
+}
+
+void write_lidar(YAML::Emitter& e, const LidarSetup& l) {
+  e << YAML::BeginMap;
+  e << YAML::Key << "enabled" << YAML::Value << (l.enabled ? "true" : "false");
+  e << YAML::Key << "preset" << YAML::Value << l.preset
+    << YAML::Comment("vlp16 | hdl32 | os64, applied before the fields below");
+  write_fields_inline(e, l.config, lidar_table());
+  e << YAML::EndMap;
+}
+
+const Table<sim::GnssConfig>& gnss_table() {
+  using G = sim::GnssConfig;
+  static const Table<G> t = {
+      flag("enabled", &G::enabled),
+      real("rate_hz", &G::rate_hz, 0.1, 1000.0, "Hz"),
+      real("latency_s", &G::latency_s, 0.0, 10.0, "s", "measurement -> delivery"),
+      real("pos_noise_m", &G::pos_noise_m, 0.0, 100.0, "m", "1-sigma horizontal per axis"),
+      real("alt_noise_m", &G::alt_noise_m, 0.0, 100.0, "m"),
+      real("vel_noise_mps", &G::vel_noise_mps, 0.0, 10.0, "m/s", "per axis"),
+      flag("dual_antenna_heading", &G::dual_antenna_heading),
+      real("heading_noise_rad", &G::heading_noise_rad, 0.0, 3.2, "rad"),
+      real("antenna_x_m", &G::antenna_x_m, -10.0, 10.0, "m", "body frame"),
+      real("antenna_y_m", &G::antenna_y_m, -10.0, 10.0, "m", "body frame"),
+      faults_field<G, true>(),
+  };
+  return t;
+}
+
+void load_gnss(const YAML::Node& n, SensorsSetup& s, const Ctx& c, const std::string& k) {
+  if (n.IsNull()) return;
+  if (!n.IsMap()) fail(c, n, k, "wrong type: expected a mapping of keys");
+  YAML::Node rest(YAML::NodeType::Map);
+  for (const auto& kv : n) {
+    const std::string key = kv.first.Scalar();
+    if (key == "preset") {
+      require_scalar(kv.second, c, join(k, key), "a preset name");
+      sim::GnssConfig p;
+      try {
+        p = sim::gnss_preset(kv.second.Scalar());
+      } catch (const std::exception&) {
+        fail(c, kv.second, join(k, key),
+             "unknown GNSS preset '" + kv.second.Scalar() + "'" +
+                 suggestion(kv.second.Scalar(), {"rtk", "standard"}) + "; one of: rtk, standard");
+      }
+      // The preset is the receiver; where it sits and its faults stay.
+      p.enabled = s.suite.gnss.enabled;
+      p.antenna_x_m = s.suite.gnss.antenna_x_m;
+      p.antenna_y_m = s.suite.gnss.antenna_y_m;
+      p.faults = s.suite.gnss.faults;
+      s.suite.gnss = p;
+      s.gnss_preset = kv.second.Scalar();
+    } else {
+      rest[kv.first] = kv.second;
+    }
+  }
+  load_table(rest, s.suite.gnss, gnss_table(), c, k);
+}
+
+void write_gnss(YAML::Emitter& e, const SensorsSetup& s) {
+  e << YAML::BeginMap;
+  e << YAML::Key << "preset" << YAML::Value << s.gnss_preset
+    << YAML::Comment("rtk | standard, applied before the fields below");
+  write_fields_inline(e, s.suite.gnss, gnss_table());
+  e << YAML::EndMap;
+}
+
+const Table<sim::ImuConfig>& imu_table() {
+  using I = sim::ImuConfig;
+  static const Table<I> t = {
+      flag("enabled", &I::enabled),
+      real("rate_hz", &I::rate_hz, 1.0, 10000.0, "Hz"),
+      real("latency_s", &I::latency_s, 0.0, 10.0, "s"),
+      real("accel_noise_mps2", &I::accel_noise_mps2, 0.0, 100.0, "m/s^2", "white, per sample"),
+      real("gyro_noise_radps", &I::gyro_noise_radps, 0.0, 10.0, "rad/s", "white, per sample"),
+      real("accel_bias_mps2", &I::accel_bias_mps2, 0.0, 10.0, "m/s^2", "initial 1-sigma"),
+      real("gyro_bias_radps", &I::gyro_bias_radps, 0.0, 1.0, "rad/s", "initial 1-sigma"),
+      real("accel_bias_walk_mps2_sqrt_s", &I::accel_bias_walk_mps2_sqrt_s, 0.0, 10.0,
+           "m/s^2/sqrt(s)"),
+      real("gyro_bias_walk_radps_sqrt_s", &I::gyro_bias_walk_radps_sqrt_s, 0.0, 1.0,
+           "rad/s/sqrt(s)"),
+      real("gravity_mps2", &I::gravity_mps2, 0.0, 100.0, "m/s^2", "z at rest"),
+      faults_field<I, false>(),
+  };
+  return t;
+}
+
+const Table<sim::WheelSpeedConfig>& wheels_table() {
+  using W = sim::WheelSpeedConfig;
+  static const Table<W> t = {
+      flag("enabled", &W::enabled),
+      real("rate_hz", &W::rate_hz, 1.0, 10000.0, "Hz"),
+      real("latency_s", &W::latency_s, 0.0, 10.0, "s"),
+      real("noise_mps", &W::noise_mps, 0.0, 10.0, "m/s", "1-sigma"),
+      faults_field<W, false>(),
+  };
+  return t;
+}
+
+const Table<sim::SteeringSensorConfig>& steering_table() {
+  using S = sim::SteeringSensorConfig;
+  static const Table<S> t = {
+      flag("enabled", &S::enabled),
+      real("rate_hz", &S::rate_hz, 1.0, 10000.0, "Hz"),
+      real("latency_s", &S::latency_s, 0.0, 10.0, "s"),
+      real("noise_rad", &S::noise_rad, 0.0, 1.0, "rad", "1-sigma"),
+      faults_field<S, false>(),
+  };
+  return t;
+}
+
+const Table<SensorsSetup>& sensors_table() {
+  using S = SensorsSetup;
+  static const Table<S> t = [] {
+    Table<S> t;
+    Field<S> lidar;
+    lidar.key = "lidar";
+    lidar.nested = true;
+    lidar.load = [](const YAML::Node& n, S& s, const Ctx& c, const std::string& k) {
+      load_lidar(n, s.lidar, c, k);
+    };
+    lidar.write = [](YAML::Emitter& e, const S& s) { write_lidar(e, s.lidar); };
+    t.push_back(lidar);
+    Field<S> gnss;
+    gnss.key = "gnss";
+    gnss.nested = true;
+    gnss.load = [](const YAML::Node& n, S& s, const Ctx& c, const std::string& k) {
+      load_gnss(n, s, c, k);
+    };
+    gnss.write = [](YAML::Emitter& e, const S& s) { write_gnss(e, s); };
+    t.push_back(gnss);
+    t.push_back(sub<S, sim::ImuConfig>(
+        "imu", +[](S& s) -> sim::ImuConfig& { return s.suite.imu; },
+        +[](const S& s) -> const sim::ImuConfig& { return s.suite.imu; }, &imu_table));
+    t.push_back(sub<S, sim::WheelSpeedConfig>(
+        "wheels", +[](S& s) -> sim::WheelSpeedConfig& { return s.suite.wheels; },
+        +[](const S& s) -> const sim::WheelSpeedConfig& { return s.suite.wheels; }, &wheels_table));
+    t.push_back(sub<S, sim::SteeringSensorConfig>(
+        "steering", +[](S& s) -> sim::SteeringSensorConfig& { return s.suite.steering; },
+        +[](const S& s) -> const sim::SteeringSensorConfig& { return s.suite.steering; },
+        &steering_table));
+    return t;
+  }();
+  return t;
+}
+
+// ---- scene ----------------------------------------------------------------
+
+const Table<sim::GroundConfig>& ground_table() {
+  using G = sim::GroundConfig;
+  static const Table<G> t = {
+      real("slope_x", &G::slope_x, -1.0, 1.0, "", "dz/dx"),
+      real("slope_y", &G::slope_y, -1.0, 1.0, "", "dz/dy"),
+      real("undulation_amplitude_m", &G::undulation_amplitude_m, 0.0, 5.0, "m"),
+      real("undulation_wavelength_m", &G::undulation_wavelength_m, 0.1, 1e4, "m"),
+      real("reflectivity", &G::reflectivity, 0.0, 1.0, ""),
+  };
+  return t;
+}
+
+const Table<sim::SceneBox>& box_table() {
+  using B = sim::SceneBox;
+  static const Table<B> t = {
+      real("x", &B::x_m, -1e5, 1e5, "m"),
+      real("y", &B::y_m, -1e5, 1e5, "m"),
+      real("yaw", &B::yaw_rad, -7.0, 7.0, "rad"),
+      real("length_m", &B::length_m, 0.01, 1000.0, "m"),
+      real("width_m", &B::width_m, 0.01, 1000.0, "m"),
+      real("height_m", &B::height_m, 0.01, 100.0, "m"),
+      real("reflectivity", &B::reflectivity, 0.0, 1.0, ""),
+  };
+  return t;
+}
+
+const Table<sim::SceneConfig>& scene_table() {
+  using S = sim::SceneConfig;
+  static const Table<S> t = {
+      nested("ground", &S::ground, &ground_table),
+      item_list<S, sim::SceneBox>(
+          "boxes", +[](S& s) -> std::vector<sim::SceneBox>& { return s.boxes; },
+          +[](const S& s) -> const std::vector<sim::SceneBox>& { return s.boxes; }, &box_table),
+      real("cone_reflectivity", &S::cone_reflectivity, 0.0, 1.0, "", "coloured body"),
+      real("cone_stripe_reflectivity", &S::cone_stripe_reflectivity, 0.0, 1.0, "", "stripe band"),
+  };
+  return t;
+}
+
+// ---- localization ---------------------------------------------------------
+
+const Table<autonomy::EkfConfig>& ekf_table() {
+  using E = autonomy::EkfConfig;
+  static const Table<E> t = {
+      real("accel_noise_mps2", &E::accel_noise_mps2, 0.0, 100.0, "m/s^2/sqrt(Hz)", "n_v"),
+      real("yaw_accel_noise_radps2", &E::yaw_accel_noise_radps2, 0.0, 100.0, "rad/s^2/sqrt(Hz)",
+           "n_r"),
+      real("gate_probability", &E::gate_probability, 0.5, 0.999999, "", "chi-square gate"),
+      real("max_predict_dt_s", &E::max_predict_dt_s, 1e-4, 10.0, "s", "longer gaps are split"),
+  };
+  return t;
+}
+
+const Names<autonomy::RegistrationMethod>& registration_names() {
+  static const Names<autonomy::RegistrationMethod> n = {
+      {"icp", autonomy::RegistrationMethod::Icp},
+      {"gicp", autonomy::RegistrationMethod::Gicp},
+      {"ndt", autonomy::RegistrationMethod::Ndt}};
+  return n;
+}
+
+const Names<Calibration>& calibration_names() {
+  static const Names<Calibration> n = {{"truth", Calibration::Truth},
+                                       {"as_configured", Calibration::AsConfigured}};
+  return n;
+}
+
+const Table<autonomy::LidarOdometryConfig>& lidar_odometry_table() {
+  using L = autonomy::LidarOdometryConfig;
+  static const Table<L> t = {
+      enumeration("method", &L::method, registration_names(), "icp | gicp | ndt"),
+      nested("mount", &L::mount, &mount_table),
+      real("min_range_m", &L::min_range_m, 0.0, 1000.0, "m"),
+      real("max_range_m", &L::max_range_m, 0.1, 1000.0, "m"),
+      real("ground_clearance_m", &L::ground_clearance_m, 0.0, 5.0, "m"),
+      real("ground_cell_m", &L::ground_cell_m, 0.1, 100.0, "m"),
+      real("voxel_leaf_m", &L::voxel_leaf_m, 0.001, 10.0, "m"),
+      real("max_correspondence_m", &L::max_correspondence_m, 0.01, 100.0, "m"),
+      integer("max_iterations", &L::max_iterations, 1, 10000),
+      real("min_points", &L::min_points, 1.0, 1e7, "", "non-ground points"),
+      real("max_fitness_m2", &L::max_fitness_m2, 0.0, 100.0, "m^2"),
+      flag("deskew", &L::deskew, "undo motion distortion"),
+      real("base_std_xy_m", &L::base_std_xy_m, 0.0, 10.0, "m", "covariance floor per pair"),
+      real("base_std_yaw_rad", &L::base_std_yaw_rad, 0.0, 1.0, "rad"),
+      real("ground_tolerance_m", &L::ground_tolerance_m, 0.0, 10.0, "m"),
+      real("min_inlier_fraction", &L::min_inlier_fraction, 0.0, 1.0, ""),
+      real("covariance_inflation", &L::covariance_inflation, 0.0, 1e6, ""),
+      real("ndt_resolution_m", &L::ndt_resolution_m, 0.01, 100.0, "m"),
+      real("ndt_step_m", &L::ndt_step_m, 0.001, 10.0, "m"),
+  };
+  return t;
+}
+
+const Names<autonomy::LocalizationMode>& localization_mode_names() {
+  static const Names<autonomy::LocalizationMode> n = {
+      {"ekf", autonomy::LocalizationMode::Ekf},
+      {"ground_truth", autonomy::LocalizationMode::GroundTruth}};
+  return n;
+}
+
+const Table<autonomy::LocalizationConfig>& localization_table() {
+  using L = autonomy::LocalizationConfig;
+  static const Table<L> t = {
+      enumeration("mode", &L::mode, localization_mode_names(), "ekf | ground_truth"),
+      nested("ekf", &L::ekf, &ekf_table),
+      nested("lidar_odometry", &L::lidar_odometry, &lidar_odometry_table),
+      flag("use_gnss", &L::use_gnss),
+      flag("use_gnss_velocity", &L::use_gnss_velocity),
+      flag("use_gnss_heading", &L::use_gnss_heading),
+      flag("use_wheels", &L::use_wheels),
+      flag("use_lidar_odometry", &L::use_lidar_odometry),
+      real("datum_lat_deg", &L::datum_lat_deg, -90.0, 90.0, "deg"),
+      real("datum_lon_deg", &L::datum_lon_deg, -180.0, 180.0, "deg"),
+      real("datum_alt_m", &L::datum_alt_m, -1e4, 1e5, "m"),
+      real("gnss_antenna_x_m", &L::gnss_antenna_x_m, -10.0, 10.0, "m", "calibration"),
+      real("gnss_antenna_y_m", &L::gnss_antenna_y_m, -10.0, 10.0, "m", "calibration"),
+      real("initial_x_m", &L::initial_x_m, -1e6, 1e6, "m"),
+      real("initial_y_m", &L::initial_y_m, -1e6, 1e6, "m"),
+      real("initial_yaw_rad", &L::initial_yaw_rad, -7.0, 7.0, "rad"),
+      real("initial_pos_std_m", &L::initial_pos_std_m, 1e-6, 1e4, "m"),
+      real("initial_yaw_std_rad", &L::initial_yaw_std_rad, 1e-6, 10.0, "rad"),
+      real("imu_timeout_s", &L::imu_timeout_s, 1e-4, 100.0, "s"),
+      real("gnss_timeout_s", &L::gnss_timeout_s, 1e-4, 100.0, "s"),
+      real("wheels_timeout_s", &L::wheels_timeout_s, 1e-4, 100.0, "s"),
+      real("lidar_timeout_s", &L::lidar_timeout_s, 1e-4, 100.0, "s"),
+      integer("imu_frozen_samples", &L::imu_frozen_samples, 2, 100000,
+              "bit-identical IMU samples in a row: frozen"),
+      real("wheel_speed_std_mps", &L::wheel_speed_std_mps, 1e-6, 100.0, "m/s"),
+      real("gyro_std_radps", &L::gyro_std_radps, 1e-6, 10.0, "rad/s"),
+      real("steering_timeout_s", &L::steering_timeout_s, 1e-4, 100.0, "s"),
+      real("nonholonomic_x_m", &L::nonholonomic_x_m, -10.0, 10.0, "m", "rear axle, body frame"),
+      real("lateral_velocity_std_mps", &L::lateral_velocity_std_mps, 1e-6, 100.0, "m/s"),
+      real("nonholonomic_max_lat_accel_mps2", &L::nonholonomic_max_lat_accel_mps2, 0.0, 100.0,
+           "m/s^2", "above it no zero-lateral-velocity update"),
+      real("imu_lost_noise_scale", &L::imu_lost_noise_scale, 1.0, 1e6, ""),
+      real("standstill_speed_mps", &L::standstill_speed_mps, 0.0, 10.0, "m/s"),
+      real("zupt_yaw_rate_std_radps", &L::zupt_yaw_rate_std_radps, 1e-9, 10.0, "rad/s"),
+      flag("estimate_gyro_bias", &L::estimate_gyro_bias, "learned at standstill"),
+      real("history_s", &L::history_s, 0.0, 10.0, "s", "late messages replayed this far back"),
+      real("gnss_reacquire_s", &L::gnss_reacquire_s, 0.0, 1e4, "s"),
+  };
+  return t;
+}
+
+// ---- localization checks and health expectations --------------------------
+
+const Table<LocalizationCheck>& check_table() {
+  using L = LocalizationCheck;
+  static const Table<L> t = [] {
+    Table<L> t;
+    Field<L> name;
+    name.key = "name";
+    name.help = "named in the verdict";
+    name.load = [](const YAML::Node& n, L& l, const Ctx& c, const std::string& k) {
+      require_scalar(n, c, k, "a name");
+      if (n.Scalar().empty()) fail(c, n, k, "empty name");
+      l.name = n.Scalar();
+    };
+    name.write = [](YAML::Emitter& e, const L& l) { e << l.name; };
+    t.push_back(name);
+    t.push_back(real("from_s", &L::from_s, 0.0, kBig, "s"));
+    t.push_back(real_or_inf("to_s", &L::to_s, 0.0, "s", "null: end of run"));
+    t.push_back(real("max_rmse_m", &L::max_rmse_m, 0.0, kBig, "m", "0 = not checked"));
+    t.push_back(real("max_end_error_m", &L::max_end_error_m, 0.0, kBig, "m", "0 = not checked"));
+    t.push_back(real("recover_within_s", &L::recover_within_s, 0.0, kBig, "s", "0 = not checked"));
+    t.push_back(real("recover_error_m", &L::recover_error_m, 0.0, kBig, "m"));
+    return t;
+  }();
+  return t;
+}
+
+void check_check(const YAML::Node& item, const LocalizationCheck& l, const Ctx& c,
+                 const std::string& k) {
+  if (!item["name"]) fail(c, item, k, "a localization check needs 'name'");
+  if (l.to_s <= l.from_s) fail(c, item, k + ".to_s", "must be greater than from_s");
+  if (l.recover_within_s > 0.0 && std::isinf(l.to_s))
+    fail(c, item, k + ".recover_within_s", "needs a finite to_s (recovery is timed from it)");
+}
+
+const Table<HealthExpectations>& expect_table() {
+  using H = HealthExpectations;
+  static const Table<H> t = {
+      integer("gnss_gate_rejections_min", &H::gnss_gate_rejections_min, 0, 100000000),
+      integer("gnss_gate_rejections_max", &H::gnss_gate_rejections_max, -1, 100000000,
+              "-1 = no limit"),
+      integer("nan_rejections_min", &H::nan_rejections_min, 0, 100000000, "all channels"),
+      flag("imu_frozen_detected", &H::imu_frozen_detected),
+      flag("imu_timeout_detected", &H::imu_timeout_detected),
+      flag("gnss_timeout_detected", &H::gnss_timeout_detected),
+      flag("lidar_timeout_detected", &H::lidar_timeout_detected),
+      flag("wheels_timeout_detected", &H::wheels_timeout_detected),
+      real("max_detection_delay_s", &H::max_detection_delay_s, 0.0, kBig, "s",
+           "flag after the sensor's first fault window starts; 0 = no limit"),
+  };
+  return t;
+}
+
 const Table<autonomy::StackConfig>& stack_table() {
   using S = autonomy::StackConfig;
   static const Table<S> t = {
       real("rate_hz", &S::rate_hz, 1.0, 10000.0, "Hz", "control loop"),
       real("no_path_fault_s", &S::no_path_fault_s, 0.0, 100.0, "s"),
       real("known_path_window_m", &S::known_path_window_m, 1.0, 1e4, "m"),
+      real("localization_fault_s", &S::localization_fault_s, 0.0, 100.0, "s",
+           "Driving with localization not ok this long -> EBS"),
       nested("planner", &S::planner, &planner_table),
       nested("speed", &S::speed, &speed_table),
       nested("pure_pursuit", &S::pure_pursuit, &pure_pursuit_table),
       nested("mission", &S::mission, &mission_table),
+      nested("localization", &S::localization, &localization_table),
   };
   return t;
 }
@@ -471,6 +1056,12 @@ const Table<Criteria>& criteria_table() {
       integer("max_oc", &C::max_oc, 0, 100000, "off-course excursions"),
       real("max_lateral_error_m", &C::max_lateral_error_m, 0.0, kBig, "m", "0 = no limit"),
       flag("must_stop", &C::must_stop, "standstill within scoring.stop_distance_m"),
+      real("max_localization_rmse_m", &C::max_localization_rmse_m, 0.0, kBig, "m",
+           "driving part; 0 = no limit"),
+      real("max_localization_error_m", &C::max_localization_error_m, 0.0, kBig, "m",
+           "0 = no limit"),
+      real("max_heading_rmse_rad", &C::max_heading_rmse_rad, 0.0, kBig, "rad", "0 = no limit"),
+      flag("nees_in_band", &C::nees_in_band, "mean pose NEES inside its 95 % band"),
   };
   return t;
 }
@@ -486,6 +1077,8 @@ const Table<ScoringConfig>& scoring_table() {
       real("stop_distance_m", &S::stop_distance_m, 0.0, 1e5, "m"),
       real("standstill_speed_mps", &S::standstill_speed_mps, 0.0, 10.0, "m/s"),
       real("sample_rate_hz", &S::sample_rate_hz, 1.0, 10000.0, "Hz"),
+      real("nees_sample_interval_s", &S::nees_sample_interval_s, 0.001, 1000.0, "s",
+           "NEES samples this far apart enter the mean"),
   };
   return t;
 }
@@ -645,7 +1238,11 @@ const Table<Scenario>& scenario_table() {
     t.push_back(nested("vehicle", &S::vehicle, &vehicle_table));
     t.push_back(nested("world", &S::world, &world_table));
     t.push_back(nested("sensor", &S::sensor, &sensor_table));
+    t.push_back(nested("sensors", &S::sensors, &sensors_table));
+    t.push_back(nested("scene", &S::scene, &scene_table));
     t.push_back(nested("autonomy", &S::autonomy, &stack_table));
+    t.push_back(enumeration("calibration", &S::calibration, calibration_names(),
+                            "truth: the stack's calibration copied from the car | as_configured"));
 
     Field<S> events;
     events.key = "events";
@@ -665,6 +1262,12 @@ const Table<Scenario>& scenario_table() {
     t.push_back(real("time_limit_s", &S::time_limit_s, 0.1, 1e6, "s", "simulation time"));
     t.push_back(real("res_go_time_s", &S::res_go_time_s, -1.0, 1e6, "s", "< 0: only by event"));
     t.push_back(nested("criteria", &S::criteria, &criteria_table));
+    t.push_back(item_list<S, LocalizationCheck>(
+        "localization_checks",
+        +[](S& s) -> std::vector<LocalizationCheck>& { return s.localization_checks; },
+        +[](const S& s) -> const std::vector<LocalizationCheck>& { return s.localization_checks; },
+        &check_table, &check_check));
+    t.push_back(nested("expect", &S::expect, &expect_table));
     t.push_back(nested("scoring", &S::scoring, &scoring_table));
     t.push_back(nested("output", &S::output, &output_table));
     return t;
@@ -778,6 +1381,36 @@ void validate(const Scenario& s) {
     bad("autonomy.rate_hz", "must not exceed the physics rate 1/world.dt_s");
   if (s.sensor.rate_hz > physics_hz + 1e-9)
     bad("sensor.rate_hz", "must not exceed the physics rate 1/world.dt_s");
+  const sim::LidarConfig& l = s.sensors.lidar.config;
+  if (!l.elevations_rad.empty() && static_cast<int>(l.elevations_rad.size()) != l.channels)
+    bad("sensors.lidar.elevations", "needs one angle per channel (" + std::to_string(l.channels) +
+                                        "), got " + std::to_string(l.elevations_rad.size()));
+  for (std::size_t i = 1; i < l.elevations_rad.size(); ++i)
+    if (l.elevations_rad[i] < l.elevations_rad[i - 1])
+      bad("sensors.lidar.elevations", "must go from low to high");
+  if (l.min_elevation_rad > l.max_elevation_rad)
+    bad("sensors.lidar.min_elevation_rad", "must not exceed max_elevation_rad");
+  if (l.min_range_m >= l.max_range_m)
+    bad("sensors.lidar.min_range_m", "must be less than max_range_m");
+  const auto& sui = s.sensors.suite;
+  const std::pair<const char*, double> rates[] = {
+      {"sensors.gnss.rate_hz", sui.gnss.rate_hz},
+      {"sensors.imu.rate_hz", sui.imu.rate_hz},
+      {"sensors.wheels.rate_hz", sui.wheels.rate_hz},
+      {"sensors.steering.rate_hz", sui.steering.rate_hz}};
+  for (const auto& [key, hz] : rates)
+    if (hz > physics_hz + 1e-9) bad(key, "must not exceed the physics rate 1/world.dt_s");
+  const auto& lo = s.autonomy.localization.lidar_odometry;
+  if (lo.min_range_m >= lo.max_range_m)
+    bad("autonomy.localization.lidar_odometry.min_range_m", "must be less than max_range_m");
+  if (s.expect.gnss_gate_rejections_max >= 0 &&
+      s.expect.gnss_gate_rejections_max < s.expect.gnss_gate_rejections_min)
+    bad("expect.gnss_gate_rejections_max", "must not be below gnss_gate_rejections_min");
+  for (std::size_t i = 0; i < s.localization_checks.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (s.localization_checks[i].name == s.localization_checks[j].name)
+        bad("localization_checks[" + std::to_string(i) + "].name",
+            "duplicate name '" + s.localization_checks[i].name + "'");
   if (s.track.kind == TrackSourceKind::Generate &&
       s.track.generator.min_length_m > s.track.generator.max_length_m)
     bad("track.generate.min_length_m", "must not exceed max_length_m");

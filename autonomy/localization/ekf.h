@@ -5,6 +5,13 @@
 //   r' = n_r. Prediction eq. 5-6 with the Jacobian F; update eq. 7-8 with
 //   the Joseph form (eq. 9) so P stays symmetric positive semi-definite.
 // Every update is gated on the Mahalanobis distance; NaN inputs are refused.
+// Discretisation: midpoint (RK2) step of eq. 3, F = I + A(x_mid) dt with A the
+// Jacobian of the continuous model, and the process noise by the trapezoidal
+// rule P = F (P + Qd/2) F^T + Qd/2 with Qd = G Qc G^T dt, Qc = diag(q_v, q_v,
+// q_r) on (v_x, v_y, r): this keeps the noise's effect on position and heading
+// within a step, which a plain "+ Qd" misses (measured: heading NEES 1.26 ->
+// 0.98 per dof in the consistency test). Steps longer than max_predict_dt_s
+// are split.
 #pragma once
 
 #include <Eigen/Core>
@@ -15,7 +22,7 @@ namespace shark::autonomy {
 struct EkfConfig {
   double accel_noise_mps2 = 0.5;        // n_v spectral density^0.5 [m/s^2 / sqrt(Hz)]
   double yaw_accel_noise_radps2 = 2.0;  // n_r [rad/s^2 / sqrt(Hz)]
-  double gate_probability = 0.999;      // chi-square gate for every update
+  double gate_probability = 0.999;      // chi-square gate for every update (1: no gate)
   double max_predict_dt_s = 0.1;        // longer gaps are split
 };
 
@@ -32,7 +39,10 @@ class Ekf {
   bool initialized() const { return initialized_; }
 
   // Propagates to t_s with body-frame specific force (ax, ay); eq. 5-6.
-  void predict(double t_s, double ax_mps2, double ay_mps2);
+  // noise_scale multiplies the process noise densities (e.g. no IMU: a
+  // constant-velocity model that must admit the unmeasured acceleration).
+  // A t_s at or before the filter's time does nothing.
+  void predict(double t_s, double ax_mps2, double ay_mps2, double noise_scale = 1.0);
 
   // Linear(ised) measurement z = h(x) + v; eq. 7-9 with gating. Dim M <= 6.
   template <int M>
@@ -51,6 +61,16 @@ class Ekf {
   const Cov& covariance() const { return P_; }
   double time_s() const { return t_; }
   double last_nis() const { return last_nis_; }  // normalised innovation squared of the last update
+  // Gate threshold of an M-dimensional update (chi2_quantile(M, gate_probability)).
+  double gate_threshold(int dim) const { return gate_[dim]; }
+
+  // The continuous process model of eq. 3 and its Jacobian A = df/dx (for
+  // tests and for callers that build their own measurements).
+  static State derivative(const State& x, double ax_mps2, double ay_mps2);
+  static Cov jacobian(const State& x);
+  // h(x) = R(theta) v (world-frame velocity of the reference point) and dh/dx.
+  static Eigen::Vector2d world_velocity(const State& x);
+  static Eigen::Matrix<double, 2, 6> world_velocity_jacobian(const State& x);
 
  private:
   EkfConfig cfg_;
@@ -59,10 +79,16 @@ class Ekf {
   double t_ = 0.0;
   double last_nis_ = 0.0;
   bool initialized_ = false;
+  double gate_[7] = {};  // per measurement dimension 1..6
 };
 
-// Chi-square quantile for `dof` degrees of freedom (1..6) at probability p
-// (Wilson-Hilferty approximation; exact enough for a gate).
+// Chi-square quantile for `dof` degrees of freedom (>= 1) at probability p in
+// (0, 1): exact for 1 and 2 dof, Wilson-Hilferty approximation above (within
+// 2 % of the tables at p = 0.999 for 3-6 dof, closer for smaller p or more
+// dof). Throws std::invalid_argument otherwise.
 double chi2_quantile(int dof, double p);
+// Standard normal quantile (inverse CDF), p in (0, 1): Acklam's rational
+// approximation refined by one Halley step (relative error ~1e-15).
+double normal_quantile(double p);
 
 }  // namespace shark::autonomy

@@ -1,5 +1,6 @@
 #include "scenarios/runner/report.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -116,7 +117,56 @@ std::string report_json(const RunOutcome& o) {
   j << "    \"max_lat_accel_mps2\": " << fixed(m.max_lat_accel_mps2) << ",\n";
   j << "    \"avg_sideslip_rad\": " << fixed(m.avg_sideslip_rad) << ",\n";
   j << "    \"cones_hit\": " << m.cones_hit << ",\n";
-  j << "    \"off_course\": " << m.off_course << "\n";
+  j << "    \"off_course\": " << m.off_course << ",\n";
+  const LocalizationSummary& L = o.localization;
+  j << "    \"localization_rmse_m\": " << fixed(L.rmse_m) << ",\n";
+  j << "    \"localization_max_error_m\": " << fixed(L.max_error_m) << ",\n";
+  j << "    \"heading_rmse_rad\": " << fixed(L.heading_rmse_rad) << "\n";
+  j << "  },\n";
+  j << "  \"localization\": {\n";
+  j << "    \"mode\": " << quote(L.mode) << ",\n";
+  j << "    \"driving_samples\": " << L.samples << ",\n";
+  j << "    \"nees\": {\"dof\": 3, \"mean\": " << fixed(L.nees.mean)
+    << ", \"samples_in_mean\": " << L.nees.samples << ", \"band_95\": [" << fixed(L.nees.band_lo)
+    << ", " << fixed(L.nees.band_hi) << "], \"in_band\": " << (L.nees.in_band ? "true" : "false")
+    << ", \"all_samples\": " << L.nees.all_samples << ", \"sample_band_95\": ["
+    << fixed(L.nees.sample_lo) << ", " << fixed(L.nees.sample_hi)
+    << "], \"fraction_in_sample_band\": " << fixed(L.nees.fraction_in_band)
+    << ",\n             \"how\": "
+    << quote(
+           "pose (x, y, theta) NEES; the mean over samples nees_sample_interval_s apart, "
+           "K*mean ~ chi2(3K), band = chi2inv([0.025, 0.975], 3K)/K")
+    << "},\n";
+  auto when = [](double t) { return t < 0.0 ? std::string("null") : fixed(t); };
+  j << "    \"channels\": {";
+  for (std::size_t i = 0; i < L.channels.size(); ++i) {
+    const ChannelReport& c = L.channels[i];
+    j << (i ? ",\n" : "\n") << "      " << quote(c.name) << ": {\"accepted\": " << c.accepted
+      << ", \"rejected_gate\": " << c.rejected_gate << ", \"rejected_nan\": " << c.rejected_nan
+      << ", \"healthy_at_end\": " << (c.healthy_at_end ? "true" : "false")
+      << ", \"timed_out\": " << (c.first_timeout_s >= 0.0 ? "true" : "false")
+      << ", \"first_timeout_s\": " << when(c.first_timeout_s)
+      << ", \"frozen\": " << (c.first_frozen_s >= 0.0 ? "true" : "false")
+      << ", \"first_frozen_s\": " << when(c.first_frozen_s) << "}";
+  }
+  j << (L.channels.empty() ? "},\n" : "\n    },\n");
+  j << "    \"checks\": [";
+  for (std::size_t i = 0; i < L.checks.size(); ++i) {
+    const CheckResult& c = L.checks[i];
+    j << (i ? ",\n" : "\n") << "      {\"name\": " << quote(c.check.name)
+      << ", \"from_s\": " << fixed(c.check.from_s) << ", \"to_s\": " << fixed(c.check.to_s)
+      << ", \"samples\": " << c.samples << ", \"rmse_m\": " << fixed(c.rmse_m)
+      << ", \"end_error_m\": " << fixed(c.end_error_m) << ", \"recover_s\": " << when(c.recover_s)
+      << ", \"passed\": " << (c.passed ? "true" : "false") << ", \"why\": " << quote(c.why) << "}";
+  }
+  j << (L.checks.empty() ? "],\n" : "\n    ],\n");
+  j << "    \"faults\": [";
+  for (std::size_t i = 0; i < L.faults.size(); ++i) {
+    const FaultMark& f = L.faults[i];
+    j << (i ? ", " : "") << "{\"sensor\": " << quote(f.sensor) << ", \"kind\": " << quote(f.kind)
+      << ", \"start_s\": " << fixed(f.start_s) << ", \"end_s\": " << fixed(f.end_s) << "}";
+  }
+  j << "]\n";
   j << "  },\n";
   j << "  \"lap_total_s\": " << fixed(o.lap_total_s) << ",\n";
   j << "  \"penalty_s\": " << fixed(o.penalty_s) << ",\n";
@@ -133,7 +183,9 @@ std::string report_json(const RunOutcome& o) {
 
 std::string telemetry_csv(const std::vector<TelemetryRow>& rows) {
   std::string out =
-      "time,x,y,yaw,U,V,r,delta,a_x,a_y,e_y,e_psi,sideslip,steer_cmd,throttle,brake,as_state,s\n";
+      "time,x,y,yaw,U,V,r,delta,a_x,a_y,e_y,e_psi,sideslip,steer_cmd,throttle,brake,as_state,s,"
+      "est_x,est_y,est_yaw,est_vx,pos_err,yaw_err,gnss_x,gnss_y,lo_x,lo_y,"
+      "imu_ok,gnss_ok,wheels_ok,lidar_ok,loc_ok,imu_frozen\n";
   out.reserve(out.size() + rows.size() * 160);
   for (const auto& r : rows) {
     const double vals[] = {
@@ -147,6 +199,16 @@ std::string telemetry_csv(const std::vector<TelemetryRow>& rows) {
     out += autonomy::to_string(r.as_state);
     out += ',';
     out += fixed(r.s_m);
+    const double loc[] = {r.est_x_m,     r.est_y_m,  r.est_yaw_rad, r.est_vx_mps, r.pos_err_m,
+                          r.yaw_err_rad, r.gnss_x_m, r.gnss_y_m,    r.lo_x_m,     r.lo_y_m};
+    for (const double v : loc) {
+      out += ',';
+      if (std::isfinite(v)) out += fixed(v);  // empty: no value yet
+    }
+    for (int b = 0; b < 6; ++b) {
+      out += ',';
+      out += (r.health >> b) & 1 ? '1' : '0';
+    }
     out += '\n';
   }
   return out;

@@ -1,8 +1,12 @@
 #include "scenarios/runner/runner.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
+#include <numbers>
+#include <optional>
 #include <stdexcept>
 
 #include "autonomy/stack.h"
@@ -10,6 +14,8 @@
 #include "common/rng.h"
 #include "scenarios/config_io.h"
 #include "sim/cone_sensor.h"
+#include "sim/lidar.h"
+#include "sim/sensors.h"
 #include "sim/world.h"
 #include "tracks/formats.h"
 #include "tracks/generator.h"
@@ -31,6 +37,28 @@ std::vector<autonomy::PathPoint> known_route(const tracks::Track& t) {
   for (const auto& c : t.centerline)
     path.push_back({c.x_m, c.y_m, c.width_left_m, c.width_right_m});
   return path;
+}
+
+double wrap_angle(double a) {
+  a = std::fmod(a + std::numbers::pi, 2.0 * std::numbers::pi);
+  if (a < 0.0) a += 2.0 * std::numbers::pi;
+  return a - std::numbers::pi;
+}
+
+// Calibration = truth: the stack knows exactly where its sensors sit and
+// where the car is staged (a perfectly surveyed car; see scenario.h).
+void calibrate_from_truth(autonomy::LocalizationConfig& l, const Scenario& sc,
+                          const tracks::Track& track, const sim::World& world) {
+  l.datum_lat_deg = track.origin.lat_deg;
+  l.datum_lon_deg = track.origin.lon_deg;
+  l.datum_alt_m = track.origin.alt_m;
+  const sim::VehicleState& v = world.vehicle();
+  l.initial_x_m = v.x_m;
+  l.initial_y_m = v.y_m;
+  l.initial_yaw_rad = v.yaw_rad;
+  l.lidar_odometry.mount = sc.sensors.lidar.config.mount;
+  l.gnss_antenna_x_m = sc.sensors.suite.gnss.antenna_x_m;
+  l.gnss_antenna_y_m = sc.sensors.suite.gnss.antenna_y_m;
 }
 
 double wheel_reach(const sim::VehicleParams& p) {
@@ -80,16 +108,28 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
                            sc.mission == autonomy::MissionKind::Skidpad;
 
   sim::World world(track, sc.vehicle, sc.world);
+  if (sc.calibration == Calibration::Truth)
+    calibrate_from_truth(stack_cfg.localization, sc, track, world);
+  const autonomy::LocalizationConfig& loc_cfg = stack_cfg.localization;
+  const bool use_sensors = loc_cfg.mode == autonomy::LocalizationMode::Ekf;
+  const bool use_lidar = use_sensors && sc.sensors.lidar.enabled && loc_cfg.use_lidar_odometry;
   autonomy::Stack stack(stack_cfg,
                         route_known ? known_route(track) : std::vector<autonomy::PathPoint>{});
   Rng rng(sc.seed);
   Rng sensor_rng = rng.fork();
+  Rng suite_rng = rng.fork();
+  Rng lidar_rng = rng.fork();
+  std::optional<sim::SensorSuite> suite;
+  std::optional<sim::LidarSim> lidar;
+  if (use_sensors) suite.emplace(sc.sensors.suite, track.origin, suite_rng);
+  if (use_lidar) lidar.emplace(sc.sensors.lidar.config, sc.scene);
   const int laps = autonomy::mission_laps(sc.mission);
   Scorer scorer(track, sc.scoring, laps, wheel_reach(sc.vehicle));
   out.laps_required =
       track.kind == tracks::TrackKind::Loop
           ? laps
           : std::max(1, scorer.crossings_needed() - (scorer.crossings_needed() > 1));
+  out.localization.mode = use_sensors ? "ekf" : "ground_truth";
 
   const double dt = sc.world.dt_s;
   const std::uint64_t sensor_every = every(sc.sensor.rate_hz, dt);
@@ -100,14 +140,27 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   const std::uint64_t max_steps = static_cast<std::uint64_t>(std::ceil(sc.time_limit_s / dt));
   out.telemetry.reserve(static_cast<std::size_t>(sc.time_limit_s * sc.output.telemetry_rate_hz) +
                         2);
+  out.loc_samples.reserve(static_cast<std::size_t>(sc.time_limit_s * sc.autonomy.rate_hz) + 2);
 
+  constexpr int kChannels = static_cast<int>(autonomy::SensorChannel::Count);
+  static_assert(kChannels == 5, "channel names below follow autonomy::SensorChannel");
+  double first_timeout[kChannels], first_frozen[kChannels];
+  std::fill(first_timeout, first_timeout + kChannels, -1.0);
+  std::fill(first_frozen, first_frozen + kChannels, -1.0);
   autonomy::AsSignals signals;
   autonomy::ConeObservations frame;
   bool fresh_frame = false;
+  autonomy::SensorInputs inputs;
+  autonomy::LidarScan scan;
+  bool fresh_scan = false;
   autonomy::ControlCommand cmd;
   std::size_t next_event = 0;
   bool driving_started = false;
   std::string dnf;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  LocSample last_loc;
+  double est_vx = 0.0, gnss_x = nan, gnss_y = nan, lo_x = nan, lo_y = nan;
+  std::uint8_t health_bits = 0;
 
   const double standstill2 = sc.scoring.standstill_speed_mps * sc.scoring.standstill_speed_mps;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -131,15 +184,72 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       fresh_frame = true;
     }
     if (k % stack_every == 0) {
-      cmd = stack.step(t, sim::true_state(world), fresh_frame ? &frame : nullptr, signals);
+      const autonomy::VehicleStateEstimate truth = sim::true_state(world);
+      inputs.imu.clear();
+      inputs.gnss.clear();
+      inputs.wheels.clear();
+      inputs.steering.clear();
+      if (suite) suite->take(inputs);
+      inputs.ground_truth = &truth;
+      inputs.cones = fresh_frame ? &frame : nullptr;
+      inputs.lidar = fresh_scan ? &scan : nullptr;
+      cmd = stack.step(t, inputs, signals);
+      inputs.ground_truth = nullptr;
       fresh_frame = false;
+      fresh_scan = false;
       world.command(cmd);
-      if (!driving_started && stack.state() == autonomy::AsState::Driving) {
+      const autonomy::AsState as_now = stack.state();
+      if (!driving_started && as_now == autonomy::AsState::Driving) {
         driving_started = true;
         scorer.on_go(t);
       }
+      // Localization against the truth at this step's time.
+      const autonomy::VehicleStateEstimate& est = stack.estimate();
+      const autonomy::Localizer& loc = stack.localizer();
+      const Eigen::Vector3d e(est.x_m - truth.x_m, est.y_m - truth.y_m,
+                              wrap_angle(est.yaw_rad - truth.yaw_rad));
+      last_loc.t_s = t;
+      last_loc.pos_err_m = norm2d(e.x(), e.y());
+      last_loc.yaw_err_rad = e.z();
+      last_loc.driving = as_now == autonomy::AsState::Driving && !scorer.finished();
+      last_loc.nees = nan;
+      if (use_sensors) {
+        const Eigen::Matrix3d P = loc.covariance().topLeftCorner<3, 3>();
+        const Eigen::LDLT<Eigen::Matrix3d> ldlt(P);
+        if (ldlt.info() == Eigen::Success && ldlt.isPositive())
+          last_loc.nees = e.dot(ldlt.solve(e));
+      }
+      out.loc_samples.push_back(last_loc);
+      est_vx = est.vx_mps;
+      const autonomy::LocalizationHealth& h = loc.health();
+      for (int c = 0; c < kChannels; ++c) {
+        if (h.channel[c].timed_out && first_timeout[c] < 0.0) first_timeout[c] = t;
+        if (h.channel[c].frozen && first_frozen[c] < 0.0) first_frozen[c] = t;
+      }
+      using SC = autonomy::SensorChannel;
+      health_bits = static_cast<std::uint8_t>(
+          (h.of(SC::Imu).healthy ? 1 : 0) | (h.of(SC::Gnss).healthy ? 2 : 0) |
+          (h.of(SC::Wheels).healthy ? 4 : 0) | (h.of(SC::Lidar).healthy ? 8 : 0) | (h.ok ? 16 : 0) |
+          (h.of(SC::Imu).frozen ? 32 : 0));
+      if (loc.has_gnss()) {
+        const Eigen::Vector2d g = loc.last_gnss_position();
+        gnss_x = g.x();
+        gnss_y = g.y();
+      }
+      if (loc.has_lidar_odometry()) {
+        const Eigen::Vector3d p = loc.lidar_odometry_pose();
+        lo_x = p.x();
+        lo_y = p.y();
+      }
     }
     world.step();
+    if (suite) suite->step(world);
+    if (lidar) {
+      if (auto s = lidar->step(world, lidar_rng)) {
+        scan = std::move(*s);
+        fresh_scan = true;
+      }
+    }
     const double t1 = world.time_s();
     const sim::VehicleState& v = world.vehicle();
     const Eigen::Vector2d pos1(v.x_m, v.y_m);
@@ -153,10 +263,36 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
     const std::uint64_t k1 = k + 1;
     if (k1 % sample_every == 0) scorer.on_sample({t1, v, v.wheel_positions(sc.vehicle), as});
     if (k1 % log_every == 0) {
-      out.telemetry.push_back({t1, v.x_m, v.y_m, v.yaw_rad, v.vx_mps, v.vy_mps, v.yaw_rate_radps,
-                               v.steer_rad, v.ax_mps2, v.ay_mps2, scorer.last_e_y(),
-                               scorer.last_e_psi(), v.sideslip_rad(), cmd.steer_rad, cmd.throttle,
-                               cmd.brake, as, scorer.last_progress_m()});
+      const autonomy::VehicleStateEstimate& est = stack.estimate();
+      out.telemetry.push_back({t1,
+                               v.x_m,
+                               v.y_m,
+                               v.yaw_rad,
+                               v.vx_mps,
+                               v.vy_mps,
+                               v.yaw_rate_radps,
+                               v.steer_rad,
+                               v.ax_mps2,
+                               v.ay_mps2,
+                               scorer.last_e_y(),
+                               scorer.last_e_psi(),
+                               v.sideslip_rad(),
+                               cmd.steer_rad,
+                               cmd.throttle,
+                               cmd.brake,
+                               as,
+                               scorer.last_progress_m(),
+                               est.x_m,
+                               est.y_m,
+                               est.yaw_rad,
+                               est_vx,
+                               last_loc.pos_err_m,
+                               last_loc.yaw_err_rad,
+                               gnss_x,
+                               gnss_y,
+                               lo_x,
+                               lo_y,
+                               health_bits});
     }
     if (progress && k1 % progress_every == 0) progress(t1, sc.time_limit_s);
 
@@ -178,7 +314,32 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   }
   const auto wall1 = std::chrono::steady_clock::now();
 
-  const Verdict verdict = judge(scorer, sc.criteria, dnf);
+  // Localization: summary, health, checks; failures join the verdict.
+  summarize(out.loc_samples, sc, out.localization);
+  {
+    const autonomy::LocalizationHealth& h = stack.localizer().health();
+    for (int c = 0; c < kChannels; ++c) {
+      const autonomy::ChannelHealth& ch = h.channel[c];
+      ChannelReport r;
+      static const char* const names[kChannels] = {"imu", "gnss", "wheels", "steering", "lidar"};
+      r.name = names[c];
+      r.accepted = ch.accepted;
+      r.rejected_gate = ch.rejected_gate;
+      r.rejected_nan = ch.rejected_nan;
+      r.healthy_at_end = ch.healthy;
+      r.first_timeout_s = first_timeout[c];
+      r.first_frozen_s = first_frozen[c];
+      out.localization.channels.push_back(r);
+    }
+  }
+  Verdict verdict = judge(scorer, sc.criteria, dnf);
+  const std::vector<std::string> loc_why = localization_failures(out.localization, sc);
+  if (!loc_why.empty()) {
+    std::string r = verdict.result == "pass" ? std::string() : verdict.reason;
+    for (const auto& w : loc_why) r += (r.empty() ? "" : "; ") + w;
+    verdict.result = "fail";
+    verdict.reason = r;
+  }
   out.result = verdict.result;
   out.reason = verdict.reason;
   out.laps = scorer.laps();

@@ -1,7 +1,14 @@
 // The lockstep loop: one thread, fixed physics step; the cone sensor and the
 // autonomy stack run every N physics steps (N from their rates); RES go and
-// events at their times. A run ends when the AS is Finished, in Emergency at
-// standstill, on a DNF, or at the time limit.
+// events at their times. After every physics step the sensor suite (GNSS,
+// IMU, wheels, steering) and the LiDAR are stepped; at each stack step what
+// they delivered goes to Stack::step with the ground-truth cone frame (cone
+// perception is still ground truth: cones relative to the TRUE pose; the
+// stack maps them with its ESTIMATED pose). In ground_truth localization mode
+// no sensor is simulated (the stack would not read them), and the LiDAR only
+// runs when the localization uses LiDAR odometry. One Rng per run, forked in
+// a fixed order: cone sensor, sensor suite, LiDAR. A run ends when the AS is Finished, in Emergency
+// at standstill, on a DNF, or at the time limit.
 #pragma once
 
 #include <cstdint>
@@ -9,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "scenarios/runner/localization_eval.h"
 #include "scenarios/runner/scoring.h"
 #include "scenarios/scenario.h"
 #include "tracks/track.h"
@@ -21,6 +29,13 @@ struct TelemetryRow {
   double steer_cmd_rad, throttle, brake;
   autonomy::AsState as_state;
   double s_m;  // progress along the centerline from the start (unwrapped on loops)
+  // Localization: the estimate of the last stack step and its error against
+  // the truth at that step's time (so pos_err is not smeared by the lag).
+  double est_x_m, est_y_m, est_yaw_rad, est_vx_mps, pos_err_m, yaw_err_rad;
+  double gnss_x_m, gnss_y_m;  // last GNSS fix in the world frame; NaN (empty) when none yet
+  double lo_x_m, lo_y_m;      // integrated LiDAR odometry; NaN when none
+  std::uint8_t health;        // bits: 1 imu, 2 gnss, 4 wheels, 8 lidar healthy, 16 loc ok,
+                              // 32 imu frozen
 };
 
 struct RunOutcome {
@@ -43,6 +58,8 @@ struct RunOutcome {
   std::uint64_t state_hash = 0;  // sim::World::state_hash() at the end
   std::uint64_t physics_steps = 0;
   std::string final_as_state;
+  LocalizationSummary localization;
+  std::vector<LocSample> loc_samples;  // every stack step
   std::vector<TelemetryRow> telemetry;
 };
 

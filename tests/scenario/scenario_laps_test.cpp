@@ -1,6 +1,9 @@
-// Every stock track completes its mission with ground-truth cones and pure
-// pursuit, with no cone hit and no off-course; a run is deterministic and its
-// state hash equals the committed golden hash.
+// Every stock track completes its mission with ground-truth cones, the
+// ground-truth pose (autonomy.localization.mode forced to ground_truth here:
+// this is the planning/control lap of issue 2) and pure pursuit, with no cone
+// hit and no off-course. A run with all sensors on (the default scenario,
+// EKF localization) is deterministic and its state hash equals the committed
+// golden hash.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -16,8 +19,17 @@ namespace sc = shark::scenarios;
 
 namespace {
 
-sc::Scenario library(const std::string& name) {
+sc::Scenario library_as_is(const std::string& name) {
   return sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
+}
+
+// The scenario with the ground-truth pose (no sensors simulated).
+sc::Scenario library(const std::string& name) {
+  sc::Scenario s = library_as_is(name);
+  s.autonomy.localization.mode = shark::autonomy::LocalizationMode::GroundTruth;
+  s.criteria.max_localization_rmse_m = 0.0;
+  s.criteria.max_heading_rmse_rad = 0.0;
+  return s;
 }
 
 sc::RunOutcome run(const sc::Scenario& s) { return sc::simulate(s, sc::make_track(s)); }
@@ -96,7 +108,9 @@ TEST(ScenarioLaps, CriteriaFailGivesReason) {
 }
 
 TEST(ScenarioDeterminism, SameScenarioSameHashAndBytes) {
-  const auto s = library("fsac_test_field");
+  // All sensors on: LiDAR, GNSS, IMU, wheels, steering, EKF localization.
+  const auto s = library_as_is("fsac_test_field");
+  ASSERT_EQ(s.autonomy.localization.mode, shark::autonomy::LocalizationMode::Ekf);
   const auto a = run(s);
   const auto b = run(s);
   EXPECT_EQ(a.state_hash, b.state_hash);
@@ -114,8 +128,11 @@ TEST(ScenarioDeterminism, SameScenarioSameHashAndBytes) {
   const std::string hex = sc::hash_hex(a.state_hash);
   if (const char* u = std::getenv("SHARK_UPDATE_GOLDEN"); u && std::string(u) == "1") {
     std::ofstream f(golden_path);
-    f << "# State hash (sim::World::state_hash) at the end of scenarios/fsac_test_field.yaml.\n"
-         "# A change in physics, autonomy, scoring or the scenario changes it on purpose;\n"
+    f << "# State hash (sim::World::state_hash) at the end of scenarios/fsac_test_field.yaml\n"
+         "# (all sensors on, EKF localization; changed in issue 3 because the stack now\n"
+         "# drives on its estimate, not the true pose).\n"
+         "# A change in physics, sensors, autonomy, scoring or the scenario changes it on "
+         "purpose;\n"
          "# regenerate with: SHARK_UPDATE_GOLDEN=1 build/bin/scenario_laps_test "
          "--gtest_filter=ScenarioDeterminism.*\n"
       << hex << "\n";

@@ -6,6 +6,7 @@
 
 #include "autonomy/stack.h"
 #include "autonomy_test_util.h"
+#include "common/rng.h"
 
 using namespace shark::autonomy;
 using namespace shark::autonomy::testutil;
@@ -221,4 +222,82 @@ TEST(Stack, SkidpadFollowsTheFigureOfEight) {
   EXPECT_LT(max_err, 1.5 - 0.7);
   std::printf("skidpad: finished at t=%.2f s, max distance from route %.3f m, stop at x=%.1f m\n",
               t, max_err, car.state(t).x_m);
+}
+
+// The sensor path in ground-truth mode gives the same commands as the
+// ground-truth shortcut.
+TEST(Stack, SensorStepInGroundTruthModeEqualsTheShortcut) {
+  StackConfig cfg;
+  cfg.localization.mode = LocalizationMode::GroundTruth;
+  Stack a(cfg), b(cfg);
+  const auto cones = corridor();
+  KinematicCar car;
+  car.place_cog(2.0, 0.0, 0.0);
+  for (int k = 0; k < 500; ++k) {
+    const double t = k * 0.02;
+    const auto st = car.state(t);
+    const auto frame = observe(cones, st.x_m, st.y_m, st.yaw_rad, t);
+    SensorInputs in;
+    in.ground_truth = &st;
+    in.cones = &frame;
+    const AsSignals sig{.res_go = t >= 5.0};
+    const auto ca = a.step(t, in, sig);
+    const auto cb = b.step(t, st, &frame, sig);
+    ASSERT_EQ(ca.steer_rad, cb.steer_rad) << t;
+    ASSERT_EQ(ca.throttle, cb.throttle) << t;
+    ASSERT_EQ(ca.brake, cb.brake) << t;
+    EXPECT_EQ(a.estimate().x_m, st.x_m);
+    car.step(ca, 0.02);
+  }
+  EXPECT_EQ(a.state(), AsState::Driving);
+  EXPECT_EQ(a.diagnostics().localization, "ground truth");
+}
+
+// On the EKF: the stack drives on the estimate; when every velocity/position
+// source goes silent while Driving, localization is lost and the stack
+// brakes with the EBS after localization_fault_s.
+TEST(Stack, LosingLocalizationWhileDrivingTriggersEmergency) {
+  StackConfig cfg;
+  cfg.localization.initial_x_m = 2.0;
+  Stack stack(cfg);
+  const auto cones = corridor();
+  const auto frame = observe(cones, 2.0, 0.0, 0.0, 0.0);
+  shark::Rng rng(5);
+  int ms = 0;
+  double lost_at = -1.0;
+  double emergency_at = -1.0;
+  for (int k = 1; k <= 500 && emergency_at < 0.0; ++k) {
+    const double t = k * 0.02;
+    const bool sensors = t < 7.0;
+    SensorInputs in;
+    in.cones = &frame;
+    for (; ms < k * 20; ms += 5) {  // IMU 200 Hz, wheels 100 Hz, car held at standstill
+      const double ts = (ms + 5) * 1e-3;
+      if (!sensors) continue;
+      in.imu.push_back(
+          {ts, {0.01 * rng.normal(), 0.01 * rng.normal(), 9.81}, {0, 0, 1e-3 * rng.normal()}});
+      if ((ms + 5) % 10 == 0)
+        in.wheels.push_back(
+            {ts,
+             {0.01 * rng.normal(), 0.01 * rng.normal(), 0.01 * rng.normal(), 0.01 * rng.normal()}});
+    }
+    const auto cmd = stack.step(t, in, {.res_go = t >= 5.0});
+    if (t > 5.5 && t < 7.0) {
+      ASSERT_EQ(stack.state(), AsState::Driving) << t;
+      EXPECT_NEAR(stack.estimate().x_m, 2.0, 0.01);
+      EXPECT_TRUE(stack.localizer().health().ok);
+      EXPECT_EQ(stack.diagnostics().localization.rfind("degraded", 0), 0u)  // no GNSS, no LiDAR
+          << stack.diagnostics().localization;
+    }
+    if (lost_at < 0.0 && !stack.localizer().health().ok && t > 5.0) lost_at = t;
+    if (stack.state() == AsState::Emergency) {
+      emergency_at = t;
+      EXPECT_TRUE(cmd.ebs);
+      EXPECT_EQ(stack.diagnostics().status, "emergency: localization");
+    }
+  }
+  ASSERT_GT(lost_at, 7.0);
+  EXPECT_LT(lost_at, 7.0 + cfg.localization.wheels_timeout_s + 0.05);
+  EXPECT_GT(emergency_at, lost_at + cfg.localization_fault_s - 1e-9);
+  EXPECT_LT(emergency_at, lost_at + cfg.localization_fault_s + 0.05);
 }

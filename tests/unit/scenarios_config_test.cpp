@@ -110,8 +110,11 @@ TEST(ScenarioConfig, SyntaxErrorNamesLine) {
 }
 
 TEST(ScenarioConfig, LoadsLibraryScenarios) {
-  for (const char* f : {"fsac_test_field", "acceleration", "skidpad", "autocross_a", "trackdrive_b",
-                        "autocross_c", "autocross_generated", "res_stop_test_field"}) {
+  for (const char* f :
+       {"fsac_test_field", "acceleration", "skidpad", "autocross_a", "trackdrive_b", "autocross_c",
+        "autocross_generated", "res_stop_test_field", "lidar_failure_test_field",
+        "gnss_outage_test_field", "gnss_jump_test_field", "imu_frozen_test_field",
+        "ekf_consistency_test_field"}) {
     SCOPED_TRACE(f);
     const auto s = sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + f + ".yaml");
     EXPECT_EQ(s.name, f);
