@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "bench/ring_track.h"
 #include "sim/lidar.h"
 #include "sim/world.h"
 
@@ -16,28 +17,10 @@ using shark::sim::LidarSim;
 using shark::sim::SceneConfig;
 using shark::sim::World;
 
-shark::tracks::Track ring_track(int cones) {
-  shark::tracks::Track t;
-  t.name = "bench-ring";
-  const double r = 15.0;
-  t.start = {r, 0.0, std::numbers::pi / 2};
-  const int per_side = cones / 2;
-  for (int i = 0; i < per_side; ++i) {
-    const double a = 2.0 * std::numbers::pi * i / per_side;
-    // Every tenth cone big, so both shapes are in the scene.
-    const auto left =
-        i % 10 == 0 ? shark::tracks::ConeRole::BigOrange : shark::tracks::ConeRole::Left;
-    t.cones.push_back({(r - 2.0) * std::cos(a), (r - 2.0) * std::sin(a), left});
-    t.cones.push_back(
-        {(r + 2.0) * std::cos(a), (r + 2.0) * std::sin(a), shark::tracks::ConeRole::Right});
-  }
-  return t;
-}
-
 // One revolution from the resting car per iteration (LidarSim::scan_now).
 void revolution(benchmark::State& state, const char* preset, double noise_m,
                 const SceneConfig& scene = SceneConfig{}) {
-  const shark::tracks::Track track = ring_track(300);
+  const shark::tracks::Track track = shark::bench::ring_track(300, 10);
   World w(track, shark::sim::VehicleParams{}, shark::sim::WorldConfig{});
   LidarConfig cfg = shark::sim::lidar_preset(preset);
   cfg.range_noise_m = noise_m;
@@ -70,7 +53,7 @@ void BM_Vlp16Revolution300ConesWavyGround(benchmark::State& s) {
 // circle: 100 world steps and one VLP-16 revolution per iteration. The
 // rays/s here include the physics step.
 void BM_Vlp16InLoop300Cones(benchmark::State& state) {
-  const shark::tracks::Track track = ring_track(300);
+  const shark::tracks::Track track = shark::bench::ring_track(300, 10);
   World w(track, shark::sim::VehicleParams{}, shark::sim::WorldConfig{});
   LidarSim lidar(shark::sim::lidar_preset("vlp16"), SceneConfig{});
   shark::Rng rng(1);

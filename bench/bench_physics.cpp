@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "bench/ring_track.h"
 #include "sim/world.h"
 
 namespace {
@@ -13,26 +14,8 @@ using shark::sim::VehicleParams;
 using shark::sim::World;
 using shark::sim::WorldConfig;
 
-// Two rings of cones around a 15 m circle (the paper's test field shape),
-// 300 cones in all, and the car on the centreline.
-shark::tracks::Track ring_track(int cones) {
-  shark::tracks::Track t;
-  t.name = "bench-ring";
-  const double r = 15.0;
-  t.start = {r, 0.0, std::numbers::pi / 2};
-  const int per_side = cones / 2;
-  for (int i = 0; i < per_side; ++i) {
-    const double a = 2.0 * std::numbers::pi * i / per_side;
-    t.cones.push_back(
-        {(r - 2.0) * std::cos(a), (r - 2.0) * std::sin(a), shark::tracks::ConeRole::Left});
-    t.cones.push_back(
-        {(r + 2.0) * std::cos(a), (r + 2.0) * std::sin(a), shark::tracks::ConeRole::Right});
-  }
-  return t;
-}
-
 void drive(benchmark::State& state, int cones) {
-  const shark::tracks::Track track = ring_track(cones);
+  const shark::tracks::Track track = shark::bench::ring_track(cones);
   World w(track, VehicleParams{}, WorldConfig{});
   // Steer for the 15 m circle and hold ~8 m/s; command at 100 Hz like the stack.
   const double steer = VehicleParams{}.wheelbase_m / 15.0;
