@@ -1,9 +1,10 @@
 # EKF consistency over a long run: trackdrive (ten laps) of the test field
-# with moderate noise (standard-grade GNSS position noise 0.3 m, IMU and
-# wheel noise as configured). Passes when the mean pose NEES (x, y, theta)
-# lies in its 95 % band: one sample per second (nees_sample_interval_s) so
-# the samples are nearly independent, K * mean ~ chi2(3K), band =
-# chi2inv([0.025, 0.975], 3K) / K (see scenarios/runner/localization_eval.h).
+# with moderate noise (GNSS position noise 0.3 m, IMU and wheel noise as
+# configured). One run's mean pose NEES is no consistency test by itself: its
+# samples are correlated over seconds, so it varies from about 1.8 to 4.3
+# between seeds. tests/scenario/scenario_localization_test.cpp runs this file
+# with seeds 11-18 and checks that the mean over the runs is 3 within its 95 %
+# interval (Monte Carlo NEES test). Here a run must finish cleanly.
 name: ekf_consistency_test_field
 track: {stock: test_field}
 mission: trackdrive
@@ -26,4 +27,3 @@ criteria:
   must_finish: true
   max_doo: 0
   max_oc: 0
-  nees_in_band: true

@@ -55,8 +55,8 @@ struct LocalizationConfig {
   double steering_timeout_s = 0.1;
   int imu_frozen_samples =
       5;  // this many bit-identical samples in a row: frozen (IMU, wheels, GNSS)
-  double wheel_speed_std_mps = 0.05;
-  double gyro_std_radps = 0.005;
+  double wheel_speed_std_mps = 0.02;
+  double gyro_std_radps = 0.003;
   // Small-slip pseudo-measurement with the rear wheels: the lateral velocity
   // of the body point at x = nonholonomic_x_m (the rear axle; the stack's
   // calibration) is ~0. Its std covers the rear slip angle (~1 deg at 8 m/s).
@@ -65,7 +65,7 @@ struct LocalizationConfig {
   double nonholonomic_max_lat_accel_mps2 = 1.0;  // above this |a_y| (IMU) the constraint is off
   // IMU unusable (frozen, NaN, timed out): constant-velocity prediction with
   // the process noise scaled by this (the car's own acceleration is unmeasured).
-  double imu_lost_noise_scale = 10.0;
+  double imu_lost_noise_scale = 60.0;  // x accel_noise: ~5 m/s^2 of unmeasured acceleration
   // Standstill (all wheel speeds below this): zero yaw-rate update and the
   // gyro z bias learned as the mean of the standstill samples.
   double standstill_speed_mps = 0.08;

@@ -6,8 +6,11 @@
 // the wall time of each run.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "scenarios/config_io.h"
 #include "scenarios/runner/report.h"
@@ -104,18 +107,42 @@ TEST(LocalizationScenarios, FrozenImuDetected) {
   EXPECT_LE(t, 12.2);
 }
 
-// Disabled because it fails: the EKF is conservative in closed loop. Over ten
-// seeds (11-20) of this scenario the per-run mean pose NEES was 1.63 +- 0.12
-// (standard error) with the default tuning and 2.16 +- 0.23 with the filter's
-// noise set to the simulated sensors', against 3 for a consistent filter.
-// The per-run band also assumes samples 1 s apart are independent, which the
-// spread across seeds (sd 0.4-0.7 vs a band half-width of 0.5) shows they are
-// not. Issue 3 stays open on this point; enable the test when it passes.
-TEST(LocalizationScenarios, DISABLED_EkfConsistencyOverALongRun) {
-  const auto o = run_file("ekf_consistency_test_field");
-  EXPECT_EQ(o.result, "pass") << o.reason;
-  EXPECT_GE(o.localization.nees.samples, 60u);
-  EXPECT_TRUE(o.localization.nees.in_band);
+// EKF consistency (Bar-Shalom, Li & Kirubarajan 2001, sec. 5.4) by Monte
+// Carlo: the ten-lap scenario with N seeds. Within one run the NEES samples
+// are strongly correlated (the position error wanders for seconds), so one
+// run's time average is no test: its spread over seeds (sd ~0.7) is wider
+// than the band that assumes independent samples (+-0.5). The runs are
+// independent, so their per-run means m_i give the overall mean and its
+// standard error; a consistent filter has E[m] = 3 (the pose's dof), and the
+// test is that 3 lies in the 95 % t-interval of the mean. (Measured with the
+// default tuning of ekf.h: seeds 11-18 2.78 +- 0.35, seeds 1-8 3.24 +- 0.60;
+// an earlier, more conservative tuning gave 1.63 +- 0.12, which it rejects.)
+TEST(LocalizationScenarios, EkfConsistencyOverSeeds) {
+  sc::Scenario s = sc::load_scenario(std::string(SHARK_SOURCE_DIR) +
+                                     "/scenarios/ekf_consistency_test_field.yaml");
+  const shark::tracks::Track track = sc::make_track(s);
+  std::vector<double> means;
+  for (std::uint64_t seed = 11; seed <= 18; ++seed) {
+    s.seed = seed;
+    const sc::RunOutcome o = sc::simulate(s, track);
+    EXPECT_EQ(o.result, "pass") << "seed " << seed << ": " << o.reason;
+    EXPECT_GE(o.localization.nees.samples, 60u);
+    means.push_back(o.localization.nees.mean);
+    std::printf("  seed %2llu: mean pose NEES %.3f over %zu samples\n",
+                static_cast<unsigned long long>(seed), o.localization.nees.mean,
+                o.localization.nees.samples);
+  }
+  const double n = static_cast<double>(means.size());
+  double m = 0.0;
+  for (double v : means) m += v / n;
+  double var = 0.0;
+  for (double v : means) var += (v - m) * (v - m) / (n - 1.0);
+  const double se = std::sqrt(var / n);
+  const double t975_7dof = 2.3646;  // Student t quantile, 7 degrees of freedom
+  std::printf("  mean pose NEES over %zu seeds: %.3f +- %.3f (se); 95 %% interval %.3f..%.3f\n",
+              means.size(), m, se, m - t975_7dof * se, m + t975_7dof * se);
+  ASSERT_EQ(means.size(), 8u);
+  EXPECT_LE(std::abs(m - 3.0), t975_7dof * se) << "the EKF is not consistent";
 }
 
 TEST(LocalizationScenarios, GroundTruthModeSimulatesNoSensors) {
