@@ -282,6 +282,25 @@ struct LidarSim::Impl {
   std::vector<ConeRec> cell_cones;
   std::vector<ConeRec> recs;
 
+  // The cells along one column's horizontal line. With a level mount every
+  // channel of a column has the same horizontal direction, so the grid walk
+  // (Amanatides & Woo 1987) is done once per column, lazily as far as the
+  // channels need, instead of once per ray. Distances are horizontal (rho).
+  struct Span {
+    std::uint32_t cell;
+    double exit_rho;  // where the line leaves the cell
+  };
+  struct ColumnWalk {
+    bool active = false;  // false: each ray walks the grid itself
+    bool done = false;
+    double entry_rho = 0.0;  // where the line enters the grid box
+    int ix = 0, iy = 0, step_x = 0, step_y = 0;
+    double tmx = kInf, tmy = kInf, tdx = kInf, tdy = kInf;
+    std::vector<Span> spans;
+  };
+  mutable ColumnWalk walk;
+  bool level_mount = false;  // mount without roll and pitch
+
   // Revolution state.
   bool started = false;
   double t_prev = 0.0;
@@ -332,6 +351,7 @@ struct LidarSim::Impl {
                          cp * sr,
                          cp * cr};
     std::copy(r, r + 9, mount_r);
+    level_mount = cfg.mount.roll_rad == 0.0 && cfg.mount.pitch_rad == 0.0;
     half_div = 0.5 * cfg.beam_divergence_rad;
     const double margin = half_div * cfg.max_range_m;
     shapes[0] = ShapeK(kSmallCone, margin);
@@ -663,6 +683,18 @@ struct LidarSim::Impl {
       tb = std::min(tb, t1);
     }
     if (!(ta <= tb)) return;
+    if (walk.active) {
+      const double len = std::sqrt(r.d2);
+      const double rho_a = ta * len, rho_b = tb * len;
+      extend_walk(rho_b);
+      for (const Span& sp : walk.spans) {
+        if (sp.exit_rho <= rho_a) continue;
+        for (std::uint32_t j = cell_start[sp.cell], e = cell_start[sp.cell + 1]; j < e; ++j)
+          cone_hit(cell_cones[j], r, best);
+        if (best.t * len <= sp.exit_rho || sp.exit_rho >= rho_b) break;
+      }
+      return;
+    }
     int ix = std::clamp(static_cast<int>(std::floor((ox + ta * dx - gx0) * inv_cs)), 0, nx - 1);
     int iy = std::clamp(static_cast<int>(std::floor((oy + ta * dy - gy0) * inv_cs)), 0, ny - 1);
     int step_x = 0, step_y = 0;
@@ -691,6 +723,64 @@ struct LidarSim::Impl {
         iy += step_y;
         if (iy < 0 || iy >= ny) break;
         tmy += tdy;
+      }
+    }
+  }
+
+  // Starts the column walk from (ox, oy) along the unit direction (ux, uy).
+  void begin_walk(double ox, double oy, double ux, double uy) const {
+    ColumnWalk& w = walk;
+    w.active = true;
+    w.done = false;
+    w.spans.clear();
+    double ra = 0.0, rb = kInf;
+    const double g0[2] = {gx0, gy0}, g1[2] = {gx1, gy1}, o[2] = {ox, oy}, u[2] = {ux, uy};
+    for (int i = 0; i < 2; ++i) {
+      if (std::abs(u[i]) < 1e-15) {
+        if (o[i] < g0[i] || o[i] >= g1[i]) w.done = true;
+        continue;
+      }
+      double t0 = (g0[i] - o[i]) / u[i], t1 = (g1[i] - o[i]) / u[i];
+      if (t0 > t1) std::swap(t0, t1);
+      ra = std::max(ra, t0);
+      rb = std::min(rb, t1);
+    }
+    if (!(ra <= rb) || nx == 0) {
+      w.done = true;
+      return;
+    }
+    w.entry_rho = ra;
+    w.ix = std::clamp(static_cast<int>(std::floor((ox + ra * ux - gx0) * inv_cs)), 0, nx - 1);
+    w.iy = std::clamp(static_cast<int>(std::floor((oy + ra * uy - gy0) * inv_cs)), 0, ny - 1);
+    w.step_x = w.step_y = 0;
+    w.tmx = w.tmy = w.tdx = w.tdy = kInf;
+    if (std::abs(ux) >= 1e-15) {
+      w.step_x = ux > 0.0 ? 1 : -1;
+      w.tmx = (gx0 + (w.ix + (ux > 0.0 ? 1 : 0)) * cs - ox) / ux;
+      w.tdx = cs / std::abs(ux);
+    }
+    if (std::abs(uy) >= 1e-15) {
+      w.step_y = uy > 0.0 ? 1 : -1;
+      w.tmy = (gy0 + (w.iy + (uy > 0.0 ? 1 : 0)) * cs - oy) / uy;
+      w.tdy = cs / std::abs(uy);
+    }
+  }
+
+  // Walks on until the spans reach rho (or the grid ends).
+  void extend_walk(double rho) const {
+    ColumnWalk& w = walk;
+    while (!w.done && (w.spans.empty() || w.spans.back().exit_rho < rho)) {
+      const double t_exit = std::min(w.tmx, w.tmy);
+      w.spans.push_back(
+          {static_cast<std::uint32_t>(static_cast<std::size_t>(w.iy) * nx + w.ix), t_exit});
+      if (w.tmx < w.tmy) {
+        w.ix += w.step_x;
+        if (w.ix < 0 || w.ix >= nx) w.done = true;
+        w.tmx += w.tdx;
+      } else {
+        w.iy += w.step_y;
+        if (w.iy < 0 || w.iy >= ny) w.done = true;
+        w.tmy += w.tdy;
       }
     }
   }
@@ -741,6 +831,12 @@ struct LidarSim::Impl {
     const double sa = col_sin[static_cast<std::size_t>(k)];
     const double p_drop = cfg.dropout_probability;
     HitInfo hit;
+    if (level_mount) {
+      // Level mount: the world direction of every channel is cos(e) * (ux, uy, 0) + (0, 0, sin e).
+      const double ux = rw[0] * ca + rw[1] * sa, uy = rw[3] * ca + rw[4] * sa;
+      const double n = std::sqrt(ux * ux + uy * uy);
+      begin_walk(o[0], o[1], ux / n, uy / n);
+    }
     for (int ch = 0; ch < channels; ++ch) {
       if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
       const double ds[3] = {ch_cos[static_cast<std::size_t>(ch)] * ca,
@@ -762,6 +858,7 @@ struct LidarSim::Impl {
       p.time_offset_s = time_offset;
       scan.points.push_back(p);
     }
+    walk.active = false;
   }
 
   void finish_revolution(double t_done, std::int64_t rev) {
