@@ -85,6 +85,13 @@ RunSummary read_report(const std::string& run_dir) {
   r.cones_hit = static_cast<int>(number(t, "cones_hit", file));
   r.off_course = static_cast<int>(number(t, "off_course", file));
   r.total_time_s = number(t, "total_time_s", file);
+  // Reports from before the localization issue have no such fields.
+  auto optional_number = [&](const std::string& key) {
+    return t.find("\"" + key + "\":") == std::string::npos ? 0.0 : number(t, key, file);
+  };
+  r.localization_rmse_m = optional_number("localization_rmse_m");
+  r.localization_max_error_m = optional_number("localization_max_error_m");
+  r.heading_rmse_rad = optional_number("heading_rmse_rad");
   return r;
 }
 
@@ -129,6 +136,10 @@ std::string comparison_table(const std::vector<RunSummary>& runs) {
     row("lap " + std::to_string(i + 1) + " time (s)", [&](const RunSummary& r) {
       return i < r.laps_s.size() ? num(r.laps_s[i], 3) : std::string("-");
     });
+  row("localization RMSE (m)", [&](const RunSummary& r) { return num(r.localization_rmse_m, 4); });
+  row("localization max error (m)",
+      [&](const RunSummary& r) { return num(r.localization_max_error_m, 4); });
+  row("heading RMSE (rad)", [&](const RunSummary& r) { return num(r.heading_rmse_rad, 5); });
   row("DOO (cones hit)", [](const RunSummary& r) { return std::to_string(r.cones_hit); });
   row("OC (off course)", [](const RunSummary& r) { return std::to_string(r.off_course); });
   row("total time incl. penalties (s)",

@@ -23,6 +23,9 @@ struct RunSummary {
   int cones_hit = 0;
   int off_course = 0;
   double total_time_s = 0.0;
+  double localization_rmse_m = 0.0;  // 0 for runs before localization existed or in ground truth
+  double localization_max_error_m = 0.0;
+  double heading_rmse_rad = 0.0;
 };
 
 // Reads RUN_DIR/report.json (as written by report_json); throws naming the
