@@ -95,6 +95,116 @@ tracks::Track make_track(const Scenario& s) {
   return t;
 }
 
+namespace {
+
+constexpr int kChannels = static_cast<int>(autonomy::SensorChannel::Count);
+static_assert(kChannels == 5, "channel names below follow autonomy::SensorChannel");
+
+// Watches the stack's localization at each stack step: its error against the
+// truth at that time, the pose NEES, when each channel first timed out or
+// froze, and what the telemetry shows of it.
+class LocalizationProbe {
+ public:
+  explicit LocalizationProbe(bool use_sensors) : use_sensors_(use_sensors) {
+    std::fill(first_timeout_, first_timeout_ + kChannels, -1.0);
+    std::fill(first_frozen_, first_frozen_ + kChannels, -1.0);
+  }
+
+  LocSample sample(double t, const autonomy::VehicleStateEstimate& truth,
+                   const autonomy::Stack& stack, bool driving) {
+    const autonomy::VehicleStateEstimate& est = stack.estimate();
+    const autonomy::Localizer& loc = stack.localizer();
+    const Eigen::Vector3d e(est.x_m - truth.x_m, est.y_m - truth.y_m,
+                            wrap_angle(est.yaw_rad - truth.yaw_rad));
+    last_ = {t, norm2d(e.x(), e.y()), e.z(), kNaN, driving};
+    if (use_sensors_) {
+      const Eigen::Matrix3d P = loc.covariance().topLeftCorner<3, 3>();
+      const Eigen::LDLT<Eigen::Matrix3d> ldlt(P);
+      if (ldlt.info() == Eigen::Success && ldlt.isPositive()) last_.nees = e.dot(ldlt.solve(e));
+    }
+    est_vx_ = est.vx_mps;
+    const autonomy::LocalizationHealth& h = loc.health();
+    for (int c = 0; c < kChannels; ++c) {
+      if (h.channel[c].timed_out && first_timeout_[c] < 0.0) first_timeout_[c] = t;
+      if (h.channel[c].frozen && first_frozen_[c] < 0.0) first_frozen_[c] = t;
+    }
+    using SC = autonomy::SensorChannel;
+    health_bits_ = static_cast<std::uint8_t>(
+        (h.of(SC::Imu).healthy ? 1 : 0) | (h.of(SC::Gnss).healthy ? 2 : 0) |
+        (h.of(SC::Wheels).healthy ? 4 : 0) | (h.of(SC::Lidar).healthy ? 8 : 0) | (h.ok ? 16 : 0) |
+        (h.of(SC::Imu).frozen ? 32 : 0));
+    if (loc.has_gnss()) gnss_ = loc.last_gnss_position();
+    if (loc.has_lidar_odometry()) lo_ = loc.lidar_odometry_pose().head<2>();
+    return last_;
+  }
+
+  // The telemetry row of the physics state v at t, with the last sample.
+  TelemetryRow row(double t, const sim::VehicleState& v, const Scorer& scorer,
+                   const autonomy::ControlCommand& cmd, autonomy::AsState as,
+                   const autonomy::VehicleStateEstimate& est) const {
+    return {t,
+            v.x_m,
+            v.y_m,
+            v.yaw_rad,
+            v.vx_mps,
+            v.vy_mps,
+            v.yaw_rate_radps,
+            v.steer_rad,
+            v.ax_mps2,
+            v.ay_mps2,
+            scorer.last_e_y(),
+            scorer.last_e_psi(),
+            v.sideslip_rad(),
+            cmd.steer_rad,
+            cmd.throttle,
+            cmd.brake,
+            as,
+            scorer.last_progress_m(),
+            est.x_m,
+            est.y_m,
+            est.yaw_rad,
+            est_vx_,
+            last_.pos_err_m,
+            last_.yaw_err_rad,
+            gnss_.x(),
+            gnss_.y(),
+            lo_.x(),
+            lo_.y(),
+            health_bits_};
+  }
+
+  // Per-channel counters at the end, with the first time-out/frozen times.
+  std::vector<ChannelReport> channels(const autonomy::LocalizationHealth& h) const {
+    static const char* const names[kChannels] = {"imu", "gnss", "wheels", "steering", "lidar"};
+    std::vector<ChannelReport> out;
+    for (int c = 0; c < kChannels; ++c) {
+      const autonomy::ChannelHealth& ch = h.channel[c];
+      ChannelReport r;
+      r.name = names[c];
+      r.accepted = ch.accepted;
+      r.rejected_gate = ch.rejected_gate;
+      r.rejected_nan = ch.rejected_nan;
+      r.healthy_at_end = ch.healthy;
+      r.first_timeout_s = first_timeout_[c];
+      r.first_frozen_s = first_frozen_[c];
+      out.push_back(r);
+    }
+    return out;
+  }
+
+ private:
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  bool use_sensors_;
+  double first_timeout_[kChannels], first_frozen_[kChannels];
+  LocSample last_;
+  double est_vx_ = 0.0;
+  Eigen::Vector2d gnss_{kNaN, kNaN};  // NaN (an empty CSV cell) until the first fix
+  Eigen::Vector2d lo_{kNaN, kNaN};
+  std::uint8_t health_bits_ = 0;
+};
+
+}  // namespace
+
 RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progress& progress) {
   RunOutcome out;
   out.scenario_name = sc.name;
@@ -142,11 +252,6 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
                         2);
   out.loc_samples.reserve(static_cast<std::size_t>(sc.time_limit_s * sc.autonomy.rate_hz) + 2);
 
-  constexpr int kChannels = static_cast<int>(autonomy::SensorChannel::Count);
-  static_assert(kChannels == 5, "channel names below follow autonomy::SensorChannel");
-  double first_timeout[kChannels], first_frozen[kChannels];
-  std::fill(first_timeout, first_timeout + kChannels, -1.0);
-  std::fill(first_frozen, first_frozen + kChannels, -1.0);
   autonomy::AsSignals signals;
   autonomy::ConeObservations frame;
   bool fresh_frame = false;
@@ -157,10 +262,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   std::size_t next_event = 0;
   bool driving_started = false;
   std::string dnf;
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  LocSample last_loc;
-  double est_vx = 0.0, gnss_x = nan, gnss_y = nan, lo_x = nan, lo_y = nan;
-  std::uint8_t health_bits = 0;
+  LocalizationProbe probe(use_sensors);
 
   const double standstill2 = sc.scoring.standstill_speed_mps * sc.scoring.standstill_speed_mps;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -204,43 +306,8 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
         scorer.on_go(t);
       }
       // Localization against the truth at this step's time.
-      const autonomy::VehicleStateEstimate& est = stack.estimate();
-      const autonomy::Localizer& loc = stack.localizer();
-      const Eigen::Vector3d e(est.x_m - truth.x_m, est.y_m - truth.y_m,
-                              wrap_angle(est.yaw_rad - truth.yaw_rad));
-      last_loc.t_s = t;
-      last_loc.pos_err_m = norm2d(e.x(), e.y());
-      last_loc.yaw_err_rad = e.z();
-      last_loc.driving = as_now == autonomy::AsState::Driving && !scorer.finished();
-      last_loc.nees = nan;
-      if (use_sensors) {
-        const Eigen::Matrix3d P = loc.covariance().topLeftCorner<3, 3>();
-        const Eigen::LDLT<Eigen::Matrix3d> ldlt(P);
-        if (ldlt.info() == Eigen::Success && ldlt.isPositive())
-          last_loc.nees = e.dot(ldlt.solve(e));
-      }
-      out.loc_samples.push_back(last_loc);
-      est_vx = est.vx_mps;
-      const autonomy::LocalizationHealth& h = loc.health();
-      for (int c = 0; c < kChannels; ++c) {
-        if (h.channel[c].timed_out && first_timeout[c] < 0.0) first_timeout[c] = t;
-        if (h.channel[c].frozen && first_frozen[c] < 0.0) first_frozen[c] = t;
-      }
-      using SC = autonomy::SensorChannel;
-      health_bits = static_cast<std::uint8_t>(
-          (h.of(SC::Imu).healthy ? 1 : 0) | (h.of(SC::Gnss).healthy ? 2 : 0) |
-          (h.of(SC::Wheels).healthy ? 4 : 0) | (h.of(SC::Lidar).healthy ? 8 : 0) | (h.ok ? 16 : 0) |
-          (h.of(SC::Imu).frozen ? 32 : 0));
-      if (loc.has_gnss()) {
-        const Eigen::Vector2d g = loc.last_gnss_position();
-        gnss_x = g.x();
-        gnss_y = g.y();
-      }
-      if (loc.has_lidar_odometry()) {
-        const Eigen::Vector3d p = loc.lidar_odometry_pose();
-        lo_x = p.x();
-        lo_y = p.y();
-      }
+      out.loc_samples.push_back(probe.sample(
+          t, truth, stack, as_now == autonomy::AsState::Driving && !scorer.finished()));
     }
     world.step();
     if (suite) suite->step(world);
@@ -262,38 +329,8 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
     const autonomy::AsState as = stack.state();
     const std::uint64_t k1 = k + 1;
     if (k1 % sample_every == 0) scorer.on_sample({t1, v, v.wheel_positions(sc.vehicle), as});
-    if (k1 % log_every == 0) {
-      const autonomy::VehicleStateEstimate& est = stack.estimate();
-      out.telemetry.push_back({t1,
-                               v.x_m,
-                               v.y_m,
-                               v.yaw_rad,
-                               v.vx_mps,
-                               v.vy_mps,
-                               v.yaw_rate_radps,
-                               v.steer_rad,
-                               v.ax_mps2,
-                               v.ay_mps2,
-                               scorer.last_e_y(),
-                               scorer.last_e_psi(),
-                               v.sideslip_rad(),
-                               cmd.steer_rad,
-                               cmd.throttle,
-                               cmd.brake,
-                               as,
-                               scorer.last_progress_m(),
-                               est.x_m,
-                               est.y_m,
-                               est.yaw_rad,
-                               est_vx,
-                               last_loc.pos_err_m,
-                               last_loc.yaw_err_rad,
-                               gnss_x,
-                               gnss_y,
-                               lo_x,
-                               lo_y,
-                               health_bits});
-    }
+    if (k1 % log_every == 0)
+      out.telemetry.push_back(probe.row(t1, v, scorer, cmd, as, stack.estimate()));
     if (progress && k1 % progress_every == 0) progress(t1, sc.time_limit_s);
 
     const bool standstill = v.vx_mps * v.vx_mps + v.vy_mps * v.vy_mps < standstill2;
@@ -316,22 +353,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
 
   // Localization: summary, health, checks; failures join the verdict.
   summarize(out.loc_samples, sc, out.localization);
-  {
-    const autonomy::LocalizationHealth& h = stack.localizer().health();
-    for (int c = 0; c < kChannels; ++c) {
-      const autonomy::ChannelHealth& ch = h.channel[c];
-      ChannelReport r;
-      static const char* const names[kChannels] = {"imu", "gnss", "wheels", "steering", "lidar"};
-      r.name = names[c];
-      r.accepted = ch.accepted;
-      r.rejected_gate = ch.rejected_gate;
-      r.rejected_nan = ch.rejected_nan;
-      r.healthy_at_end = ch.healthy;
-      r.first_timeout_s = first_timeout[c];
-      r.first_frozen_s = first_frozen[c];
-      out.localization.channels.push_back(r);
-    }
-  }
+  out.localization.channels = probe.channels(stack.localizer().health());
   Verdict verdict = judge(scorer, sc.criteria, dnf);
   const std::vector<std::string> loc_why = localization_failures(out.localization, sc);
   if (!loc_why.empty()) {
