@@ -23,3 +23,9 @@ foreach(src ${test_srcs})
     SHARK_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The CLI's exit codes and files, through the binary itself.
+add_test(NAME cli_exit_codes
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/exit_codes.sh $<TARGET_FILE:shark>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli_exit_codes PROPERTIES TIMEOUT 300)

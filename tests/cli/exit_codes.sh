@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The shark binary's contract with scripts and CI: exit code 0 pass, 1
+# criteria failed (or rules violated), 2 bad input or error; --help on every
+# verb; files where the user asked for them.
+# usage: exit_codes.sh SHARK_BINARY SOURCE_DIR
+set -u
+shark=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+expect() {  # expect CODE DESCRIPTION -- COMMAND...
+  local want=$1 what=$2
+  shift 3
+  "$@" >"$tmp/out" 2>&1
+  local got=$?
+  if [ "$got" -ne "$want" ]; then
+    echo "FAIL: $what: exit $got, expected $want"
+    sed 's/^/    /' "$tmp/out" | tail -5
+    fails=$((fails + 1))
+  else
+    echo "ok:   $what (exit $got)"
+  fi
+}
+gt="--set autonomy.localization.mode=ground_truth --no-plots"
+
+expect 0 "run passes" -- "$shark" run "$src/scenarios/fsac_test_field.yaml" $gt --out "$tmp/pass"
+for f in report.json telemetry.csv resolved.yaml track.json; do
+  [ -s "$tmp/pass/$f" ] || { echo "FAIL: run wrote no $f"; fails=$((fails + 1)); }
+done
+expect 0 "resolved.yaml runs again as is" -- "$shark" run "$tmp/pass/resolved.yaml" --no-plots --out "$tmp/again"
+cmp -s <(grep -v '"wall_time_s"\|"realtime_factor"' "$tmp/pass/report.json") \
+  <(grep -v '"wall_time_s"\|"realtime_factor"' "$tmp/again/report.json") ||
+  { echo "FAIL: the resolved scenario gave another report"; fails=$((fails + 1)); }
+expect 1 "criteria failed (RES stop)" -- "$shark" run "$src/scenarios/res_stop_test_field.yaml" $gt --out "$tmp/fail"
+expect 2 "unknown key in the scenario" -- "$shark" run "$src/tests/data/scenarios/unknown_key.yaml" --out "$tmp/x"
+expect 2 "bad --set" -- "$shark" run "$src/scenarios/fsac_test_field.yaml" --set vehicle.mass_kg=-1 --out "$tmp/x"
+expect 2 "missing scenario file" -- "$shark" run "$tmp/nope.yaml"
+expect 0 "track check passes" -- "$shark" track check stock:autocross_a
+expect 1 "track check finds violations" -- "$shark" track check stock:test_field
+expect 2 "track check of a broken file" -- "$shark" track check "$src/tests/data/tracks/bad_role.yaml"
+expect 0 "track generate" -- "$shark" track generate --seed 3 --out "$tmp/g.yaml"
+expect 0 "generated track passes the check" -- "$shark" track check "$tmp/g.yaml"
+expect 0 "track convert" -- "$shark" track convert "$tmp/g.yaml" "$tmp/g.csv"
+expect 0 "converted track passes the check" -- "$shark" track check "$tmp/g.csv"
+expect 0 "compare" -- "$shark" compare "$tmp/pass" "$tmp/fail" --out "$tmp/cmp"
+expect 2 "compare of a folder without a report" -- "$shark" compare "$tmp" --out "$tmp/cmp2"
+for verb in "run" "compare" "track" "track generate" "track check" "track render" "track convert"; do
+  expect 0 "shark $verb --help" -- "$shark" $verb --help
+done
+expect 2 "unknown verb" -- "$shark" fly
+[ "$fails" -eq 0 ] && echo "all CLI checks passed" || echo "$fails CLI checks failed"
+exit $((fails > 0))
