@@ -27,6 +27,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(box2d REQUIRED CONFIG)
 find_package(yaml-cpp REQUIRED CONFIG)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED CONFIG)
 # GeographicLib: Debian ships only a Find module outside CMake's path.
 find_library(GEOGRAPHICLIB_LIBRARY GeographicLib REQUIRED)
 find_path(GEOGRAPHICLIB_INCLUDE_DIR GeographicLib/LocalCartesian.hpp REQUIRED)
@@ -69,7 +70,8 @@ shark_library(sim sim)
 target_link_libraries(shark_sim PUBLIC shark::common shark::tracks box2d::box2d Eigen3::Eigen geographiclib)
 
 shark_library(scenarios scenarios)
-target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::autonomy yaml-cpp)
+target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::autonomy yaml-cpp
+                      PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(shark_scenarios PUBLIC
   SHARK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 

@@ -2,97 +2,62 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
+#include <nlohmann/json.hpp>
+
 namespace shark::scenarios {
-
-namespace {
-
-// report.json is ours: every key used here occurs once, so a key lookup and
-// a number or string read after it is all the parsing needed.
-std::size_t value_pos(const std::string& text, const std::string& key, const std::string& file,
-                      std::size_t from = 0) {
-  const std::string k = "\"" + key + "\":";
-  const auto p = text.find(k, from);
-  if (p == std::string::npos) throw std::runtime_error(file + ": no field '" + key + "'");
-  auto v = p + k.size();
-  while (v < text.size() && text[v] == ' ') ++v;
-  return v;
-}
-
-double number_at(const std::string& text, std::size_t pos, const std::string& file,
-                 const std::string& key) {
-  const char* begin = text.c_str() + pos;
-  char* end = nullptr;
-  const double v = std::strtod(begin, &end);
-  if (end == begin) {
-    if (text.compare(pos, 4, "null") == 0) return 0.0;
-    throw std::runtime_error(file + ": field '" + key + "' is not a number");
-  }
-  return v;
-}
-
-double number(const std::string& text, const std::string& key, const std::string& file) {
-  return number_at(text, value_pos(text, key, file), file, key);
-}
-
-std::string string_field(const std::string& text, const std::string& key, const std::string& file) {
-  auto p = value_pos(text, key, file);
-  if (p >= text.size() || text[p] != '"')
-    throw std::runtime_error(file + ": field '" + key + "' is not a string");
-  std::string out;
-  for (++p; p < text.size() && text[p] != '"'; ++p) {
-    if (text[p] == '\\' && p + 1 < text.size()) ++p;
-    out += text[p];
-  }
-  return out;
-}
-
-}  // namespace
 
 RunSummary read_report(const std::string& run_dir) {
   const std::string file = (std::filesystem::path(run_dir) / "report.json").string();
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error("cannot open '" + file + "'");
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  const std::string t = buf.str();
-  RunSummary r;
-  r.dir = run_dir;
-  r.scenario = string_field(t, "scenario", file);
-  r.result = string_field(t, "result", file);
-  // laps: the "time_s" values between "laps": [ and the matching ].
-  const auto lb = value_pos(t, "laps", file);
-  int depth = 0;
-  std::size_t le = lb;
-  for (; le < t.size(); ++le) {
-    if (t[le] == '[') ++depth;
-    if (t[le] == ']' && --depth == 0) break;
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(file + ": not a report: " + e.what());
   }
-  for (auto p = t.find("\"time_s\":", lb); p != std::string::npos && p < le;
-       p = t.find("\"time_s\":", p + 1))
-    r.laps_s.push_back(number_at(t, p + 9, file, "laps.time_s"));
-  r.lat_accel_std_mps2 = number(t, "lat_accel_std_mps2", file);
-  r.lateral_error_mean_m = number(t, "lateral_error_mean_m", file);
-  r.lateral_error_rms_m = number(t, "lateral_error_rms_m", file);
-  r.avg_speed_mps = number(t, "avg_speed_mps", file);
-  r.avg_sideslip_rad = number(t, "avg_sideslip_rad", file);
-  r.max_lat_accel_mps2 = number(t, "max_lat_accel_mps2", file);
-  r.cones_hit = static_cast<int>(number(t, "cones_hit", file));
-  r.off_course = static_cast<int>(number(t, "off_course", file));
-  r.total_time_s = number(t, "total_time_s", file);
-  // Reports from before the localization issue have no such fields.
-  auto optional_number = [&](const std::string& key) {
-    return t.find("\"" + key + "\":") == std::string::npos ? 0.0 : number(t, key, file);
+  auto field = [&](const nlohmann::json& obj, const char* key) -> const nlohmann::json& {
+    if (!obj.contains(key)) throw std::runtime_error(file + ": no field '" + key + "'");
+    return obj[key];
   };
-  r.localization_rmse_m = optional_number("localization_rmse_m");
-  r.localization_max_error_m = optional_number("localization_max_error_m");
-  r.heading_rmse_rad = optional_number("heading_rmse_rad");
-  return r;
+  // Numbers may be null (a metric of a run that never drove).
+  auto number = [&](const nlohmann::json& obj, const char* key) {
+    const nlohmann::json& v = field(obj, key);
+    if (v.is_null()) return 0.0;
+    if (!v.is_number()) throw std::runtime_error(file + ": field '" + key + "' is not a number");
+    return v.get<double>();
+  };
+  try {
+    RunSummary r;
+    r.dir = run_dir;
+    r.scenario = field(j, "scenario").get<std::string>();
+    r.result = field(j, "result").get<std::string>();
+    for (const auto& lap : field(j, "laps")) r.laps_s.push_back(number(lap, "time_s"));
+    const nlohmann::json& m = field(j, "metrics");
+    r.lat_accel_std_mps2 = number(m, "lat_accel_std_mps2");
+    r.lateral_error_mean_m = number(m, "lateral_error_mean_m");
+    r.lateral_error_rms_m = number(m, "lateral_error_rms_m");
+    r.avg_speed_mps = number(m, "avg_speed_mps");
+    r.avg_sideslip_rad = number(m, "avg_sideslip_rad");
+    r.max_lat_accel_mps2 = number(m, "max_lat_accel_mps2");
+    r.cones_hit = static_cast<int>(number(m, "cones_hit"));
+    r.off_course = static_cast<int>(number(m, "off_course"));
+    r.total_time_s = number(j, "total_time_s");
+    // Reports from before the localization issue have no such fields.
+    if (m.contains("localization_rmse_m")) {
+      r.localization_rmse_m = number(m, "localization_rmse_m");
+      r.localization_max_error_m = number(m, "localization_max_error_m");
+      r.heading_rmse_rad = number(m, "heading_rmse_rad");
+    }
+    return r;
+  } catch (const nlohmann::json::exception& e) {
+    throw std::runtime_error(file + ": " + e.what());
+  }
 }
 
 std::string comparison_table(const std::vector<RunSummary>& runs) {
