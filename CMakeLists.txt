@@ -35,11 +35,16 @@ add_library(geographiclib INTERFACE)
 target_link_libraries(geographiclib INTERFACE ${GEOGRAPHICLIB_LIBRARY})
 target_include_directories(geographiclib SYSTEM INTERFACE ${GEOGRAPHICLIB_INCLUDE_DIR})
 # PCL (LiDAR odometry now, cone detection later): only the components used.
-find_package(PCL 1.13 REQUIRED COMPONENTS common filters kdtree search registration)
+find_package(PCL 1.13 REQUIRED COMPONENTS common filters kdtree search registration segmentation)
 add_library(pcl_deps INTERFACE)
 target_include_directories(pcl_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
 target_link_libraries(pcl_deps INTERFACE ${PCL_LIBRARIES})
 target_compile_definitions(pcl_deps INTERFACE ${PCL_DEFINITIONS})
+# libtorch (the colour CNN): CPU only; kept in few files (a torch TU takes ~18 s).
+find_package(Torch REQUIRED CONFIG)
+add_library(torch_deps INTERFACE)
+target_include_directories(torch_deps SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
+target_link_libraries(torch_deps INTERFACE ${TORCH_LIBRARIES})
 
 # One library per top-level folder; sources are globbed so a new file needs no
 # CMake edit.
@@ -59,7 +64,8 @@ target_include_directories(shark_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # autonomy is the code that would run on the car: only its own types + Eigen.
 shark_library(autonomy autonomy)
-target_link_libraries(shark_autonomy PUBLIC shark::common Eigen3::Eigen geographiclib PRIVATE pcl_deps)
+target_link_libraries(shark_autonomy PUBLIC shark::common Eigen3::Eigen geographiclib PRIVATE pcl_deps
+                      torch_deps)
 
 shark_library(tracks tracks)
 target_link_libraries(shark_tracks PUBLIC shark::common Eigen3::Eigen yaml-cpp)

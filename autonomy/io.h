@@ -18,6 +18,13 @@ struct ConeObservation {
   double y_m = 0.0;
   ObservedColor color = ObservedColor::Unknown;
   double confidence = 1.0;  // 0..1
+  // Position uncertainty in the body frame [m^2] (0: not given).
+  double var_x_m2 = 0.0;
+  double var_y_m2 = 0.0;
+  double cov_xy_m2 = 0.0;
+  // Colour probabilities from a classifier (0 when not classified).
+  double p_left = 0.0;
+  double p_right = 0.0;
 };
 
 struct ConeObservations {

@@ -9,15 +9,21 @@
 namespace {
 
 void usage(std::FILE* out) {
-  std::fprintf(out,
-               "usage: shark <verb> [args]\n"
-               "\n"
-               "verbs:\n"
-               "  run SCENARIO [--out DIR] [--set k=v]... [--seed N]   run a scenario, write a report\n"
-               "  compare RUN_DIR...                                   overlay runs, print a table\n"
-               "  track generate|check|render|convert ...              track tools\n"
-               "\n"
-               "'shark <verb> --help' tells more.\n");
+  std::fprintf(
+      out,
+      "usage: shark <verb> [args]\n"
+      "\n"
+      "verbs:\n"
+      "  run SCENARIO [--out DIR] [--set k=v]... [--seed N]   run a scenario, write a report\n"
+      "  compare RUN_DIR...                                   overlay runs, print a table\n"
+      "  track generate|check|render|convert ...              track tools\n"
+      "  dataset colour --tracks N --out DIR                  CNN training data from generated "
+      "tracks\n"
+      "  train colour DATA --out MODEL                        train the colour CNN\n"
+      "  eval colour|lidar ...                                accuracy, recall and precision vs "
+      "range\n"
+      "\n"
+      "'shark <verb> --help' tells more.\n");
 }
 
 }  // namespace
@@ -32,6 +38,9 @@ int main(int argc, char** argv) {
     if (verb == "run") return shark::cli::cmd_run(argc - 2, argv + 2);
     if (verb == "compare") return shark::cli::cmd_compare(argc - 2, argv + 2);
     if (verb == "track") return shark::cli::cmd_track(argc - 2, argv + 2);
+    if (verb == "dataset") return shark::cli::cmd_dataset(argc - 2, argv + 2);
+    if (verb == "train") return shark::cli::cmd_train(argc - 2, argv + 2);
+    if (verb == "eval") return shark::cli::cmd_eval(argc - 2, argv + 2);
     if (verb == "--help" || verb == "-h" || verb == "help") {
       usage(stdout);
       return 0;

@@ -1,0 +1,73 @@
+// LiDAR cone detection (paper §II-B.1, Fig. 3-4): ground removal after
+// Himmelsbach et al. 2010 (the paper's [6]: polar sectors and range bins,
+// lines fitted through the lowest points of each bin, points within a
+// threshold of the closest line are ground), Euclidean clustering of the rest
+// (PCL k-d tree + EuclideanClusterExtraction), clusters filtered by a cone's
+// envelope, and each cone's position from its cluster corrected for seeing
+// only the near side. PCL stays inside the .cpp files.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "autonomy/io.h"
+
+namespace shark::autonomy {
+
+struct GroundRemovalConfig {
+  int sectors = 180;   // polar sectors over 360 deg
+  double bin_m = 0.5;  // range bin length
+  double max_range_m = 40.0;
+  double max_slope = 0.15;           // a line steeper than this (rise/run) is not ground
+  double max_fit_error_m = 0.05;     // rms of a line through the bins' lowest points
+  double ground_threshold_m = 0.05;  // within this of the closest line: ground
+  double max_line_gap_m =
+      3.0;  // a bin further than this from the line's last bin starts a new line
+  double sensor_height_m =
+      0.75;  // prior: ground at -sensor height in the sensor frame (first line)
+};
+
+struct ClusterConfig {
+  double tolerance_m = 0.25;  // Euclidean cluster tolerance
+  int min_points = 2;
+  int max_points = 2000;
+  double max_width_m = 0.45;   // envelope of a cone (big cone 285 mm + margins)
+  double max_height_m = 0.65;  // above ground
+  double min_height_m = 0.06;
+};
+
+struct LidarConeDetectorConfig {
+  SensorMount mount{1.0, 0.0, 0.75, 0.0, 0.0, 0.0};  // the stack's calibration of the LiDAR
+  GroundRemovalConfig ground;
+  ClusterConfig cluster;
+  double max_range_m = 25.0;             // cones reported up to this range from the car
+  double near_side_correction_m = 0.07;  // cluster centroid pushed away from the sensor by this
+  double base_std_m = 0.03;              // position std at 0 m, grows with range
+  double std_per_m = 0.004;
+};
+
+// What one scan gave, for tests, plots and benchmarks.
+struct LidarDetectionDebug {
+  std::size_t input_points = 0;
+  std::size_t ground_points = 0;
+  std::size_t clusters = 0;
+  std::vector<std::uint8_t> is_ground;  // per input point (same order as the scan), when asked
+};
+
+class LidarConeDetector {
+ public:
+  explicit LidarConeDetector(const LidarConeDetectorConfig& cfg);
+  ~LidarConeDetector();
+  // Cones in the body frame at the scan's stamp (colour Unknown; the colour
+  // classifier fills it). Never throws.
+  ConeObservations detect(const LidarScan& scan, LidarDetectionDebug* debug = nullptr);
+  // Ground removal alone: a flag per point (1 = ground), sensor frame.
+  std::vector<std::uint8_t> ground_mask(const LidarScan& scan) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace shark::autonomy
