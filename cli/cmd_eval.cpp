@@ -1,9 +1,238 @@
-// Placeholder until the eval verb lands in this session's issue-4 work.
+// shark eval colour|lidar: the figures issue 4 asks for, on held-out
+// generated tracks (scenarios/eval.h).
+#include <unistd.h>
+
 #include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <string>
 
 #include "cli/commands.h"
+#include "scenarios/eval.h"
 
-int shark::cli::cmd_eval(int, char**) {
-  std::fprintf(stderr, "shark eval: not available yet\n");
-  return 2;
+namespace shark::cli {
+
+namespace {
+
+const char* kUsage =
+    "usage: shark eval <colour|lidar> ...\n"
+    "  colour MODEL --tracks N [--seed S] [--scheme fsac|fsg] [--csv FILE]\n"
+    "  lidar --tracks N [--preset vlp16|hdl32|os64] [--seed S] [--csv FILE]\n";
+
+const char* kColourHelp =
+    "usage: shark eval colour MODEL --tracks N [options]\n"
+    "Colour accuracy of a trained CNN (shark train colour) against range, on samples made\n"
+    "like shark dataset colour on held-out generated tracks (the paper's Fig. 15: 76.76 %\n"
+    "within 10 m; target >= 97 %). A cone is right when the arg max of (padding, left,\n"
+    "right) is its label. Exit 0.\n"
+    "  --tracks N          held-out tracks (required)\n"
+    "  --seed S            first track seed (default 1000000, far from the training seeds)\n"
+    "  --scheme fsac|fsg   cone colours (default fsac)\n"
+    "  --scan-every k      take every k-th LiDAR revolution (default 1)\n"
+    "  --lidar PRESET      vlp16|hdl32|os64 (default vlp16)\n"
+    "  --csv FILE          also write the table as CSV\n";
+
+const char* kLidarHelp =
+    "usage: shark eval lidar --tracks N [options]\n"
+    "LiDAR cone detection on held-out generated tracks, driven on ground truth: recall and\n"
+    "precision by range bin (one-to-one matching within 0.5 m, against the true cones in the\n"
+    "sensor's field, occluded ones included) and the position error of matched cones.\n"
+    "  --tracks N          tracks (required)\n"
+    "  --preset P          vlp16|hdl32|os64 (default vlp16)\n"
+    "  --seed S            first track seed (default 1000000)\n"
+    "  --scan-every k      take every k-th LiDAR revolution (default 5)\n"
+    "  --truth-at-firing-time 0|1  1: true cones from the car's pose when their azimuth\n"
+    "                      fired (motion distortion out of the figures); 0 (default): in\n"
+    "                      the body frame at the scan's stamp, the detector's contract\n"
+    "  --csv FILE          also write the table as CSV\n";
+
+long long to_int(const std::string& opt, const std::string& v) {
+  std::size_t used = 0;
+  long long d = 0;
+  try {
+    d = std::stoll(v, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (v.empty() || used != v.size())
+    throw std::runtime_error(opt + ": '" + v + "' is not an integer");
+  return d;
 }
+
+struct Common {
+  long long tracks = -1;
+  long long seed = static_cast<long long>(scenarios::kHeldOutSeed);
+  long long every = -1;
+  std::string csv;
+};
+
+// Parses the shared options; returns false on an option it does not know.
+bool common_option(Common& c, const std::string& k, const std::string& v) {
+  if (k == "--tracks")
+    c.tracks = to_int(k, v);
+  else if (k == "--seed")
+    c.seed = to_int(k, v);
+  else if (k == "--scan-every")
+    c.every = to_int(k, v);
+  else if (k == "--csv")
+    c.csv = v;
+  else
+    return false;
+  return true;
+}
+
+void check(const Common& c, const char* verb) {
+  if (c.tracks < 1)
+    throw std::runtime_error(std::string(verb) + ": --tracks N (N >= 1) is required");
+  if (c.seed < 0) throw std::runtime_error(std::string(verb) + ": --seed must be >= 0");
+  if (c.every == 0 || c.every < -1)
+    throw std::runtime_error(std::string(verb) + ": --scan-every must be >= 1");
+}
+
+std::string range_name(const scenarios::RangeBin& b) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g-%g m", b.lo_m, b.hi_m);
+  return buf;
+}
+
+int eval_colour(int argc, char** argv) {
+  Common c;
+  std::string model;
+  scenarios::ColourDatasetConfig cfg;
+  for (int i = 0; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (k == "--help" || k == "-h") {
+      std::printf("%s", kColourHelp);
+      return 0;
+    }
+    if (k.rfind("--", 0) != 0) {
+      if (!model.empty()) throw std::runtime_error("eval colour: unexpected '" + k + "'");
+      model = k;
+      continue;
+    }
+    if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
+    const std::string v = argv[++i];
+    if (common_option(c, k, v)) continue;
+    if (k == "--scheme") {
+      if (v == "fsac")
+        cfg.scheme = tracks::ColorScheme::FSAC;
+      else if (v == "fsg")
+        cfg.scheme = tracks::ColorScheme::FSG;
+      else
+        throw std::runtime_error("--scheme must be fsac or fsg, got '" + v + "'");
+    } else if (k == "--lidar") {
+      cfg.drive.lidar_preset = v;
+    } else {
+      throw std::runtime_error("eval colour: unknown option " + k +
+                               " (see shark eval colour --help)");
+    }
+  }
+  if (model.empty()) throw std::runtime_error("eval colour: MODEL is required");
+  check(c, "eval colour");
+  sim::lidar_preset(cfg.drive.lidar_preset);
+  const autonomy::ColourNet net(model);
+  cfg.tracks = static_cast<int>(c.tracks);
+  cfg.seed = static_cast<std::uint64_t>(c.seed);
+  cfg.drive.scan_every = c.every > 0 ? static_cast<int>(c.every) : 1;
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const auto samples = scenarios::generate_colour_dataset(cfg, [&](int d, int n, std::size_t s) {
+    if (tty) std::fprintf(stderr, "\rtrack %d/%d, %zu samples", d, n, s);
+  });
+  if (tty) std::fprintf(stderr, "\n");
+  const scenarios::ColourEvalResult r = scenarios::eval_colour(net, samples);
+  std::printf("colour accuracy, %zu samples from %d held-out tracks (seeds %lld..%lld)\n",
+              r.samples, cfg.tracks, c.seed, c.seed + c.tracks - 1);
+  std::printf("%-10s %8s %10s\n", "range", "cones", "accuracy");
+  std::ofstream csv;
+  if (!c.csv.empty()) {
+    csv.open(c.csv);
+    if (!csv) throw std::runtime_error("eval colour: cannot write " + c.csv);
+    csv << "range_lo_m,range_hi_m,cones,correct,accuracy\n";
+  }
+  auto row = [&](const std::string& name, const scenarios::ColourEvalBin& b) {
+    std::printf("%-10s %8zu %9.2f %%\n", name.c_str(), b.cones, 100.0 * b.accuracy());
+    if (csv)
+      csv << b.range.lo_m << ',' << b.range.hi_m << ',' << b.cones << ',' << b.correct << ','
+          << b.accuracy() << '\n';
+  };
+  for (const auto& b : r.bins) row(range_name(b.range), b);
+  row("< 10 m", r.within_10m);
+  row("all", r.all);
+  std::printf("within 10 m: %.2f %% (paper 76.76 %%, target >= 97 %%)\n",
+              100.0 * r.within_10m.accuracy());
+  return 0;
+}
+
+int eval_lidar(int argc, char** argv) {
+  Common c;
+  scenarios::LidarEvalConfig cfg;
+  for (int i = 0; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (k == "--help" || k == "-h") {
+      std::printf("%s", kLidarHelp);
+      return 0;
+    }
+    if (k.rfind("--", 0) != 0) throw std::runtime_error("eval lidar: unexpected '" + k + "'");
+    if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
+    const std::string v = argv[++i];
+    if (common_option(c, k, v)) continue;
+    if (k == "--preset")
+      cfg.drive.lidar_preset = v;
+    else if (k == "--truth-at-firing-time") {
+      if (v != "0" && v != "1") throw std::runtime_error(k + " takes 0 or 1");
+      cfg.truth_at_firing_time = v == "1";
+    } else
+      throw std::runtime_error("eval lidar: unknown option " + k +
+                               " (see shark eval lidar --help)");
+  }
+  check(c, "eval lidar");
+  sim::lidar_preset(cfg.drive.lidar_preset);
+  cfg.tracks = static_cast<int>(c.tracks);
+  cfg.seed = static_cast<std::uint64_t>(c.seed);
+  cfg.drive.scan_every = c.every > 0 ? static_cast<int>(c.every) : 5;
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const scenarios::LidarEvalResult r = scenarios::eval_lidar(cfg, [&](int d, int n, std::size_t s) {
+    if (tty) std::fprintf(stderr, "\rtrack %d/%d, %zu scans", d, n, s);
+  });
+  if (tty) std::fprintf(stderr, "\n");
+  std::printf("LiDAR cone detection (%s), %zu scans from %d tracks (seeds %lld..%lld), truth %s\n",
+              cfg.drive.lidar_preset.c_str(), r.scans, cfg.tracks, c.seed, c.seed + c.tracks - 1,
+              cfg.truth_at_firing_time ? "at firing time" : "at the stamp");
+  std::printf("%-10s %8s %8s %9s %10s\n", "range", "truth", "detected", "recall", "precision");
+  std::ofstream csv;
+  if (!c.csv.empty()) {
+    csv.open(c.csv);
+    if (!csv) throw std::runtime_error("eval lidar: cannot write " + c.csv);
+    csv << "range_lo_m,range_hi_m,truth,found,detected,correct,recall,precision\n";
+  }
+  for (const auto& b : r.bins) {
+    std::printf("%-10s %8zu %8zu %7.2f %% %8.2f %%\n", range_name(b.range).c_str(), b.truth,
+                b.detected, 100.0 * b.recall(), 100.0 * b.precision());
+    if (csv)
+      csv << b.range.lo_m << ',' << b.range.hi_m << ',' << b.truth << ',' << b.found << ','
+          << b.detected << ',' << b.correct << ',' << b.recall() << ',' << b.precision() << '\n';
+  }
+  std::printf("position error of %zu matched cones: mean %.3f m, rms %.3f m, bias (%.3f, %.3f) m\n",
+              r.matched, r.mean_error_m, r.rms_error_m, r.bias_x_m, r.bias_y_m);
+  return 0;
+}
+
+}  // namespace
+
+int cmd_eval(int argc, char** argv) {
+  if (argc < 1 || std::string(argv[0]) == "--help" || std::string(argv[0]) == "-h") {
+    std::printf("%s", kUsage);
+    return argc < 1 ? 2 : 0;
+  }
+  try {
+    const std::string kind = argv[0];
+    if (kind == "colour") return eval_colour(argc - 1, argv + 1);
+    if (kind == "lidar") return eval_lidar(argc - 1, argv + 1);
+    throw std::runtime_error("eval: unknown kind '" + kind + "' (colour or lidar)");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "shark eval: %s\n", e.what());
+    return 2;
+  }
+}
+
+}  // namespace shark::cli

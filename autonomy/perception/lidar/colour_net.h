@@ -3,6 +3,12 @@
 // convolution layers, each followed by ReLU; a fully connected layer giving,
 // for each of the 15 slots, scores for padding (0), left/red (1) and
 // right/blue (2). libtorch stays inside colour_net.cpp.
+//
+// Layout chosen here: the input tensor is [batch, 2, 15] (channel 0 the x,
+// channel 1 the y of the 15 nearest-first slots, metres, scaled by 0.1 inside
+// the net); Conv1d 2->32->64->64->64, kernel 3, padding 1 (the slot axis keeps
+// its 15), each followed by ReLU; Linear 64*15 -> 15*3 scores. Loss: cross-
+// entropy over all 15 slots, padding included (the paper labels (0, 0) as 0).
 #pragma once
 
 #include <array>
@@ -62,8 +68,16 @@ class ColourNet {
   explicit ColourNet(const std::string& path);
   ~ColourNet();
   // Per slot probabilities (padding, left, right) for cones (x, y) in the
-  // body frame, nearest first (at most 15 used).
+  // body frame, nearest first: one entry per cone used, i.e. the first
+  // min(cones.size(), 15); the input is zero-padded to 15 slots as in training.
+  // Single-threaded, no autograd, no allocation beyond the result.
+  // A plain C++ forward pass over the loaded weights (libtorch's per-op
+  // overhead would dominate this small net).
   std::vector<std::array<float, 3>> classify(const std::vector<std::array<float, 2>>& cones) const;
+  // The same through libtorch's modules: the reference classify() is tested
+  // against; slower.
+  std::vector<std::array<float, 3>> classify_torch(
+      const std::vector<std::array<float, 2>>& cones) const;
 
  private:
   struct Impl;

@@ -20,12 +20,17 @@ struct GroundRemovalConfig {
   double bin_m = 0.5;  // range bin length
   double max_range_m = 40.0;
   double max_slope = 0.15;           // a line steeper than this (rise/run) is not ground
-  double max_fit_error_m = 0.05;     // rms of a line through the bins' lowest points
+  double max_fit_error_m = 0.02;     // rms of a line through the bins' lowest points
   double ground_threshold_m = 0.05;  // within this of the closest line: ground
   double max_line_gap_m =
       3.0;  // a bin further than this from the line's last bin starts a new line
   double sensor_height_m =
       0.75;  // prior: ground at -sensor height in the sensor frame (first line)
+  // A bin's lowest point continues the ground (joins or starts a line) only
+  // within ground_threshold_m + max_slope_change * (distance from the end of
+  // the previous line) of that line's extrapolation: the ground bends
+  // gently, a cone's flank seen by a lone ring in a bin does not.
+  double max_slope_change = 0.01;  // rise/run per metre of gap
 };
 
 struct ClusterConfig {
@@ -62,7 +67,9 @@ class LidarConeDetector {
   // Cones in the body frame at the scan's stamp (colour Unknown; the colour
   // classifier fills it). Never throws.
   ConeObservations detect(const LidarScan& scan, LidarDetectionDebug* debug = nullptr);
-  // Ground removal alone: a flag per point (1 = ground), sensor frame.
+  // Ground removal alone: a flag per point of the scan, in its order (1 =
+  // ground; NaN/inf and out-of-range points are 0). Levelled by the mount
+  // rotation, sectors around the sensor origin.
   std::vector<std::uint8_t> ground_mask(const LidarScan& scan) const;
 
  private:

@@ -1,0 +1,445 @@
+// The colour CNN (paper §II-B.2, Fig. 5) in libtorch: the only translation unit
+// that includes torch (it is slow to compile).
+#include "autonomy/perception/lidar/colour_net.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "common/rng.h"
+
+namespace shark::autonomy {
+
+namespace {
+
+constexpr const char* kDatasetMagic = "shark-colour-dataset";
+constexpr const char* kDatasetVersion = "v1";
+// 30 float32 xy, 15 uint8 labels, 15 float32 ranges.
+constexpr std::size_t kRecordBytes = 4 * 2 * kColourSlots + kColourSlots + 4 * kColourSlots;
+constexpr std::int64_t kModelVersion = 1;
+// Cone coordinates are metres up to ~20; scaling them to ~[-2, 2] keeps the
+// first layer's pre-activations in a range Adam handles well from the start.
+constexpr float kInputScale = 0.1f;
+
+// Input layout: [batch, 2, 15], channel 0 the x and channel 1 the y of the
+// 15 slots, so the convolutions slide along the nearest-first slot axis.
+struct ColourModuleImpl : torch::nn::Module {
+  ColourModuleImpl()
+      : c1(register_module("c1", torch::nn::Conv1d(torch::nn::Conv1dOptions(2, 32, 3).padding(1)))),
+        c2(register_module("c2",
+                           torch::nn::Conv1d(torch::nn::Conv1dOptions(32, 64, 3).padding(1)))),
+        c3(register_module("c3",
+                           torch::nn::Conv1d(torch::nn::Conv1dOptions(64, 64, 3).padding(1)))),
+        c4(register_module("c4",
+                           torch::nn::Conv1d(torch::nn::Conv1dOptions(64, 64, 3).padding(1)))),
+        fc(register_module("fc", torch::nn::Linear(64 * kColourSlots, 3 * kColourSlots))) {}
+
+  // x: [batch, 2, 15] in metres -> scores [batch, 15, 3].
+  torch::Tensor forward(torch::Tensor x) {
+    x = x * kInputScale;
+    x = torch::relu(c1->forward(x));
+    x = torch::relu(c2->forward(x));
+    x = torch::relu(c3->forward(x));
+    x = torch::relu(c4->forward(x));
+    x = fc->forward(x.flatten(1));
+    return x.view({-1, kColourSlots, 3});
+  }
+
+  torch::nn::Conv1d c1, c2, c3, c4;
+  torch::nn::Linear fc;
+};
+TORCH_MODULE(ColourModule);
+
+void put_u32(std::string& out, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xFFu));
+}
+
+std::uint32_t get_u32(const unsigned char* p) {
+  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
+         (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
+}
+
+// Samples [begin, end) as tensors: inputs [n, 2, 15], labels [n, 15] (int64).
+void to_tensors(const std::vector<ColourSample>& s, std::size_t begin, std::size_t end,
+                torch::Tensor& x, torch::Tensor& y) {
+  const auto n = static_cast<std::int64_t>(end - begin);
+  x = torch::empty({n, 2, kColourSlots}, torch::kFloat32);
+  y = torch::empty({n, kColourSlots}, torch::kInt64);
+  auto xa = x.accessor<float, 3>();
+  auto ya = y.accessor<std::int64_t, 2>();
+  for (std::int64_t i = 0; i < n; ++i) {
+    const ColourSample& c = s[begin + static_cast<std::size_t>(i)];
+    for (int k = 0; k < kColourSlots; ++k) {
+      xa[i][0][k] = c.xy[2 * k];
+      xa[i][1][k] = c.xy[2 * k + 1];
+      ya[i][k] = c.label[k];
+    }
+  }
+}
+
+// Correct / counted non-padding slots of a split, in total and within 10 m.
+struct Accuracy {
+  std::int64_t correct = 0, count = 0, correct_10 = 0, count_10 = 0;
+  double all() const { return count > 0 ? static_cast<double>(correct) / count : 0.0; }
+  double within_10() const {
+    return count_10 > 0 ? static_cast<double>(correct_10) / count_10 : 0.0;
+  }
+};
+
+Accuracy evaluate(ColourModule& net, const std::vector<ColourSample>& s, std::size_t begin,
+                  std::size_t end) {
+  torch::NoGradGuard no_grad;
+  net->eval();
+  torch::Tensor x, y;
+  to_tensors(s, begin, end, x, y);
+  const torch::Tensor pred = net->forward(x).argmax(2);
+  auto pa = pred.accessor<std::int64_t, 2>();
+  Accuracy acc;
+  for (std::size_t i = begin; i < end; ++i) {
+    const auto row = static_cast<std::int64_t>(i - begin);
+    for (int k = 0; k < kColourSlots; ++k) {
+      const int label = s[i].label[k];
+      if (label == 0) continue;
+      const bool ok = pa[row][k] == label;
+      acc.count += 1;
+      acc.correct += ok ? 1 : 0;
+      if (s[i].range_m[k] <= 10.0f) {
+        acc.count_10 += 1;
+        acc.correct_10 += ok ? 1 : 0;
+      }
+    }
+  }
+  return acc;
+}
+
+void write_sidecar(const std::string& path, const ColourTrainConfig& cfg,
+                   const ColourTrainResult& r, std::size_t samples) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("cannot write " + path);
+  f.precision(10);
+  f << "{\n"
+    << "  \"model\": \"shark colour CNN v" << kModelVersion
+    << " (Conv1d 2-32-64-64-64 k3, ReLU, FC 960-45)\",\n"
+    << "  \"samples\": " << samples << ",\n"
+    << "  \"train\": " << cfg.train << ",\n"
+    << "  \"validation\": " << cfg.validation << ",\n"
+    << "  \"test\": " << cfg.test << ",\n"
+    << "  \"learning_rate\": " << cfg.learning_rate << ",\n"
+    << "  \"batch\": " << cfg.batch << ",\n"
+    << "  \"epochs\": " << cfg.epochs << ",\n"
+    << "  \"seed\": " << cfg.seed << ",\n"
+    << "  \"threads\": " << cfg.threads << ",\n"
+    << "  \"final_train_loss\": " << (r.train_loss.empty() ? 0.0 : r.train_loss.back()) << ",\n"
+    << "  \"final_validation_accuracy\": "
+    << (r.validation_acc.empty() ? 0.0 : r.validation_acc.back()) << ",\n"
+    << "  \"test_accuracy\": " << r.test_accuracy << ",\n"
+    << "  \"test_accuracy_within_10m\": " << r.test_accuracy_within_10m << "\n"
+    << "}\n";
+  if (!f) throw std::runtime_error("cannot write " + path);
+}
+
+}  // namespace
+
+void write_colour_dataset(const std::string& path, const std::vector<ColourSample>& samples) {
+  std::string out = std::string(kDatasetMagic) + " " + kDatasetVersion + " " +
+                    std::to_string(samples.size()) + "\n";
+  out.reserve(out.size() + samples.size() * kRecordBytes);
+  for (const ColourSample& s : samples) {
+    for (float v : s.xy) put_u32(out, std::bit_cast<std::uint32_t>(v));
+    for (std::uint8_t l : s.label) out.push_back(static_cast<char>(l));
+    for (float v : s.range_m) put_u32(out, std::bit_cast<std::uint32_t>(v));
+  }
+  std::ofstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot write colour dataset " + path);
+  f.write(out.data(), static_cast<std::streamsize>(out.size()));
+  if (!f) throw std::runtime_error("cannot write colour dataset " + path);
+}
+
+std::vector<ColourSample> read_colour_dataset(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot open colour dataset " + path);
+  std::string header;
+  if (!std::getline(f, header) || header.size() > 128)
+    throw std::runtime_error(path + ": not a shark colour dataset (no header line)");
+  std::istringstream hs(header);
+  std::string magic, version, count_s, extra;
+  hs >> magic >> version >> count_s;
+  if (magic != kDatasetMagic || hs.fail() || (hs >> extra))
+    throw std::runtime_error(path + ": bad header '" + header + "', expected '" + kDatasetMagic +
+                             " " + kDatasetVersion + " <count>'");
+  if (version != kDatasetVersion)
+    throw std::runtime_error(path + ": unsupported dataset version '" + version + "'");
+  if (count_s.empty() ||
+      !std::all_of(count_s.begin(), count_s.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
+      count_s.size() > 12)
+    throw std::runtime_error(path + ": bad sample count '" + count_s + "'");
+  const std::size_t count = std::stoull(count_s);
+
+  const std::string body((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (body.size() != count * kRecordBytes)
+    throw std::runtime_error(path + ": header says " + std::to_string(count) + " samples (" +
+                             std::to_string(count * kRecordBytes) + " bytes) but the file has " +
+                             std::to_string(body.size()) + " bytes of records");
+  std::vector<ColourSample> out(count);
+  const auto* p = reinterpret_cast<const unsigned char*>(body.data());
+  for (std::size_t i = 0; i < count; ++i) {
+    ColourSample& s = out[i];
+    for (float& v : s.xy) {
+      v = std::bit_cast<float>(get_u32(p));
+      p += 4;
+    }
+    for (std::uint8_t& l : s.label) l = *p++;
+    for (float& v : s.range_m) {
+      v = std::bit_cast<float>(get_u32(p));
+      p += 4;
+    }
+    for (int k = 0; k < kColourSlots; ++k) {
+      if (s.label[k] > 2)
+        throw std::runtime_error(path + ": sample " + std::to_string(i) + " slot " +
+                                 std::to_string(k) + " has label " + std::to_string(s.label[k]) +
+                                 " (must be 0, 1 or 2)");
+      if (!std::isfinite(s.xy[2 * k]) || !std::isfinite(s.xy[2 * k + 1]) ||
+          !std::isfinite(s.range_m[k]))
+        throw std::runtime_error(path + ": sample " + std::to_string(i) + " slot " +
+                                 std::to_string(k) + " has a non-finite value");
+    }
+  }
+  return out;
+}
+
+ColourTrainResult train_colour_net(const std::vector<ColourSample>& samples,
+                                   const ColourTrainConfig& cfg, const std::string& out_path,
+                                   const std::function<void(int, double, double)>& progress) {
+  if (cfg.train < 1 || cfg.validation < 1 || cfg.test < 1)
+    throw std::runtime_error("colour training: train, validation and test counts must be >= 1");
+  const std::size_t needed = static_cast<std::size_t>(cfg.train) +
+                             static_cast<std::size_t>(cfg.validation) +
+                             static_cast<std::size_t>(cfg.test);
+  if (samples.size() < needed)
+    throw std::runtime_error("colour training: " + std::to_string(samples.size()) +
+                             " samples, but train + validation + test = " + std::to_string(needed));
+  if (cfg.epochs < 1) throw std::runtime_error("colour training: epochs must be >= 1");
+  if (cfg.batch < 1) throw std::runtime_error("colour training: batch must be >= 1");
+  if (!(cfg.learning_rate > 0.0) || !std::isfinite(cfg.learning_rate))
+    throw std::runtime_error("colour training: learning rate must be > 0");
+  if (cfg.threads < 1) throw std::runtime_error("colour training: threads must be >= 1");
+  if (out_path.empty()) throw std::runtime_error("colour training: no output path");
+
+  torch::set_num_threads(cfg.threads);
+  torch::manual_seed(cfg.seed);
+  ColourModule net;
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.learning_rate));
+  Rng rng(cfg.seed);
+
+  const auto n_train = static_cast<std::size_t>(cfg.train);
+  const auto val_end = n_train + static_cast<std::size_t>(cfg.validation);
+  torch::Tensor x_train, y_train;
+  to_tensors(samples, 0, n_train, x_train, y_train);
+
+  ColourTrainResult result;
+  std::vector<std::int64_t> order(n_train);
+  for (std::size_t i = 0; i < n_train; ++i) order[i] = static_cast<std::int64_t>(i);
+  for (int epoch = 0; epoch < cfg.epochs; ++epoch) {
+    // Fisher-Yates with the run's generator: the same seed, the same batches.
+    for (std::size_t i = n_train - 1; i > 0; --i) {
+      const auto j = static_cast<std::size_t>(rng.uniform_int(0, static_cast<std::int64_t>(i)));
+      std::swap(order[i], order[j]);
+    }
+    const torch::Tensor perm =
+        torch::from_blob(order.data(), {static_cast<std::int64_t>(n_train)}, torch::kInt64).clone();
+    net->train();
+    double loss_sum = 0.0;
+    for (std::size_t b = 0; b < n_train; b += static_cast<std::size_t>(cfg.batch)) {
+      const auto len =
+          static_cast<std::int64_t>(std::min(static_cast<std::size_t>(cfg.batch), n_train - b));
+      const torch::Tensor idx = perm.narrow(0, static_cast<std::int64_t>(b), len);
+      const torch::Tensor xb = x_train.index_select(0, idx);
+      const torch::Tensor yb = y_train.index_select(0, idx);
+      opt.zero_grad();
+      // Every slot counts, padding too: the paper labels (0, 0) slots as class 0.
+      const torch::Tensor loss =
+          torch::nn::functional::cross_entropy(net->forward(xb).reshape({-1, 3}), yb.reshape({-1}));
+      loss.backward();
+      opt.step();
+      loss_sum += loss.item<double>() * static_cast<double>(len);
+    }
+    result.train_loss.push_back(loss_sum / static_cast<double>(n_train));
+    result.validation_acc.push_back(evaluate(net, samples, n_train, val_end).all());
+    if (progress) progress(epoch + 1, result.train_loss.back(), result.validation_acc.back());
+  }
+  const Accuracy test = evaluate(net, samples, val_end, needed);
+  result.test_accuracy = test.all();
+  result.test_accuracy_within_10m = test.within_10();
+
+  try {
+    torch::serialize::OutputArchive archive;
+    net->save(archive);
+    archive.write("shark_colour_net_version", torch::tensor(kModelVersion));
+    archive.save_to(out_path);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error("cannot write colour model " + out_path + ": " +
+                             e.what_without_backtrace());
+  }
+  write_sidecar(out_path + ".json", cfg, result, samples.size());
+  return result;
+}
+
+namespace {
+
+// One Conv1d (kernel 3, padding 1) + ReLU, weights transposed to [in][tap][out]
+// so the innermost loop runs over contiguous output channels and vectorizes.
+struct PlainConv {
+  int in = 0, out = 0;
+  std::vector<float> w;  // [in][3][out]
+  std::vector<float> b;  // [out]
+};
+
+PlainConv plain_conv(const torch::nn::Conv1d& c) {
+  const torch::Tensor w = c->weight.detach().contiguous();  // [out, in, 3]
+  PlainConv p;
+  p.out = static_cast<int>(w.size(0));
+  p.in = static_cast<int>(w.size(1));
+  p.w.resize(static_cast<std::size_t>(p.in) * 3 * p.out);
+  p.b.resize(static_cast<std::size_t>(p.out));
+  auto wa = w.accessor<float, 3>();
+  for (int o = 0; o < p.out; ++o)
+    for (int i = 0; i < p.in; ++i)
+      for (int t = 0; t < 3; ++t)
+        p.w[(static_cast<std::size_t>(i) * 3 + t) * p.out + o] = wa[o][i][t];
+  const torch::Tensor b = c->bias.detach().contiguous();
+  for (int o = 0; o < p.out; ++o) p.b[o] = b[o].item<float>();
+  return p;
+}
+
+// Activations are [channel][slot] (torch's [C, L] layout, so the flatten
+// before the linear layer indexes channel * 15 + slot as torch does).
+void run_conv(const PlainConv& c, const float* in, float* out) {
+  constexpr int L = kColourSlots;
+  float acc[64];
+  for (int k = 0; k < L; ++k) {
+    for (int o = 0; o < c.out; ++o) acc[o] = c.b[o];
+    for (int i = 0; i < c.in; ++i)
+      for (int t = 0; t < 3; ++t) {
+        const int kk = k + t - 1;
+        if (kk < 0 || kk >= L) continue;
+        const float v = in[i * L + kk];
+        const float* w = &c.w[(static_cast<std::size_t>(i) * 3 + t) * c.out];
+        for (int o = 0; o < c.out; ++o) acc[o] += w[o] * v;
+      }
+    for (int o = 0; o < c.out; ++o) out[o * L + k] = acc[o] > 0.0f ? acc[o] : 0.0f;
+  }
+}
+
+void softmax_rows(const float* z, int n, std::vector<std::array<float, 3>>& out) {
+  for (int k = 0; k < n; ++k) {
+    const float* r = z + 3 * k;
+    const float m = std::max({r[0], r[1], r[2]});
+    const float e0 = std::exp(r[0] - m), e1 = std::exp(r[1] - m), e2 = std::exp(r[2] - m);
+    const float sum = e0 + e1 + e2;
+    out[static_cast<std::size_t>(k)] = {e0 / sum, e1 / sum, e2 / sum};
+  }
+}
+
+std::array<float, 2 * kColourSlots> slot_input(const std::vector<std::array<float, 2>>& cones,
+                                               int n) {
+  // [2, 15]: x channel then y channel; slots past the cones stay (0, 0).
+  std::array<float, 2 * kColourSlots> in{};
+  for (int k = 0; k < n; ++k) {
+    in[k] = cones[k][0] * kInputScale;
+    in[kColourSlots + k] = cones[k][1] * kInputScale;
+  }
+  return in;
+}
+
+}  // namespace
+
+struct ColourNet::Impl {
+  ColourModule net;
+  std::array<PlainConv, 4> conv;
+  std::vector<float> fc_w;  // [960][45], transposed from torch's [45, 960]
+  std::vector<float> fc_b;  // [45]
+};
+
+ColourNet::ColourNet(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  if (!std::filesystem::is_regular_file(path))
+    throw std::runtime_error("colour model " + path + " not found");
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(path);
+    torch::Tensor version;
+    if (!archive.try_read("shark_colour_net_version", version) || version.numel() != 1 ||
+        version.item<std::int64_t>() != kModelVersion)
+      throw std::runtime_error("colour model " + path + ": not a shark colour CNN v" +
+                               std::to_string(kModelVersion));
+    impl_->net->load(archive);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error("colour model " + path + " unreadable: " + e.what_without_backtrace());
+  }
+  impl_->net->eval();
+  // The weights copied out for the plain forward pass: libtorch's per-op
+  // overhead (~20 us an op) dominates a 30-value input.
+  auto& m = impl_->net;
+  impl_->conv = {plain_conv(m->c1), plain_conv(m->c2), plain_conv(m->c3), plain_conv(m->c4)};
+  const torch::Tensor fw = m->fc->weight.detach().contiguous();  // [45, 960]
+  const auto rows = fw.size(0), cols = fw.size(1);
+  impl_->fc_w.resize(static_cast<std::size_t>(rows * cols));
+  auto fa = fw.accessor<float, 2>();
+  for (std::int64_t j = 0; j < rows; ++j)
+    for (std::int64_t i = 0; i < cols; ++i)
+      impl_->fc_w[static_cast<std::size_t>(i * rows + j)] = fa[j][i];
+  const torch::Tensor fb = m->fc->bias.detach().contiguous();
+  for (std::int64_t j = 0; j < rows; ++j) impl_->fc_b.push_back(fb[j].item<float>());
+}
+
+ColourNet::~ColourNet() = default;
+
+std::vector<std::array<float, 3>> ColourNet::classify(
+    const std::vector<std::array<float, 2>>& cones) const {
+  const int n = static_cast<int>(std::min<std::size_t>(cones.size(), kColourSlots));
+  std::vector<std::array<float, 3>> out(static_cast<std::size_t>(n));
+  if (n == 0) return out;
+  constexpr int L = kColourSlots;
+  const std::array<float, 2 * L> in = slot_input(cones, n);
+  std::array<float, 64 * L> a{}, b{};
+  run_conv(impl_->conv[0], in.data(), a.data());
+  run_conv(impl_->conv[1], a.data(), b.data());
+  run_conv(impl_->conv[2], b.data(), a.data());
+  run_conv(impl_->conv[3], a.data(), b.data());
+  std::array<float, 3 * L> z{};
+  for (int j = 0; j < 3 * L; ++j) z[j] = impl_->fc_b[j];
+  for (int i = 0; i < 64 * L; ++i) {
+    const float v = b[i];
+    if (v == 0.0f) continue;  // ReLU zeros: about half the inputs
+    const float* w = &impl_->fc_w[static_cast<std::size_t>(i) * 3 * L];
+    for (int j = 0; j < 3 * L; ++j) z[j] += w[j] * v;
+  }
+  softmax_rows(z.data(), n, out);
+  return out;
+}
+
+std::vector<std::array<float, 3>> ColourNet::classify_torch(
+    const std::vector<std::array<float, 2>>& cones) const {
+  const int n = static_cast<int>(std::min<std::size_t>(cones.size(), kColourSlots));
+  std::vector<std::array<float, 3>> out(static_cast<std::size_t>(n));
+  if (n == 0) return out;
+  // Unscaled input: the module scales by kInputScale itself.
+  std::array<float, 2 * kColourSlots> in{};
+  for (int k = 0; k < n; ++k) {
+    in[k] = cones[k][0];
+    in[kColourSlots + k] = cones[k][1];
+  }
+  const torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::from_blob(in.data(), {1, 2, kColourSlots}, torch::kFloat32);
+  const torch::Tensor scores = impl_->net->forward(x).contiguous();
+  softmax_rows(scores.data_ptr<float>(), n, out);
+  return out;
+}
+
+}  // namespace shark::autonomy

@@ -1,0 +1,334 @@
+// LiDAR cone detection: Himmelsbach ground removal, PCL Euclidean clustering,
+// cone envelope filter and near-side correction (see the header).
+#include "autonomy/perception/lidar/lidar_cone_detector.h"
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+namespace shark::autonomy {
+
+namespace {
+
+void validate(const LidarConeDetectorConfig& c) {
+  auto require = [](bool ok, const char* what) {
+    if (!ok) throw std::invalid_argument(std::string("LidarConeDetectorConfig: ") + what);
+  };
+  const auto& g = c.ground;
+  require(g.sectors >= 1 && g.sectors <= 3600, "ground.sectors must be in [1, 3600]");
+  require(g.bin_m > 0.0 && g.max_range_m > 0.0, "ground.bin_m and max_range_m must be > 0");
+  require(g.max_range_m / g.bin_m <= 4000.0, "ground.bin_m too small for ground.max_range_m");
+  require(g.max_slope > 0.0 && g.max_fit_error_m >= 0.0 && g.ground_threshold_m > 0.0 &&
+              g.max_line_gap_m > 0.0 && g.max_slope_change >= 0.0,
+          "ground thresholds must be positive");
+  require(std::isfinite(g.sensor_height_m), "ground.sensor_height_m must be finite");
+  const auto& k = c.cluster;
+  require(k.tolerance_m > 0.0, "cluster.tolerance_m must be > 0");
+  require(k.min_points >= 1 && k.max_points >= k.min_points,
+          "need 1 <= cluster.min_points <= cluster.max_points");
+  require(k.max_width_m > 0.0 && k.max_height_m > k.min_height_m,
+          "need cluster.max_width_m > 0 and max_height_m > min_height_m");
+  require(c.max_range_m > 0.0, "max_range_m must be > 0");
+  require(c.base_std_m >= 0.0 && c.std_per_m >= 0.0, "position stds must be >= 0");
+  for (double v : {c.mount.x_m, c.mount.y_m, c.mount.z_m, c.mount.roll_rad, c.mount.pitch_rad,
+                   c.mount.yaw_rad, c.near_side_correction_m}) {
+    require(std::isfinite(v), "mount and near_side_correction_m must be finite");
+  }
+}
+
+// A ground line z = a + b r over [r0, r1] of one sector (levelled sensor frame).
+// ze: the last prototype's own height, where the next line continues from.
+struct Line {
+  double r0, r1, a, b, ze;
+  double at(double r) const { return a + b * r; }
+};
+
+// Incremental least squares of z on r.
+struct Fit {
+  int n = 0;
+  double sr = 0, sz = 0, srr = 0, srz = 0, szz = 0, r_first = 0, r_last = 0, z_last = 0;
+  void add(double r, double z) {
+    if (n == 0) r_first = r;
+    ++n;
+    sr += r;
+    sz += z;
+    srr += r * r;
+    srz += r * z;
+    szz += z * z;
+    r_last = r;
+    z_last = z;
+  }
+  // Slope, intercept and rms residual; false when degenerate (one point, or all at one range).
+  bool solve(double& a, double& b, double& rms) const {
+    const double den = n * srr - sr * sr;
+    if (n < 2 || den <= 1e-12 * std::max(1.0, n * srr)) return false;
+    b = (n * srz - sr * sz) / den;
+    a = (sz - b * sr) / n;
+    const double rss = szz - a * sz - b * srz;
+    rms = std::sqrt(std::max(0.0, rss) / n);
+    return true;
+  }
+};
+
+}  // namespace
+
+struct LidarConeDetector::Impl {
+  LidarConeDetectorConfig cfg;
+  Eigen::Matrix3f mount_r;
+  Eigen::Vector3f mount_t;
+  int bins = 0;
+
+  // Result of the ground segmentation of one scan, for the valid points.
+  struct Segmentation {
+    std::vector<Eigen::Vector3f> lev;  // levelled sensor frame (R * s)
+    std::vector<int> src;              // index into the scan
+    std::vector<int> sector;
+    std::vector<float> range;
+    std::vector<float> ground_z;  // the closest line's height there
+    std::vector<std::uint8_t> ground;
+    std::vector<float> bin_z;  // lowest z per (sector, bin), +inf when empty
+    std::vector<float> bin_r;
+    std::vector<Line> lines;        // all sectors, each sector's sorted by range
+    std::vector<int> sector_first;  // lines of sector s: [sector_first[s], sector_first[s+1])
+  };
+  Segmentation seg;
+
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree{new pcl::search::KdTree<pcl::PointXYZ>};
+  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ece;
+  std::vector<pcl::PointIndices> clusters;
+  std::vector<int> cloud_of;  // cloud point -> index into seg
+
+  explicit Impl(const LidarConeDetectorConfig& c) : cfg(c) {
+    validate(cfg);
+    const auto& m = cfg.mount;
+    mount_r = (Eigen::AngleAxisd(m.yaw_rad, Eigen::Vector3d::UnitZ()) *
+               Eigen::AngleAxisd(m.pitch_rad, Eigen::Vector3d::UnitY()) *
+               Eigen::AngleAxisd(m.roll_rad, Eigen::Vector3d::UnitX()))
+                  .toRotationMatrix()
+                  .cast<float>();
+    mount_t = Eigen::Vector3d(m.x_m, m.y_m, m.z_m).cast<float>();
+    bins = static_cast<int>(std::ceil(cfg.ground.max_range_m / cfg.ground.bin_m));
+    ece.setClusterTolerance(cfg.cluster.tolerance_m);
+    ece.setMinClusterSize(cfg.cluster.min_points);
+    ece.setMaxClusterSize(cfg.cluster.max_points);
+    ece.setSearchMethod(tree);
+  }
+
+  void segment(const LidarScan& scan, Segmentation& s) const {
+    const GroundRemovalConfig& g = cfg.ground;
+    const int ns = g.sectors;
+    s.lev.clear();
+    s.src.clear();
+    s.sector.clear();
+    s.range.clear();
+    s.bin_z.assign(static_cast<std::size_t>(ns) * bins, std::numeric_limits<float>::infinity());
+    s.bin_r.assign(s.bin_z.size(), 0.0f);
+    const auto rmax = static_cast<float>(g.max_range_m);
+    const auto inv_bin = static_cast<float>(1.0 / g.bin_m);
+    const double sector_scale = ns / (2.0 * std::numbers::pi);
+    for (std::size_t i = 0; i < scan.points.size(); ++i) {
+      const LidarPoint& p = scan.points[i];
+      const Eigen::Vector3f q(p.x_m, p.y_m, p.z_m);
+      if (!q.allFinite()) continue;
+      const Eigen::Vector3f l = mount_r * q;
+      const float r = std::hypot(l.x(), l.y());
+      if (!(r < rmax) || r < 1e-3f) continue;
+      int sec = static_cast<int>((std::atan2(l.y(), l.x()) + std::numbers::pi) * sector_scale);
+      sec = std::clamp(sec, 0, ns - 1);
+      const int bin = std::min(static_cast<int>(r * inv_bin), bins - 1);
+      const std::size_t cell = static_cast<std::size_t>(sec) * bins + bin;
+      if (l.z() < s.bin_z[cell]) {
+        s.bin_z[cell] = l.z();
+        s.bin_r[cell] = r;
+      }
+      s.lev.push_back(l);
+      s.src.push_back(static_cast<int>(i));
+      s.sector.push_back(sec);
+      s.range.push_back(r);
+    }
+
+    // Lines per sector through the bins' lowest points, nearest bin first.
+    const double h = g.sensor_height_m;
+    s.lines.clear();
+    s.sector_first.assign(ns + 1, 0);
+    for (int sec = 0; sec < ns; ++sec) {
+      s.sector_first[sec] = static_cast<int>(s.lines.size());
+      // The previous line: first the prior (flat at -h, any slope up to max_slope).
+      Line prev{0.0, 0.0, -h, 0.0, -h};
+      bool prev_is_prior = true;
+      Fit cur;
+      auto close = [&]() {
+        double a, b, rms;
+        if (cur.solve(a, b, rms)) {
+          s.lines.push_back({cur.r_first, cur.r_last, a, b, cur.z_last});
+          prev = s.lines.back();
+          prev_is_prior = false;
+        }
+        cur = Fit{};
+      };
+      // Can (r, z) join `cur` (or start a line when cur is empty)?
+      auto accepts = [&](double r, double z) {
+        // Prediction: the growing line's fit, else the end of the previous
+        // line continued along its slope (a curved ground leaves a long
+        // line's fit off at its end; its last prototype is not).
+        double ra, rb, rrms, gap, pred;
+        double bend = prev_is_prior ? g.max_slope : g.max_slope_change;
+        if (cur.solve(ra, rb, rrms)) {
+          gap = std::max(0.0, r - cur.r_last);
+          pred = ra + rb * r;
+          bend = g.max_slope_change;
+        } else {
+          gap = std::max(0.0, r - prev.r1);
+          pred = prev.ze + prev.b * gap;
+        }
+        if (std::abs(z - pred) > g.ground_threshold_m + bend * gap) return false;
+        if (cur.n > 0 && r - cur.r_last > g.max_line_gap_m) return false;
+        Fit t = cur;
+        t.add(r, z);
+        double a, b, rms;
+        if (!t.solve(a, b, rms)) return t.n == 1 || std::abs(z - pred) <= g.ground_threshold_m;
+        if (std::abs(b) > g.max_slope || rms > g.max_fit_error_m) return false;
+        // The sector's first line passes under the sensor at its height
+        // (Himmelsbach's intercept test): a flat run of cone flanks does not.
+        if (prev_is_prior && std::abs(a + h) > g.ground_threshold_m + g.max_fit_error_m)
+          return false;
+        return true;
+      };
+      for (int bin = 0; bin < bins; ++bin) {
+        const std::size_t cell = static_cast<std::size_t>(sec) * bins + bin;
+        const float z = s.bin_z[cell];
+        if (!std::isfinite(z)) continue;
+        const double r = s.bin_r[cell];
+        if (accepts(r, z)) {
+          cur.add(r, z);
+          continue;
+        }
+        if (cur.n == 0) continue;
+        close();  // a one-point run is dropped: a lone prototype is not a line
+        if (accepts(r, z)) cur.add(r, z);
+      }
+      close();
+    }
+    s.sector_first[ns] = static_cast<int>(s.lines.size());
+
+    // Label: within the threshold of the line of its sector nearest in range.
+    const std::size_t n = s.lev.size();
+    s.ground.assign(n, 0);
+    s.ground_z.assign(n, 0.0f);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = s.range[i];
+      const int b0 = s.sector_first[s.sector[i]], b1 = s.sector_first[s.sector[i] + 1];
+      double gz = -h;
+      double best = std::numeric_limits<double>::infinity();
+      for (int k = b0; k < b1; ++k) {
+        const Line& L = s.lines[k];
+        const double d = r < L.r0 ? L.r0 - r : (r > L.r1 ? r - L.r1 : 0.0);
+        if (d < best) {
+          best = d;
+          gz = L.at(r);
+        }
+      }
+      s.ground_z[i] = static_cast<float>(gz);
+      s.ground[i] = std::abs(s.lev[i].z() - gz) <= g.ground_threshold_m ? 1 : 0;
+    }
+  }
+
+  ConeObservations detect(const LidarScan& scan, LidarDetectionDebug* debug) {
+    segment(scan, seg);
+    ConeObservations out;
+    out.stamp_s = scan.stamp_s;
+    const ClusterConfig& k = cfg.cluster;
+    // Points near enough to matter, flattened: cones stand upright, so their
+    // rings stack in (x, y) and a 2-D tolerance joins them.
+    const float reach =
+        static_cast<float>(cfg.max_range_m + std::hypot(cfg.mount.x_m, cfg.mount.y_m) + 1.0);
+    cloud->clear();
+    cloud_of.clear();
+    std::size_t ground_points = 0;
+    for (std::size_t i = 0; i < seg.lev.size(); ++i) {
+      if (seg.ground[i]) {
+        ++ground_points;
+        continue;
+      }
+      if (seg.range[i] > reach) continue;
+      const Eigen::Vector3f b = seg.lev[i] + mount_t;
+      cloud->push_back(pcl::PointXYZ(b.x(), b.y(), 0.0f));
+      cloud_of.push_back(static_cast<int>(i));
+    }
+    clusters.clear();
+    if (!cloud->empty()) {
+      tree->setInputCloud(cloud);
+      ece.setInputCloud(cloud);
+      ece.extract(clusters);
+    }
+    const double sx = cfg.mount.x_m, sy = cfg.mount.y_m;
+    for (const pcl::PointIndices& c : clusters) {
+      double cx = 0.0, cy = 0.0, top = -std::numeric_limits<double>::infinity();
+      for (int j : c.indices) {
+        cx += (*cloud)[j].x;
+        cy += (*cloud)[j].y;
+        const int i = cloud_of[j];
+        top = std::max(top, static_cast<double>(seg.lev[i].z() - seg.ground_z[i]));
+      }
+      const double n = static_cast<double>(c.indices.size());
+      cx /= n;
+      cy /= n;
+      double half = 0.0;
+      for (int j : c.indices)
+        half = std::max(half, std::hypot((*cloud)[j].x - cx, (*cloud)[j].y - cy));
+      if (2.0 * half > k.max_width_m || top > k.max_height_m || top < k.min_height_m) continue;
+      // Push the centroid of the visible (near) half away from the sensor.
+      const double dx = cx - sx, dy = cy - sy, d = std::hypot(dx, dy);
+      if (d > 1e-6) {
+        cx += cfg.near_side_correction_m * dx / d;
+        cy += cfg.near_side_correction_m * dy / d;
+      }
+      const double range = std::hypot(cx, cy);
+      if (range > cfg.max_range_m) continue;
+      ConeObservation o;
+      o.x_m = cx;
+      o.y_m = cy;
+      o.color = ObservedColor::Unknown;
+      o.confidence = 1.0 - std::exp(-n / 4.0);
+      const double sd = cfg.base_std_m + cfg.std_per_m * range;
+      o.var_x_m2 = o.var_y_m2 = sd * sd;
+      out.cones.push_back(o);
+    }
+    if (debug) {
+      debug->input_points = scan.points.size();
+      debug->ground_points = ground_points;
+      debug->clusters = clusters.size();
+      debug->is_ground.assign(scan.points.size(), 0);
+      for (std::size_t i = 0; i < seg.src.size(); ++i) debug->is_ground[seg.src[i]] = seg.ground[i];
+    }
+    return out;
+  }
+};
+
+LidarConeDetector::LidarConeDetector(const LidarConeDetectorConfig& cfg)
+    : impl_(std::make_unique<Impl>(cfg)) {}
+LidarConeDetector::~LidarConeDetector() = default;
+
+ConeObservations LidarConeDetector::detect(const LidarScan& scan, LidarDetectionDebug* debug) {
+  return impl_->detect(scan, debug);
+}
+
+std::vector<std::uint8_t> LidarConeDetector::ground_mask(const LidarScan& scan) const {
+  Impl::Segmentation& s = impl_->seg;  // reuses the buffers: no allocation per scan
+  impl_->segment(scan, s);
+  std::vector<std::uint8_t> mask(scan.points.size(), 0);
+  for (std::size_t i = 0; i < s.src.size(); ++i) mask[s.src[i]] = s.ground[i];
+  return mask;
+}
+
+}  // namespace shark::autonomy
