@@ -80,65 +80,70 @@ LidarEvalResult eval_lidar(const LidarEvalConfig& cfg, const DatasetProgress& pr
     const tracks::Track track = tracks::generate_track(seed, cfg.generator);
     Rng rng(seed ^ 0xE7A1u);
     autonomy::LidarConeDetector detector(det_cfg);
-    drive_track(track, cfg.drive, rng,
-                [&](const autonomy::LidarScan& scan, const PoseAt& pose, const sim::World& w) {
-                  ++res.scans;
-                  const autonomy::ConeObservations obs = detector.detect(scan);
-                  std::vector<BodyPoint> truth;
-                  const sim::VehicleState& v = w.vehicle();  // one revolution after the stamp
-                  const PoseAt end{v.x_m, v.y_m, v.yaw_rad};
-                  for (const auto& c : w.cones()) {
-                    BodyPoint p = to_body(pose, c.x_m, c.y_m);
-                    if (cfg.truth_at_firing_time)  // twice: the firing azimuth from the first guess
-                      for (int it = 0; it < 2; ++it)
-                        p = to_body(pose_at_firing(pose, end, lcfg.mount, p.x_m, p.y_m), c.x_m,
-                                    c.y_m);
-                    const double r = std::hypot(p.x_m, p.y_m);
-                    if (bin_of(cfg.bins, r) < 0) continue;
-                    const double ds = std::hypot(p.x_m - lcfg.mount.x_m, p.y_m - lcfg.mount.y_m);
-                    if (ds < lcfg.min_range_m) continue;
-                    const double top = sim::cone_shape(c.role).height_m;
-                    if (std::atan2(top - lcfg.mount.z_m, ds) < lowest) continue;
-                    truth.push_back(p);
-                  }
-                  // One-to-one matching, closest pairs first.
-                  pairs.clear();
-                  const double r2 = cfg.match_radius_m * cfg.match_radius_m;
-                  for (std::size_t t = 0; t < truth.size(); ++t)
-                    for (std::size_t d = 0; d < obs.cones.size(); ++d) {
-                      const double dx = obs.cones[d].x_m - truth[t].x_m;
-                      const double dy = obs.cones[d].y_m - truth[t].y_m;
-                      const double e2 = dx * dx + dy * dy;
-                      if (e2 <= r2) pairs.push_back({e2, t, d});
-                    }
-                  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
-                    if (a.e2 != b.e2) return a.e2 < b.e2;
-                    return a.t != b.t ? a.t < b.t : a.d < b.d;
-                  });
-                  std::vector<char> t_used(truth.size(), 0), d_used(obs.cones.size(), 0);
-                  for (const Pair& p : pairs) {
-                    if (t_used[p.t] || d_used[p.d]) continue;
-                    t_used[p.t] = d_used[p.d] = 1;
-                    const double e = std::sqrt(p.e2);
-                    err_sum += e;
-                    err2_sum += p.e2;
-                    bx += obs.cones[p.d].x_m - truth[p.t].x_m;
-                    by += obs.cones[p.d].y_m - truth[p.t].y_m;
-                    ++res.matched;
-                  }
-                  for (std::size_t t = 0; t < truth.size(); ++t) {
-                    const int b = bin_of(cfg.bins, std::hypot(truth[t].x_m, truth[t].y_m));
-                    ++res.bins[b].truth;
-                    res.bins[b].found += t_used[t];
-                  }
-                  for (std::size_t d = 0; d < obs.cones.size(); ++d) {
-                    const int b = bin_of(cfg.bins, std::hypot(obs.cones[d].x_m, obs.cones[d].y_m));
-                    if (b < 0) continue;
-                    ++res.bins[b].detected;
-                    res.bins[b].correct += d_used[d];
-                  }
-                  return true;
-                });
+    drive_track(
+        track, cfg.drive, rng,
+        [&](const autonomy::LidarScan& scan, const PoseAt& pose, const sim::World& w) {
+          ++res.scans;
+          const sim::VehicleState& v = w.vehicle();  // one revolution after the stamp
+          // Against the truth at the stamp the detector undoes the motion
+          // distortion, with the car's velocity (as the EKF would give it).
+          const autonomy::ConeObservations obs =
+              cfg.truth_at_firing_time
+                  ? detector.detect(scan)
+                  : detector.detect(scan, Eigen::Vector3d(v.vx_mps, v.vy_mps, v.yaw_rate_radps));
+          std::vector<BodyPoint> truth;
+          const PoseAt end{v.x_m, v.y_m, v.yaw_rad};
+          for (const auto& c : w.cones()) {
+            BodyPoint p = to_body(pose, c.x_m, c.y_m);
+            if (cfg.truth_at_firing_time)  // twice: the firing azimuth from the first guess
+              for (int it = 0; it < 2; ++it)
+                p = to_body(pose_at_firing(pose, end, lcfg.mount, p.x_m, p.y_m), c.x_m, c.y_m);
+            const double r = std::hypot(p.x_m, p.y_m);
+            if (bin_of(cfg.bins, r) < 0) continue;
+            const double ds = std::hypot(p.x_m - lcfg.mount.x_m, p.y_m - lcfg.mount.y_m);
+            if (ds < lcfg.min_range_m) continue;
+            const double top = sim::cone_shape(c.role).height_m;
+            if (std::atan2(top - lcfg.mount.z_m, ds) < lowest) continue;
+            truth.push_back(p);
+          }
+          // One-to-one matching, closest pairs first.
+          pairs.clear();
+          const double r2 = cfg.match_radius_m * cfg.match_radius_m;
+          for (std::size_t t = 0; t < truth.size(); ++t)
+            for (std::size_t d = 0; d < obs.cones.size(); ++d) {
+              const double dx = obs.cones[d].x_m - truth[t].x_m;
+              const double dy = obs.cones[d].y_m - truth[t].y_m;
+              const double e2 = dx * dx + dy * dy;
+              if (e2 <= r2) pairs.push_back({e2, t, d});
+            }
+          std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
+            if (a.e2 != b.e2) return a.e2 < b.e2;
+            return a.t != b.t ? a.t < b.t : a.d < b.d;
+          });
+          std::vector<char> t_used(truth.size(), 0), d_used(obs.cones.size(), 0);
+          for (const Pair& p : pairs) {
+            if (t_used[p.t] || d_used[p.d]) continue;
+            t_used[p.t] = d_used[p.d] = 1;
+            const double e = std::sqrt(p.e2);
+            err_sum += e;
+            err2_sum += p.e2;
+            bx += obs.cones[p.d].x_m - truth[p.t].x_m;
+            by += obs.cones[p.d].y_m - truth[p.t].y_m;
+            ++res.matched;
+          }
+          for (std::size_t t = 0; t < truth.size(); ++t) {
+            const int b = bin_of(cfg.bins, std::hypot(truth[t].x_m, truth[t].y_m));
+            ++res.bins[b].truth;
+            res.bins[b].found += t_used[t];
+          }
+          for (std::size_t d = 0; d < obs.cones.size(); ++d) {
+            const int b = bin_of(cfg.bins, std::hypot(obs.cones[d].x_m, obs.cones[d].y_m));
+            if (b < 0) continue;
+            ++res.bins[b].detected;
+            res.bins[b].correct += d_used[d];
+          }
+          return true;
+        });
     if (progress) progress(i + 1, cfg.tracks, res.scans);
   }
   if (res.matched) {

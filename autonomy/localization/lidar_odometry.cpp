@@ -2,6 +2,8 @@
 // registration. The only translation unit that includes PCL (slow to compile).
 #include "autonomy/localization/lidar_odometry.h"
 
+#include "autonomy/motion.h"
+
 // GCC 12 reports a false -Warray-bounds in Eigen's unaligned SSE loads of a
 // Vector3f inside PCL's registration templates (Umeyama, 2-D estimation);
 // the warning is emitted at instantiation, so it is silenced for this file.
@@ -69,20 +71,6 @@ void validate(const LidarOdometryConfig& c) {
 }
 
 double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
-
-// Pose of a body moving at constant (vx, vy, r) after tau, in its start frame.
-Eigen::Vector3d integrate(double vx, double vy, double r, double tau) {
-  const double th = r * tau;
-  double a, b;  // sin(th)/r and (1 - cos(th))/r, with their small-angle limits
-  if (std::abs(th) < 1e-6) {
-    a = tau;
-    b = 0.5 * th * tau;
-  } else {
-    a = std::sin(th) / r;
-    b = (1.0 - std::cos(th)) / r;
-  }
-  return {a * vx - b * vy, b * vx + a * vy, th};
-}
 
 Eigen::Matrix4f to_matrix(const Eigen::Vector3d& d) {
   Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
@@ -186,7 +174,7 @@ struct LidarOdometry::Impl {
       if (r2 < rmin2 || r2 > rmax2) continue;
       Eigen::Vector3f b = mount_r * s + mount_t;
       if (deskew && std::isfinite(p.time_offset_s) && p.time_offset_s > 0.0f) {
-        const Eigen::Vector3d q = integrate(vel.x(), vel.y(), vel.z(), p.time_offset_s);
+        const Eigen::Vector3d q = integrate_body_motion(vel.x(), vel.y(), vel.z(), p.time_offset_s);
         const auto c = static_cast<float>(std::cos(q.z())),
                    sn = static_cast<float>(std::sin(q.z()));
         b = Eigen::Vector3f(c * b.x() - sn * b.y() + static_cast<float>(q.x()),

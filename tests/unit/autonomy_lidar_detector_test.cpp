@@ -9,6 +9,7 @@
 #include <numbers>
 #include <vector>
 
+#include "autonomy/motion.h"
 #include "autonomy/perception/lidar/lidar_cone_detector.h"
 
 namespace shark::autonomy {
@@ -229,4 +230,31 @@ TEST(Detector, MountRotationAndBadConfig) {
 }
 
 }  // namespace
+// Motion distortion: the car drives at 10 m/s and the cone's azimuth fires
+// 0.05 s into the scan, so in the sensor frame of that moment the cone is
+// 0.5 m nearer than at the scan's stamp. With the velocity the detector puts
+// it back where it was at the stamp; without, it stays 0.5 m off.
+TEST(Detector, DeskewWithTheBodyVelocity) {
+  const Ground flat = [](double, double) { return 0.0; };
+  Synthetic s;
+  add_ground(s, flat);
+  add_cone(s, 7.5, -3.0, flat);  // where it is 0.05 s into the scan (true stamp position: 8.0)
+  for (auto& p : s.scan.points) p.time_offset_s = 0.05f;
+  LidarConeDetector det{LidarConeDetectorConfig{}};
+  const ConeObservations raw = det.detect(s.scan);
+  ASSERT_EQ(raw.cones.size(), 1u);
+  EXPECT_NEAR(raw.cones[0].x_m, 7.5, 0.05);
+  const ConeObservations fixed = det.detect(s.scan, Eigen::Vector3d(10.0, 0.0, 0.0));
+  ASSERT_EQ(fixed.cones.size(), 1u);
+  EXPECT_NEAR(fixed.cones[0].x_m, 8.0, 0.05);
+  EXPECT_NEAR(fixed.cones[0].y_m, -3.0, 0.05);
+  // A turn as well: yaw rate 0.5 rad/s moves the cone by the rotation too.
+  const ConeObservations turning = det.detect(s.scan, Eigen::Vector3d(10.0, 0.0, 0.5));
+  ASSERT_EQ(turning.cones.size(), 1u);
+  const Eigen::Vector3d m = integrate_body_motion(10.0, 0.0, 0.5, 0.05);
+  const double c = std::cos(m.z()), sn = std::sin(m.z());
+  EXPECT_NEAR(turning.cones[0].x_m, c * 7.5 + sn * 3.0 + m.x(), 0.05);
+  EXPECT_NEAR(turning.cones[0].y_m, sn * 7.5 - c * 3.0 + m.y(), 0.05);
+}
+
 }  // namespace shark::autonomy

@@ -2,6 +2,8 @@
 // cone envelope filter and near-side correction (see the header).
 #include "autonomy/perception/lidar/lidar_cone_detector.h"
 
+#include "autonomy/motion.h"
+
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
@@ -124,7 +126,11 @@ struct LidarConeDetector::Impl {
     ece.setSearchMethod(tree);
   }
 
-  void segment(const LidarScan& scan, Segmentation& s) const {
+  // vel: the car's body velocity (vx, vy, r) during the scan; non-zero undoes
+  // the motion distortion (each point moved to the scan-start body frame).
+  void segment(const LidarScan& scan, Segmentation& s,
+               const Eigen::Vector3d& vel = Eigen::Vector3d::Zero()) const {
+    const bool deskew = vel.allFinite() && !vel.isZero();
     const GroundRemovalConfig& g = cfg.ground;
     const int ns = g.sectors;
     s.lev.clear();
@@ -140,7 +146,16 @@ struct LidarConeDetector::Impl {
       const LidarPoint& p = scan.points[i];
       const Eigen::Vector3f q(p.x_m, p.y_m, p.z_m);
       if (!q.allFinite()) continue;
-      const Eigen::Vector3f l = mount_r * q;
+      Eigen::Vector3f l = mount_r * q;
+      if (deskew && std::isfinite(p.time_offset_s) && p.time_offset_s > 0.0f) {
+        const Eigen::Vector3d m = integrate_body_motion(vel.x(), vel.y(), vel.z(), p.time_offset_s);
+        const auto c = static_cast<float>(std::cos(m.z())),
+                   sn = static_cast<float>(std::sin(m.z()));
+        const Eigen::Vector3f b = l + mount_t;
+        l = Eigen::Vector3f(c * b.x() - sn * b.y() + static_cast<float>(m.x()),
+                            sn * b.x() + c * b.y() + static_cast<float>(m.y()), b.z()) -
+            mount_t;
+      }
       const float r = std::hypot(l.x(), l.y());
       if (!(r < rmax) || r < 1e-3f) continue;
       int sec = static_cast<int>((std::atan2(l.y(), l.x()) + std::numbers::pi) * sector_scale);
@@ -243,8 +258,9 @@ struct LidarConeDetector::Impl {
     }
   }
 
-  ConeObservations detect(const LidarScan& scan, LidarDetectionDebug* debug) {
-    segment(scan, seg);
+  ConeObservations detect(const LidarScan& scan, const Eigen::Vector3d& vel,
+                          LidarDetectionDebug* debug) {
+    segment(scan, seg, vel);
     ConeObservations out;
     out.stamp_s = scan.stamp_s;
     const ClusterConfig& k = cfg.cluster;
@@ -320,7 +336,13 @@ LidarConeDetector::LidarConeDetector(const LidarConeDetectorConfig& cfg)
 LidarConeDetector::~LidarConeDetector() = default;
 
 ConeObservations LidarConeDetector::detect(const LidarScan& scan, LidarDetectionDebug* debug) {
-  return impl_->detect(scan, debug);
+  return impl_->detect(scan, Eigen::Vector3d::Zero(), debug);
+}
+
+ConeObservations LidarConeDetector::detect(const LidarScan& scan,
+                                           const Eigen::Vector3d& body_velocity,
+                                           LidarDetectionDebug* debug) {
+  return impl_->detect(scan, body_velocity, debug);
 }
 
 std::vector<std::uint8_t> LidarConeDetector::ground_mask(const LidarScan& scan) const {

@@ -7,6 +7,7 @@
 // only the near side. PCL stays inside the .cpp files.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -67,6 +68,11 @@ class LidarConeDetector {
   // Cones in the body frame at the scan's stamp (colour Unknown; the colour
   // classifier fills it). Never throws.
   ConeObservations detect(const LidarScan& scan, LidarDetectionDebug* debug = nullptr);
+  // The same with the motion distortion undone: body_velocity (vx, vy, r)
+  // during the scan, e.g. the EKF's; each point is moved to the body frame
+  // at the scan's stamp before detection.
+  ConeObservations detect(const LidarScan& scan, const Eigen::Vector3d& body_velocity,
+                          LidarDetectionDebug* debug = nullptr);
   // Ground removal alone: a flag per point of the scan, in its order (1 =
   // ground; NaN/inf and out-of-range points are 0). Levelled by the mount
   // rotation, sectors around the sensor origin.

@@ -1,0 +1,26 @@
+// Planar rigid-body motion shared by the modules that undo LiDAR motion
+// distortion (LiDAR odometry, LiDAR cone detection).
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+
+namespace shark::autonomy {
+
+// Pose (dx, dy, dyaw) of a body moving at constant body-frame velocity
+// (vx, vy) and yaw rate r after tau, in its frame at the start (exact SE(2)
+// integration, with the small-angle limits).
+inline Eigen::Vector3d integrate_body_motion(double vx, double vy, double r, double tau) {
+  const double th = r * tau;
+  double a, b;  // sin(th)/r and (1 - cos(th))/r
+  if (std::abs(th) < 1e-6) {
+    a = tau;
+    b = 0.5 * th * tau;
+  } else {
+    a = std::sin(th) / r;
+    b = (1.0 - std::cos(th)) / r;
+  }
+  return {a * vx - b * vy, b * vx + a * vy, th};
+}
+
+}  // namespace shark::autonomy
