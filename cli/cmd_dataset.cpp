@@ -9,6 +9,7 @@
 #include <string>
 
 #include "autonomy/perception/lidar/colour_net.h"
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "scenarios/dataset.h"
 
@@ -33,32 +34,6 @@ const char* kHelp =
     "  --scan-every k         take every k-th LiDAR revolution (default 1)\n"
     "  --max-range R          cones up to R m from the car (default 20)\n"
     "  --lidar vlp16|hdl32|os64  sensor preset (default vlp16)\n";
-
-long long to_int(const std::string& opt, const std::string& v) {
-  std::size_t used = 0;
-  long long d = 0;
-  try {
-    d = std::stoll(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (v.empty() || used != v.size())
-    throw std::runtime_error(opt + ": '" + v + "' is not an integer");
-  return d;
-}
-
-double to_double(const std::string& opt, const std::string& v) {
-  std::size_t used = 0;
-  double d = 0.0;
-  try {
-    d = std::stod(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (v.empty() || used != v.size())
-    throw std::runtime_error(opt + ": '" + v + "' is not a number");
-  return d;
-}
 
 }  // namespace
 

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "scenarios/eval.h"
 
@@ -45,19 +46,6 @@ const char* kLidarHelp =
     "                      fired (motion distortion out of the figures); 0 (default): in\n"
     "                      the body frame at the scan's stamp, the detector's contract\n"
     "  --csv FILE          also write the table as CSV\n";
-
-long long to_int(const std::string& opt, const std::string& v) {
-  std::size_t used = 0;
-  long long d = 0;
-  try {
-    d = std::stoll(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (v.empty() || used != v.size())
-    throw std::runtime_error(opt + ": '" + v + "' is not an integer");
-  return d;
-}
 
 struct Common {
   long long tracks = -1;

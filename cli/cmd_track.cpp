@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "tracks/formats.h"
 #include "tracks/generator.h"
@@ -59,32 +60,6 @@ Args parse(int argc, char** argv, const std::vector<std::string>& flags) {
     }
   }
   return a;
-}
-
-double to_double(const std::string& opt, const std::string& v) {
-  std::size_t used = 0;
-  double d = 0.0;
-  try {
-    d = std::stod(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty())
-    throw std::runtime_error(opt + ": '" + v + "' is not a number");
-  return d;
-}
-
-long long to_int(const std::string& opt, const std::string& v) {
-  std::size_t used = 0;
-  long long d = 0;
-  try {
-    d = std::stoll(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty())
-    throw std::runtime_error(opt + ": '" + v + "' is not an integer");
-  return d;
 }
 
 Track load(const std::string& spec) {

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "autonomy/perception/lidar/colour_net.h"
+#include "cli/args.h"
 #include "cli/commands.h"
 
 namespace shark::cli {
@@ -28,32 +29,6 @@ const char* kUsage =
     "  --threads T        libtorch threads (default 1)\n"
     "Prints the mean train loss and validation accuracy per epoch (every 10th epoch when\n"
     "stdout is not a terminal), then the test accuracy over cones and within 10 m.\n";
-
-long long to_int(const std::string& opt, const std::string& v) {
-  std::size_t used = 0;
-  long long d = 0;
-  try {
-    d = std::stoll(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty())
-    throw std::runtime_error(opt + ": '" + v + "' is not an integer");
-  return d;
-}
-
-double to_double(const std::string& opt, const std::string& v) {
-  std::size_t used = 0;
-  double d = 0.0;
-  try {
-    d = std::stod(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty())
-    throw std::runtime_error(opt + ": '" + v + "' is not a number");
-  return d;
-}
 
 int positive_int(const std::string& opt, const std::string& v) {
   const long long d = to_int(opt, v);
