@@ -1,9 +1,11 @@
-// Planar rigid-body motion shared by the modules that undo LiDAR motion
-// distortion (LiDAR odometry, LiDAR cone detection).
+// Sensor mounts and planar rigid-body motion shared by the LiDAR modules
+// (odometry, cone detection).
 #pragma once
 
 #include <Eigen/Core>
 #include <cmath>
+
+#include "autonomy/io.h"
 
 namespace shark::autonomy {
 
@@ -22,5 +24,10 @@ inline Eigen::Vector3d integrate_body_motion(double vx, double vy, double r, dou
   }
   return {a * vx - b * vy, b * vx + a * vy, th};
 }
+
+// A sensor's attitude in the body frame, R = Rz(yaw) Ry(pitch) Rx(roll), and
+// its position: body point = R * sensor point + t.
+Eigen::Matrix3f mount_rotation(const SensorMount& m);
+Eigen::Vector3f mount_translation(const SensorMount& m);
 
 }  // namespace shark::autonomy

@@ -125,12 +125,8 @@ struct LidarOdometry::Impl {
   explicit Impl(const LidarOdometryConfig& c) : cfg(c) {
     validate(cfg);
     const auto& m = cfg.mount;
-    mount_r = (Eigen::AngleAxisd(m.yaw_rad, Eigen::Vector3d::UnitZ()) *
-               Eigen::AngleAxisd(m.pitch_rad, Eigen::Vector3d::UnitY()) *
-               Eigen::AngleAxisd(m.roll_rad, Eigen::Vector3d::UnitX()))
-                  .toRotationMatrix()
-                  .cast<float>();
-    mount_t = Eigen::Vector3d(m.x_m, m.y_m, m.z_m).cast<float>();
+    mount_r = mount_rotation(m);
+    mount_t = mount_translation(m);
     grid_half_m = cfg.max_range_m + std::hypot(m.x_m, m.y_m) + cfg.ground_cell_m;
     grid_n = static_cast<int>(std::ceil(2.0 * grid_half_m / cfg.ground_cell_m));
     const auto cells = static_cast<std::size_t>(grid_n) * static_cast<std::size_t>(grid_n);

@@ -113,12 +113,8 @@ struct LidarConeDetector::Impl {
   explicit Impl(const LidarConeDetectorConfig& c) : cfg(c) {
     validate(cfg);
     const auto& m = cfg.mount;
-    mount_r = (Eigen::AngleAxisd(m.yaw_rad, Eigen::Vector3d::UnitZ()) *
-               Eigen::AngleAxisd(m.pitch_rad, Eigen::Vector3d::UnitY()) *
-               Eigen::AngleAxisd(m.roll_rad, Eigen::Vector3d::UnitX()))
-                  .toRotationMatrix()
-                  .cast<float>();
-    mount_t = Eigen::Vector3d(m.x_m, m.y_m, m.z_m).cast<float>();
+    mount_r = mount_rotation(m);
+    mount_t = mount_translation(m);
     bins = static_cast<int>(std::ceil(cfg.ground.max_range_m / cfg.ground.bin_m));
     ece.setClusterTolerance(cfg.cluster.tolerance_m);
     ece.setMinClusterSize(cfg.cluster.min_points);
