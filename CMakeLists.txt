@@ -45,6 +45,14 @@ find_package(Torch REQUIRED CONFIG)
 add_library(torch_deps INTERFACE)
 target_include_directories(torch_deps SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
 target_link_libraries(torch_deps INTERFACE ${TORCH_LIBRARIES})
+# Ipopt (the MPC) and OSMesa (the camera renderer), through pkg-config.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET GLOBAL ipopt)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET GLOBAL osmesa)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+add_library(opencv_deps INTERFACE)
+target_include_directories(opencv_deps SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(opencv_deps INTERFACE ${OpenCV_LIBS})
 
 # One library per top-level folder; sources are globbed so a new file needs no
 # CMake edit.
@@ -65,7 +73,7 @@ target_include_directories(shark_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 # autonomy is the code that would run on the car: only its own types + Eigen.
 shark_library(autonomy autonomy)
 target_link_libraries(shark_autonomy PUBLIC shark::common Eigen3::Eigen geographiclib PRIVATE pcl_deps
-                      torch_deps)
+                      torch_deps PkgConfig::IPOPT opencv_deps)
 
 shark_library(tracks tracks)
 target_link_libraries(shark_tracks PUBLIC shark::common Eigen3::Eigen yaml-cpp)
@@ -75,8 +83,14 @@ shark_library(sim sim)
 # links the stack itself.
 target_link_libraries(shark_sim PUBLIC shark::common shark::tracks box2d::box2d Eigen3::Eigen geographiclib)
 
+# render draws what the car's camera sees (OSMesa, CPU) and the ground-truth
+# labels; like sim it produces autonomy's input types without linking the stack.
+shark_library(render render)
+target_link_libraries(shark_render PUBLIC shark::common shark::tracks Eigen3::Eigen PRIVATE
+                      PkgConfig::OSMESA opencv_deps)
+
 shark_library(scenarios scenarios)
-target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::autonomy yaml-cpp
+target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::render shark::autonomy yaml-cpp
                       PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(shark_scenarios PUBLIC
   SHARK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

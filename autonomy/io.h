@@ -121,12 +121,22 @@ struct SteeringAngle {
   double angle_rad = 0.0;  // front wheel angle
 };
 
+// One camera frame: 8-bit RGB, row-major from the top-left pixel, no padding
+// (rgb.size() == width * height * 3). stamp_s is the exposure time.
+struct CameraImage {
+  double stamp_s = 0.0;
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> rgb;
+};
+
 // Everything that arrived for the stack since its last step, oldest first
 // within each list. Pointers/empty lists where nothing arrived.
 struct SensorInputs {
   const VehicleStateEstimate* ground_truth = nullptr;  // only for ground-truth localization
   const ConeObservations* cones = nullptr;
   const LidarScan* lidar = nullptr;
+  const CameraImage* camera = nullptr;
   std::vector<ImuSample> imu;
   std::vector<GnssFix> gnss;
   std::vector<WheelSpeeds> wheels;

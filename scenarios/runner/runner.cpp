@@ -205,7 +205,8 @@ class LocalizationProbe {
 
 }  // namespace
 
-RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progress& progress) {
+RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progress& progress,
+                    const StepObserver& observe) {
   RunOutcome out;
   out.scenario_name = sc.name;
   out.track_name = track.name;
@@ -344,6 +345,10 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       break;
     }
     if (scorer.overran_stop()) break;
+    if (observe && !observe(world, stack)) {
+      dnf = "stopped by observer";
+      break;
+    }
     if (k1 >= max_steps) {
       dnf = "timeout";
       break;

@@ -21,6 +21,13 @@
 #include "scenarios/scenario.h"
 #include "tracks/track.h"
 
+namespace shark::sim {
+class World;
+}
+namespace shark::autonomy {
+class Stack;
+}
+
 namespace shark::scenarios {
 
 struct TelemetryRow {
@@ -70,9 +77,14 @@ tracks::Track make_track(const Scenario& scenario);
 // once per simulated second.
 using Progress = std::function<void(double sim_time_s, double time_limit_s)>;
 
+// Observer called after every physics step with the world and the stack
+// (e.g. `shark render --at T` grabs the scene at T); returning false ends the
+// run there (result and reason then say "stopped by observer").
+using StepObserver = std::function<bool(const sim::World& world, const autonomy::Stack& stack)>;
+
 // Runs the closed loop. Throws only on bad input before the loop starts
 // (e.g. a track without a finish gate); the loop itself does not throw.
 RunOutcome simulate(const Scenario& scenario, const tracks::Track& track,
-                    const Progress& progress = {});
+                    const Progress& progress = {}, const StepObserver& observe = {});
 
 }  // namespace shark::scenarios

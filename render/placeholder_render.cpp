@@ -1,0 +1,2 @@
+// Placeholder so CMake configures shark::render until the renderer lands.
+namespace shark::render {}
