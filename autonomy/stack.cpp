@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+
+#include "autonomy/motion.h"
 #include "common/math.h"
 
 namespace shark::autonomy {
@@ -62,6 +64,8 @@ struct Stack::Impl {
   std::vector<double> speeds;
   StackDiagnostics diag;
   Localizer loc;
+  std::unique_ptr<LidarConePerception> lidar_perception;  // cones == Lidar
+  ConeObservations lidar_frame;                           // in the body frame at its stamp
   VehicleStateEstimate est;
   double loc_bad_since = std::numeric_limits<double>::quiet_NaN();
   bool loc_fault_seen = false;  // the emergency came from localization
@@ -82,6 +86,8 @@ struct Stack::Impl {
     est.x_m = c.localization.initial_x_m;
     est.y_m = c.localization.initial_y_m;
     est.yaw_rad = c.localization.initial_yaw_rad;
+    if (c.perception.cones == ConeSource::Lidar)
+      lidar_perception = std::make_unique<LidarConePerception>(c.perception.lidar);
     known = resample(route, std::max(0.05, c.planner.path_spacing_m));
     known_s.resize(known.size(), 0.0);
     for (std::size_t i = 1; i < known.size(); ++i)
@@ -195,6 +201,33 @@ struct Stack::Impl {
 
   ControlCommand step(double t_s, const VehicleStateEstimate& state, const ConeObservations* cones,
                       const AsSignals& signals, bool loc_fault);
+
+  // LiDAR cones of a scan in the body frame at t (the planner maps a frame
+  // with the pose of the step it arrives in): detected at the scan's stamp,
+  // then moved by the car's motion since, at the estimate's velocity.
+  void perceive(double t, const LidarScan& scan, const VehicleStateEstimate& st) {
+    const Eigen::Vector3d vel(st.vx_mps, st.vy_mps, st.yaw_rate_radps);
+    lidar_frame = lidar_perception->process(scan, vel);
+    const Eigen::Vector3d d =
+        integrate_body_motion(vel.x(), vel.y(), vel.z(), std::max(0.0, t - scan.stamp_s));
+    const double c = std::cos(d.z()), s = std::sin(d.z());
+    std::size_t coloured = 0;
+    for (ConeObservation& o : lidar_frame.cones) {
+      const double x = o.x_m - d.x(), y = o.y_m - d.y();
+      o.x_m = c * x + s * y;
+      o.y_m = -s * x + c * y;
+      // The covariance turns with the frame.
+      const double vxx = o.var_x_m2, vyy = o.var_y_m2, vxy = o.cov_xy_m2;
+      o.var_x_m2 = c * c * vxx + 2.0 * c * s * vxy + s * s * vyy;
+      o.var_y_m2 = s * s * vxx - 2.0 * c * s * vxy + c * c * vyy;
+      o.cov_xy_m2 = (c * c - s * s) * vxy + c * s * (vyy - vxx);
+      coloured += o.color != ObservedColor::Unknown;
+    }
+    lidar_frame.stamp_s = t;
+    diag.lidar_cones = lidar_frame.cones.size();
+    diag.lidar_coloured = coloured;
+    ++diag.lidar_scans;
+  }
 };
 
 Stack::Stack(const StackConfig& cfg, std::vector<PathPoint> known_path)
@@ -212,7 +245,15 @@ ControlCommand Stack::step(double t_s, const SensorInputs& in, const AsSignals& 
   }
   const bool loc_fault =
       !std::isnan(m.loc_bad_since) && t_s - m.loc_bad_since > m.cfg.localization_fault_s;
-  const ControlCommand cmd = m.step(t_s, m.loc.estimate(), in.cones, signals, loc_fault);
+  const ConeObservations* cones = in.cones;
+  if (m.lidar_perception) {
+    cones = nullptr;
+    if (in.lidar != nullptr) {
+      m.perceive(t_s, *in.lidar, m.loc.estimate());
+      cones = &m.lidar_frame;
+    }
+  }
+  const ControlCommand cmd = m.step(t_s, m.loc.estimate(), cones, signals, loc_fault);
   m.diag.localization = localization_status(m.cfg.localization.mode, h);
   return cmd;
 }
@@ -281,5 +322,6 @@ const Localizer& Stack::localizer() const { return impl_->loc; }
 AsState Stack::state() const { return impl_->as.state(); }
 const StackDiagnostics& Stack::diagnostics() const { return impl_->diag; }
 const std::vector<PathPoint>& Stack::local_path() const { return impl_->path; }
+const ConeObservations& Stack::lidar_cones() const { return impl_->lidar_frame; }
 
 }  // namespace shark::autonomy

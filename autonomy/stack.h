@@ -21,10 +21,22 @@
 #include "autonomy/io.h"
 #include "autonomy/localization/localizer.h"
 #include "autonomy/mission/mission.h"
+#include "autonomy/perception/lidar/lidar_cone_perception.h"
 #include "autonomy/planning/local_planner.h"
 #include "autonomy/planning/speed_profile.h"
 
 namespace shark::autonomy {
+
+// Where the cones the planner sees come from.
+enum class ConeSource : std::uint8_t {
+  GroundTruth,  // the simulator's cone frame (SensorInputs::cones)
+  Lidar,        // LiDAR cone detection + colour CNN on each scan; SensorInputs::cones ignored
+};
+
+struct PerceptionConfig {
+  ConeSource cones = ConeSource::GroundTruth;
+  LidarPerceptionConfig lidar;  // used when cones == Lidar
+};
 
 struct StackConfig {
   double rate_hz = 50.0;  // control loop
@@ -33,6 +45,7 @@ struct StackConfig {
   PurePursuitConfig pure_pursuit;
   MissionConfig mission;
   LocalizationConfig localization;  // EKF (default) or ground truth
+  PerceptionConfig perception;      // ground-truth cones (default) or LiDAR cones
   double no_path_fault_s = 2.0;     // Driving without a valid path this long -> fault (EBS) [s]
   double known_path_window_m =
       50.0;  // known route: length of the window ahead that is followed [m]
@@ -51,17 +64,27 @@ struct StackDiagnostics {
   // Localization: "ok", "ground truth", "degraded: lidar timeout", "lost: ..."
   // (empty when the ground-truth step() shortcut is used).
   std::string localization;
+  // LiDAR perception (cones == Lidar): the last scan's detections and how
+  // many of them the colour CNN coloured.
+  std::size_t lidar_cones = 0;
+  std::size_t lidar_coloured = 0;
+  std::size_t lidar_scans = 0;  // scans processed so far
 };
 
 class Stack {
  public:
   // known_path: for skidpad/acceleration the rules fix the layout, so the
   // mission follows it (in world frame); empty for unknown tracks.
+  // Throws std::runtime_error when LiDAR perception's colour model cannot be
+  // loaded.
   Stack(const StackConfig& cfg, std::vector<PathPoint> known_path = {});
   ~Stack();
 
   // One control step: localization consumes the sensor inputs (or takes
-  // in.ground_truth in GroundTruth mode), then planning and control.
+  // in.ground_truth in GroundTruth mode); with LiDAR perception a new scan
+  // goes through the cone detector and colour CNN (deskewed with the
+  // estimate's velocity, then moved from the scan's stamp to t_s with the
+  // same motion); then planning and control.
   ControlCommand step(double t_s, const SensorInputs& in, const AsSignals& signals);
   // Shortcut with a given state (ground truth) and cone frame, for tests and
   // experiments that bypass localization.
@@ -74,6 +97,9 @@ class Stack {
 
   AsState state() const;
   const StackDiagnostics& diagnostics() const;
+  // The last LiDAR cone frame (body frame at its arrival step; empty with
+  // ground-truth cones), for plots and tests.
+  const ConeObservations& lidar_cones() const;
   // The stack's current local path in world frame (for plots).
   const std::vector<PathPoint>& local_path() const;
 

@@ -62,6 +62,13 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
         L.nees.band_hi);
     for (const auto& c : L.checks)
       std::printf("    check %s: %s\n", c.check.name.c_str(), c.passed ? "ok" : c.why.c_str());
+    const auto& P = o.perception;
+    if (P.cones == "lidar")
+      std::printf(
+          "  perception lidar: %zu frames, %.1f cones/frame, %zu false positives, position rmse "
+          "%.3f m, colour %.2f %% (%.2f %% within 10 m)\n",
+          P.frames, P.mean_detections, P.false_positives, P.position_rmse_m,
+          100.0 * P.colour_accuracy(), 100.0 * P.colour_accuracy_10m());
     std::printf("  sim %.2f s in %.3f s wall (%.0fx real time), state hash %s\n", o.sim_time_s,
                 o.wall_time_s, o.realtime_factor, scenarios::hash_hex(o.state_hash).c_str());
   }

@@ -1000,6 +1000,100 @@ const Table<HealthExpectations>& expect_table() {
   return t;
 }
 
+// A file path: relative paths are taken from the scenario file's folder; it
+// must exist. "" keeps the default (e.g. the shipped model).
+template <class T>
+Field<T> path(const char* key, std::string T::*m, const char* help = "") {
+  Field<T> f;
+  f.key = key;
+  f.help = help;
+  f.load = [=](const YAML::Node& n, T& o, const Ctx& c, const std::string& k) {
+    require_scalar(n, c, k, "a file path");
+    if (n.Scalar().empty()) {
+      (o.*m).clear();
+      return;
+    }
+    fs::path p(n.Scalar());
+    if (p.is_relative()) p = fs::path(c.base_dir) / p;
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec))
+      fail(c, n, k, "file '" + n.Scalar() + "' not found (looked at " + p.string() + ")");
+    o.*m = fs::absolute(p, ec).string();
+  };
+  f.write = [=](YAML::Emitter& e, const T& o) { e << YAML::DoubleQuoted << o.*m; };
+  return f;
+}
+
+const Table<autonomy::GroundRemovalConfig>& ground_removal_table() {
+  using G = autonomy::GroundRemovalConfig;
+  static const Table<G> t = {
+      integer("sectors", &G::sectors, 8, 3600, "polar sectors over 360 deg"),
+      real("bin_m", &G::bin_m, 0.05, 10.0, "m", "range bin length"),
+      real("max_range_m", &G::max_range_m, 1.0, 1000.0, "m"),
+      real("max_slope", &G::max_slope, 0.0, 2.0, "", "rise/run of a ground line"),
+      real("max_fit_error_m", &G::max_fit_error_m, 0.0, 10.0, "m"),
+      real("ground_threshold_m", &G::ground_threshold_m, 0.0, 10.0, "m"),
+      real("max_line_gap_m", &G::max_line_gap_m, 0.0, 100.0, "m"),
+      real("sensor_height_m", &G::sensor_height_m, 0.0, 10.0, "m", "prior for the first line"),
+      real("max_slope_change", &G::max_slope_change, 0.0, 10.0, "1/m"),
+  };
+  return t;
+}
+
+const Table<autonomy::ClusterConfig>& cluster_table() {
+  using K = autonomy::ClusterConfig;
+  static const Table<K> t = {
+      real("tolerance_m", &K::tolerance_m, 0.01, 10.0, "m"),
+      integer("min_points", &K::min_points, 1, 1000000),
+      integer("max_points", &K::max_points, 1, 10000000),
+      real("max_width_m", &K::max_width_m, 0.01, 10.0, "m"),
+      real("max_height_m", &K::max_height_m, 0.01, 10.0, "m"),
+      real("min_height_m", &K::min_height_m, 0.0, 10.0, "m"),
+  };
+  return t;
+}
+
+const Table<autonomy::LidarConeDetectorConfig>& lidar_cone_detector_table() {
+  using D = autonomy::LidarConeDetectorConfig;
+  static const Table<D> t = {
+      nested("mount", &D::mount, &mount_table),
+      nested("ground", &D::ground, &ground_removal_table),
+      nested("cluster", &D::cluster, &cluster_table),
+      real("max_range_m", &D::max_range_m, 0.1, 1000.0, "m", "cones reported up to this range"),
+      real("near_side_correction_m", &D::near_side_correction_m, 0.0, 1.0, "m"),
+      real("base_std_m", &D::base_std_m, 0.0, 10.0, "m"),
+      real("std_per_m", &D::std_per_m, 0.0, 1.0, "m/m"),
+  };
+  return t;
+}
+
+const Table<autonomy::LidarPerceptionConfig>& lidar_perception_table() {
+  using L = autonomy::LidarPerceptionConfig;
+  static const Table<L> t = {
+      nested("detector", &L::detector, &lidar_cone_detector_table),
+      path("colour_model", &L::colour_model, "colour CNN weights; \"\" = the shipped model"),
+      real("colour_max_range_m", &L::colour_max_range_m, 0.1, 1000.0, "m"),
+      real("colour_min_forward_m", &L::colour_min_forward_m, -100.0, 100.0, "m"),
+      real("min_colour_probability", &L::min_colour_probability, 0.0, 1.0, ""),
+  };
+  return t;
+}
+
+const Names<autonomy::ConeSource>& cone_source_names() {
+  static const Names<autonomy::ConeSource> n = {{"ground_truth", autonomy::ConeSource::GroundTruth},
+                                                {"lidar", autonomy::ConeSource::Lidar}};
+  return n;
+}
+
+const Table<autonomy::PerceptionConfig>& perception_table() {
+  using P = autonomy::PerceptionConfig;
+  static const Table<P> t = {
+      enumeration("cones", &P::cones, cone_source_names(), "ground_truth | lidar"),
+      nested("lidar", &P::lidar, &lidar_perception_table),
+  };
+  return t;
+}
+
 const Table<autonomy::StackConfig>& stack_table() {
   using S = autonomy::StackConfig;
   static const Table<S> t = {
@@ -1013,6 +1107,7 @@ const Table<autonomy::StackConfig>& stack_table() {
       nested("pure_pursuit", &S::pure_pursuit, &pure_pursuit_table),
       nested("mission", &S::mission, &mission_table),
       nested("localization", &S::localization, &localization_table),
+      nested("perception", &S::perception, &perception_table),
   };
   return t;
 }
@@ -1403,6 +1498,8 @@ void validate(const Scenario& s) {
   const auto& lo = s.autonomy.localization.lidar_odometry;
   if (lo.min_range_m >= lo.max_range_m)
     bad("autonomy.localization.lidar_odometry.min_range_m", "must be less than max_range_m");
+  if (s.autonomy.perception.cones == autonomy::ConeSource::Lidar && !s.sensors.lidar.enabled)
+    bad("autonomy.perception.cones", "'lidar' needs sensors.lidar.enabled: true");
   if (s.expect.gnss_gate_rejections_max >= 0 &&
       s.expect.gnss_gate_rejections_max < s.expect.gnss_gate_rejections_min)
     bad("expect.gnss_gate_rejections_max", "must not be below gnss_gate_rejections_min");

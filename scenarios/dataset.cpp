@@ -129,32 +129,18 @@ bool make_colour_sample(const std::vector<autonomy::ConeObservation>& detections
                         const PoseAt& pose, const tracks::Track& track,
                         const std::vector<sim::ConeStatus>& true_cones,
                         const ColourDatasetConfig& cfg, autonomy::ColourSample& out,
-                        std::size_t* unmatched, const PoseAt* end_pose) {
-  struct Cand {
-    double r, x, y;
-  };
-  std::vector<Cand> cand;
-  cand.reserve(detections.size());
-  for (const auto& d : detections) {
-    if (!std::isfinite(d.x_m) || !std::isfinite(d.y_m)) continue;
-    const double r = std::hypot(d.x_m, d.y_m);
-    if (d.x_m > cfg.min_forward_m && r <= cfg.max_range_m) cand.push_back({r, d.x_m, d.y_m});
-  }
-  if (cand.empty()) return false;
-  std::sort(cand.begin(), cand.end(), [](const Cand& a, const Cand& b) {
-    if (a.r != b.r) return a.r < b.r;
-    return a.x != b.x ? a.x < b.x : a.y < b.y;
-  });
+                        std::size_t* unmatched) {
+  const std::vector<std::size_t> slots =
+      autonomy::colour_slots(detections, cfg.max_range_m, cfg.min_forward_m);
+  if (slots.empty()) return false;
   out = autonomy::ColourSample{};
-  const std::size_t n = std::min<std::size_t>(cand.size(), autonomy::kColourSlots);
+  const std::size_t n = slots.size();
   const double r2 = cfg.match_radius_m * cfg.match_radius_m;
   for (std::size_t i = 0; i < n; ++i) {
-    const Cand& d = cand[i];
-    const PoseAt fp =
-        end_pose ? pose_at_firing(pose, *end_pose, cfg.detector.mount, d.x, d.y) : pose;
-    const double c = std::cos(fp.yaw_rad), s = std::sin(fp.yaw_rad);
-    const double wx = fp.x_m + c * d.x - s * d.y;
-    const double wy = fp.y_m + s * d.x + c * d.y;
+    const autonomy::ConeObservation& d = detections[slots[i]];
+    const double c = std::cos(pose.yaw_rad), s = std::sin(pose.yaw_rad);
+    const double wx = pose.x_m + c * d.x_m - s * d.y_m;
+    const double wy = pose.y_m + s * d.x_m + c * d.y_m;
     double best = std::numeric_limits<double>::infinity();
     const sim::ConeStatus* nearest = nullptr;
     for (const auto& tc : true_cones) {
@@ -173,10 +159,10 @@ bool make_colour_sample(const std::vector<autonomy::ConeObservation>& detections
       label = side_label(track, wx, wy);
       if (unmatched) ++*unmatched;
     }
-    out.xy[2 * i] = static_cast<float>(d.x);
-    out.xy[2 * i + 1] = static_cast<float>(d.y);
+    out.xy[2 * i] = static_cast<float>(d.x_m);
+    out.xy[2 * i + 1] = static_cast<float>(d.y_m);
     out.label[i] = label;
-    out.range_m[i] = static_cast<float>(d.r);
+    out.range_m[i] = static_cast<float>(std::sqrt(d.x_m * d.x_m + d.y_m * d.y_m));
   }
   return true;
 }
@@ -206,21 +192,23 @@ std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetC
     Rng rng(seed ^ 0xC0105DA7A5E7ull);
     autonomy::LidarConeDetector detector(det_cfg);
     int from_track = 0;
-    drive_track(track, cfg.drive, rng,
-                [&](const autonomy::LidarScan& scan, const PoseAt& pose, const sim::World& w) {
-                  const autonomy::ConeObservations obs = detector.detect(scan);
-                  autonomy::ColourSample smp;
-                  const sim::VehicleState& v = w.vehicle();  // one revolution after the stamp
-                  const PoseAt end{v.x_m, v.y_m, v.yaw_rad};
-                  if (make_colour_sample(obs.cones, pose, track, w.cones(), lcfg, smp,
-                                         &st.unmatched, &end)) {
-                    samples.push_back(smp);
-                    ++from_track;
-                  } else {
-                    ++st.empty_scans;
-                  }
-                  return cfg.samples_per_track == 0 || from_track < cfg.samples_per_track;
-                });
+    drive_track(
+        track, cfg.drive, rng,
+        [&](const autonomy::LidarScan& scan, const PoseAt& pose, const sim::World& w) {
+          // Deskewed with the car's velocity, as the stack does with the
+          // EKF's: the cones are then in the body frame at the stamp.
+          const sim::VehicleState& v = w.vehicle();  // one revolution after the stamp
+          const autonomy::ConeObservations obs =
+              detector.detect(scan, Eigen::Vector3d(v.vx_mps, v.vy_mps, v.yaw_rate_radps));
+          autonomy::ColourSample smp;
+          if (make_colour_sample(obs.cones, pose, track, w.cones(), lcfg, smp, &st.unmatched)) {
+            samples.push_back(smp);
+            ++from_track;
+          } else {
+            ++st.empty_scans;
+          }
+          return cfg.samples_per_track == 0 || from_track < cfg.samples_per_track;
+        });
     if (progress) progress(i + 1, cfg.tracks, samples.size());
   }
   st.samples = samples.size();

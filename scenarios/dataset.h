@@ -3,9 +3,11 @@
 // loop that the evaluations share. The car drives each track on ground-truth
 // cones + pure pursuit (the data must not depend on the network it trains);
 // the LiDAR is stepped with the physics (motion distortion kept) and each
-// taken scan goes through the LidarConeDetector. A sample is the detected
-// cones in front of the car within max_range_m, nearest first, at most 15,
-// in the body frame at the scan's stamp, labelled by the nearest true cone:
+// taken scan goes through the LidarConeDetector, which undoes the motion
+// distortion with the car's velocity (the stack uses the EKF's). A sample is
+// the detected cones in front of the car within max_range_m, nearest first,
+// at most 15, in the body frame at the scan's stamp, labelled by the nearest
+// true cone:
 //   within match_radius_m: Left -> 1, Right -> 2, orange cones by the side
 //   of the centerline they stand on (+ lateral: left);
 //   unmatched (false positives): by the side of the centerline the detection
@@ -20,6 +22,7 @@
 
 #include "autonomy/perception/lidar/colour_net.h"
 #include "autonomy/perception/lidar/lidar_cone_detector.h"
+#include "autonomy/perception/lidar/lidar_cone_perception.h"
 #include "autonomy/stack.h"
 #include "common/rng.h"
 #include "sim/cone_sensor.h"
@@ -103,14 +106,14 @@ std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetC
                                                             const DatasetProgress& progress = {},
                                                             ColourDatasetStats* stats = nullptr);
 
-// One sample from the detections of a scan (body frame at the scan's stamp):
-// the labelling above. false if no cone qualifies. Detections are matched to
-// the true cones from the pose at their firing time when end_pose (the pose
-// one revolution after the stamp) is given, else from pose. Exposed for tests.
+// One sample from the (deskewed) detections of a scan, in the body frame at
+// the scan's stamp, where pose is the car's: the cones the CNN takes
+// (autonomy::colour_slots) with the labelling above. false if no cone
+// qualifies. Exposed for tests.
 bool make_colour_sample(const std::vector<autonomy::ConeObservation>& detections,
                         const PoseAt& pose, const tracks::Track& track,
                         const std::vector<sim::ConeStatus>& true_cones,
                         const ColourDatasetConfig& cfg, autonomy::ColourSample& out,
-                        std::size_t* unmatched = nullptr, const PoseAt* end_pose = nullptr);
+                        std::size_t* unmatched = nullptr);
 
 }  // namespace shark::scenarios

@@ -49,20 +49,36 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     return m.stamp_s < now - cfg_.memory_s || dx * dx + dy * dy > keep2 || c * dx + s * dy < -5.0;
   });
   const double merge2 = cfg_.merge_radius_m * cfg_.merge_radius_m;
+  const auto boundary = [](ObservedColor k) {
+    return k == ObservedColor::Left || k == ObservedColor::Right;
+  };
   for (const ConeObservation& o : frame.cones) {
     if (o.color == ObservedColor::Unknown) continue;
     const double wx = state.x_m + c * o.x_m - s * o.y_m;
     const double wy = state.y_m + s * o.x_m + c * o.y_m;
+    // Evidence for the left side: the classifier's p_left - p_right, or +-1
+    // for a colour given without probabilities.
+    const double vote = o.p_left + o.p_right > 0.0       ? o.p_left - o.p_right
+                        : o.color == ObservedColor::Left ? 1.0
+                                                         : -1.0;
     bool merged = false;
     for (Remembered& m : memory_) {
       const double dx = m.x_m - wx, dy = m.y_m - wy;
-      if (m.color == o.color && dx * dx + dy * dy < merge2) {
-        m = {wx, wy, now, o.color};
-        merged = true;
-        break;
+      // Two cones of one frame are two cones (big orange ones stand 0.6 m apart).
+      if (m.stamp_s == now || dx * dx + dy * dy >= merge2) continue;
+      // The same cone seen again.
+      m.x_m = wx, m.y_m = wy, m.stamp_s = now;
+      if (boundary(o.color)) m.side_votes += vote;
+      if (is_orange(o.color)) {
+        m.color = o.color;  // orange is told by size, surer than a side guess
+      } else if (boundary(m.color) && m.color != o.color) {
+        // The classifier changed its mind: the side with more evidence wins.
+        m.color = m.side_votes >= 0.0 ? ObservedColor::Left : ObservedColor::Right;
       }
+      merged = true;
+      break;
     }
-    if (!merged) memory_.push_back({wx, wy, now, o.color});
+    if (!merged) memory_.push_back({wx, wy, now, o.color, boundary(o.color) ? vote : 0.0});
   }
 
   // Working set: cones near the car and not well behind it.

@@ -2,7 +2,11 @@
 // in the body frame, takes their midpoints, orders them ahead of the car and
 // smooths them into a path in world frame.
 //   1. cones -> world frame with the state; a short memory (memory_s) bridges
-//      frames; orange cones take the side of the nearest boundary cone.
+//      frames; a re-seen cone (within merge_radius_m of an entry not already
+//      updated by this frame) updates its entry: seen
+//      orange once it stays orange, and a boundary cone whose classified side
+//      flips keeps the side with more summed evidence (p_left - p_right);
+//      orange cones take the side of the nearest boundary cone.
 //   2. each Left cone pairs with its nearest Right cone (and vice versa) when
 //      min_pair_distance <= d <= max_pair_distance and the pair is not skewed
 //      (pair_max_skew_rad from the boundary normal); midpoints, deduplicated.
@@ -48,6 +52,7 @@ class LocalPlanner {
   struct Remembered {
     double x_m, y_m, stamp_s;
     ObservedColor color;
+    double side_votes;  // summed left-minus-right evidence (boundary cones)
   };
   std::vector<Remembered> memory_;
   // Per-update work buffers, kept to avoid allocation in the loop.

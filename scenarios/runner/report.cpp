@@ -168,6 +168,15 @@ std::string report_json(const RunOutcome& o) {
   }
   j << "]\n";
   j << "  },\n";
+  const PerceptionSummary& P = o.perception;
+  j << "  \"perception\": {\"cones\": " << quote(P.cones) << ", \"frames\": " << P.frames
+    << ", \"mean_detections\": " << fixed(P.mean_detections) << ", \"matched\": " << P.matched
+    << ", \"false_positives\": " << P.false_positives
+    << ", \"position_rmse_m\": " << fixed(P.position_rmse_m)
+    << ",\n                 \"coloured\": " << P.coloured
+    << ", \"colour_accuracy\": " << fixed(P.colour_accuracy())
+    << ", \"coloured_within_10m\": " << P.coloured_10m
+    << ", \"colour_accuracy_within_10m\": " << fixed(P.colour_accuracy_10m()) << "},\n";
   j << "  \"lap_total_s\": " << fixed(o.lap_total_s) << ",\n";
   j << "  \"penalty_s\": " << fixed(o.penalty_s) << ",\n";
   j << "  \"total_time_s\": " << fixed(o.total_time_s) << ",\n";

@@ -68,6 +68,8 @@ double wheel_reach(const sim::VehicleParams& p) {
 
 }  // namespace
 
+std::string default_colour_model() { return SHARK_SOURCE_DIR "/autonomy/models/colour_fsac.pt"; }
+
 tracks::Track make_track(const Scenario& s) {
   tracks::Track t;
   switch (s.track.kind) {
@@ -219,11 +221,17 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
                            sc.mission == autonomy::MissionKind::Skidpad;
 
   sim::World world(track, sc.vehicle, sc.world);
-  if (sc.calibration == Calibration::Truth)
+  if (sc.calibration == Calibration::Truth) {
     calibrate_from_truth(stack_cfg.localization, sc, track, world);
+    stack_cfg.perception.lidar.detector.mount = sc.sensors.lidar.config.mount;
+  }
+  const bool lidar_cones = stack_cfg.perception.cones == autonomy::ConeSource::Lidar;
+  if (lidar_cones && stack_cfg.perception.lidar.colour_model.empty())
+    stack_cfg.perception.lidar.colour_model = default_colour_model();
   const autonomy::LocalizationConfig& loc_cfg = stack_cfg.localization;
   const bool use_sensors = loc_cfg.mode == autonomy::LocalizationMode::Ekf;
-  const bool use_lidar = use_sensors && sc.sensors.lidar.enabled && loc_cfg.use_lidar_odometry;
+  const bool use_lidar =
+      sc.sensors.lidar.enabled && ((use_sensors && loc_cfg.use_lidar_odometry) || lidar_cones);
   autonomy::Stack stack(stack_cfg,
                         route_known ? known_route(track) : std::vector<autonomy::PathPoint>{});
   Rng rng(sc.seed);
@@ -264,6 +272,8 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   bool driving_started = false;
   std::string dnf;
   LocalizationProbe probe(use_sensors);
+  PerceptionProbe perception(track);
+  std::size_t lidar_frames = 0;
 
   const double standstill2 = sc.scoring.standstill_speed_mps * sc.scoring.standstill_speed_mps;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -282,7 +292,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       ++next_event;
     }
     // sense -> autonomy -> step -> score/log
-    if (k % sensor_every == 0) {
+    if (k % sensor_every == 0 && !lidar_cones) {
       frame = sim::sense_cones(world, sc.sensor, sensor_rng);
       fresh_frame = true;
     }
@@ -305,6 +315,11 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       if (!driving_started && as_now == autonomy::AsState::Driving) {
         driving_started = true;
         scorer.on_go(t);
+      }
+      if (stack.diagnostics().lidar_scans != lidar_frames) {
+        lidar_frames = stack.diagnostics().lidar_scans;
+        perception.on_frame(stack.lidar_cones(), truth.x_m, truth.y_m, truth.yaw_rad,
+                            world.cones());
       }
       // Localization against the truth at this step's time.
       out.loc_samples.push_back(probe.sample(
@@ -359,6 +374,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   // Localization: summary, health, checks; failures join the verdict.
   summarize(out.loc_samples, sc, out.localization);
   out.localization.channels = probe.channels(stack.localizer().health());
+  out.perception = perception.summary(lidar_cones ? "lidar" : "ground_truth");
   Verdict verdict = judge(scorer, sc.criteria, dnf);
   const std::vector<std::string> loc_why = localization_failures(out.localization, sc);
   if (!loc_why.empty()) {

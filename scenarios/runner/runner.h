@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "scenarios/runner/localization_eval.h"
+#include "scenarios/runner/perception_eval.h"
 #include "scenarios/runner/scoring.h"
 #include "scenarios/scenario.h"
 #include "tracks/track.h"
@@ -66,9 +67,14 @@ struct RunOutcome {
   std::uint64_t physics_steps = 0;
   std::string final_as_state;
   LocalizationSummary localization;
+  PerceptionSummary perception;
   std::vector<LocSample> loc_samples;  // every stack step
   std::vector<TelemetryRow> telemetry;
 };
+
+// The colour CNN the stack loads when autonomy.perception.lidar.colour_model
+// is "": the shipped weights in autonomy/models/.
+std::string default_colour_model();
 
 // The track a scenario names (stock, file or generated), in its colour scheme.
 tracks::Track make_track(const Scenario& scenario);

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <array>
 #include <bit>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -206,16 +205,11 @@ TEST(ColourTrain, ShortRunLearnsCorridorsAndTheSavedModelAgrees) {
   // The saved model, loaded fresh, classifies the test split as training measured.
   const ColourNet net(model);
   long correct = 0, count = 0, correct_10 = 0, count_10 = 0;
-  float max_diff = 0.0f;
   for (int i = cfg.train + cfg.validation; i < cfg.train + cfg.validation + cfg.test; ++i) {
     const ColourSample& s = samples[i];
     const auto p = net.classify(cones_of(s));
-    const auto pt = net.classify_torch(cones_of(s));
     ASSERT_EQ(p.size(), cones_of(s).size());
-    ASSERT_EQ(pt.size(), p.size());
     for (std::size_t k = 0; k < p.size(); ++k) {
-      // The plain forward pass is libtorch's up to float summation order.
-      for (int c = 0; c < 3; ++c) max_diff = std::max(max_diff, std::abs(p[k][c] - pt[k][c]));
       const float sum = p[k][0] + p[k][1] + p[k][2];
       EXPECT_NEAR(sum, 1.0f, 1e-5f);
       const bool ok = argmax(p[k]) == s.label[k];
@@ -228,7 +222,6 @@ TEST(ColourTrain, ShortRunLearnsCorridorsAndTheSavedModelAgrees) {
     }
   }
   ASSERT_GT(count, 0);
-  EXPECT_LT(max_diff, 1e-5f);
   // Single-sample and batched inference may round differently; allow one slot.
   EXPECT_NEAR(static_cast<double>(correct) / count, r.test_accuracy, 1.0 / count + 1e-12);
   EXPECT_NEAR(static_cast<double>(correct_10) / count_10, r.test_accuracy_within_10m,
@@ -258,21 +251,6 @@ TEST(ColourTrain, ShortRunLearnsCorridorsAndTheSavedModelAgrees) {
   // A straight corridor: left cones (y > 0) are class 1, right ones class 2.
   for (int k = 0; k < 15; ++k) EXPECT_EQ(argmax(p15[k]), k % 2 == 0 ? 1 : 2) << k;
   EXPECT_TRUE(net.classify({}).empty());
-
-  // Inference speed (informational; the target is ~0.1 ms).
-  const auto cones = cones_of(samples[2]);
-  constexpr int kReps = 300;
-  float sink = 0.0f;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < kReps; ++i) sink += net.classify(cones)[0][1];
-  const auto t1 = std::chrono::steady_clock::now();
-  for (int i = 0; i < kReps; ++i) sink += net.classify_torch(cones)[0][1];
-  const auto t2 = std::chrono::steady_clock::now();
-  const auto us = [](auto a, auto b) {
-    return std::chrono::duration<double, std::micro>(b - a).count() / kReps;
-  };
-  std::printf("ColourNet::classify %.1f us, classify_torch %.1f us per call (%zu cones; %.3f)\n",
-              us(t0, t1), us(t1, t2), cones.size(), static_cast<double>(sink));
 }
 
 TEST(ColourTrain, SameSeedSameRun) {

@@ -293,50 +293,6 @@ ColourTrainResult train_colour_net(const std::vector<ColourSample>& samples,
 
 namespace {
 
-// One Conv1d (kernel 3, padding 1) + ReLU, weights transposed to [in][tap][out]
-// so the innermost loop runs over contiguous output channels and vectorizes.
-struct PlainConv {
-  int in = 0, out = 0;
-  std::vector<float> w;  // [in][3][out]
-  std::vector<float> b;  // [out]
-};
-
-PlainConv plain_conv(const torch::nn::Conv1d& c) {
-  const torch::Tensor w = c->weight.detach().contiguous();  // [out, in, 3]
-  PlainConv p;
-  p.out = static_cast<int>(w.size(0));
-  p.in = static_cast<int>(w.size(1));
-  p.w.resize(static_cast<std::size_t>(p.in) * 3 * p.out);
-  p.b.resize(static_cast<std::size_t>(p.out));
-  auto wa = w.accessor<float, 3>();
-  for (int o = 0; o < p.out; ++o)
-    for (int i = 0; i < p.in; ++i)
-      for (int t = 0; t < 3; ++t)
-        p.w[(static_cast<std::size_t>(i) * 3 + t) * p.out + o] = wa[o][i][t];
-  const torch::Tensor b = c->bias.detach().contiguous();
-  for (int o = 0; o < p.out; ++o) p.b[o] = b[o].item<float>();
-  return p;
-}
-
-// Activations are [channel][slot] (torch's [C, L] layout, so the flatten
-// before the linear layer indexes channel * 15 + slot as torch does).
-void run_conv(const PlainConv& c, const float* in, float* out) {
-  constexpr int L = kColourSlots;
-  float acc[64];
-  for (int k = 0; k < L; ++k) {
-    for (int o = 0; o < c.out; ++o) acc[o] = c.b[o];
-    for (int i = 0; i < c.in; ++i)
-      for (int t = 0; t < 3; ++t) {
-        const int kk = k + t - 1;
-        if (kk < 0 || kk >= L) continue;
-        const float v = in[i * L + kk];
-        const float* w = &c.w[(static_cast<std::size_t>(i) * 3 + t) * c.out];
-        for (int o = 0; o < c.out; ++o) acc[o] += w[o] * v;
-      }
-    for (int o = 0; o < c.out; ++o) out[o * L + k] = acc[o] > 0.0f ? acc[o] : 0.0f;
-  }
-}
-
 void softmax_rows(const float* z, int n, std::vector<std::array<float, 3>>& out) {
   for (int k = 0; k < n; ++k) {
     const float* r = z + 3 * k;
@@ -347,24 +303,10 @@ void softmax_rows(const float* z, int n, std::vector<std::array<float, 3>>& out)
   }
 }
 
-std::array<float, 2 * kColourSlots> slot_input(const std::vector<std::array<float, 2>>& cones,
-                                               int n) {
-  // [2, 15]: x channel then y channel; slots past the cones stay (0, 0).
-  std::array<float, 2 * kColourSlots> in{};
-  for (int k = 0; k < n; ++k) {
-    in[k] = cones[k][0] * kInputScale;
-    in[kColourSlots + k] = cones[k][1] * kInputScale;
-  }
-  return in;
-}
-
 }  // namespace
 
 struct ColourNet::Impl {
   ColourModule net;
-  std::array<PlainConv, 4> conv;
-  std::vector<float> fc_w;  // [960][45], transposed from torch's [45, 960]
-  std::vector<float> fc_b;  // [45]
 };
 
 ColourNet::ColourNet(const std::string& path) : impl_(std::make_unique<Impl>()) {
@@ -383,19 +325,9 @@ ColourNet::ColourNet(const std::string& path) : impl_(std::make_unique<Impl>()) 
     throw std::runtime_error("colour model " + path + " unreadable: " + e.what_without_backtrace());
   }
   impl_->net->eval();
-  // The weights copied out for the plain forward pass: libtorch's per-op
-  // overhead (~20 us an op) dominates a 30-value input.
-  auto& m = impl_->net;
-  impl_->conv = {plain_conv(m->c1), plain_conv(m->c2), plain_conv(m->c3), plain_conv(m->c4)};
-  const torch::Tensor fw = m->fc->weight.detach().contiguous();  // [45, 960]
-  const auto rows = fw.size(0), cols = fw.size(1);
-  impl_->fc_w.resize(static_cast<std::size_t>(rows * cols));
-  auto fa = fw.accessor<float, 2>();
-  for (std::int64_t j = 0; j < rows; ++j)
-    for (std::int64_t i = 0; i < cols; ++i)
-      impl_->fc_w[static_cast<std::size_t>(i * rows + j)] = fa[j][i];
-  const torch::Tensor fb = m->fc->bias.detach().contiguous();
-  for (std::int64_t j = 0; j < rows; ++j) impl_->fc_b.push_back(fb[j].item<float>());
+  // One intra-op thread: fastest for this small net here, and the run stays
+  // deterministic whatever the machine's core count.
+  torch::set_num_threads(1);
 }
 
 ColourNet::~ColourNet() = default;
@@ -405,37 +337,13 @@ std::vector<std::array<float, 3>> ColourNet::classify(
   const int n = static_cast<int>(std::min<std::size_t>(cones.size(), kColourSlots));
   std::vector<std::array<float, 3>> out(static_cast<std::size_t>(n));
   if (n == 0) return out;
-  constexpr int L = kColourSlots;
-  const std::array<float, 2 * L> in = slot_input(cones, n);
-  std::array<float, 64 * L> a{}, b{};
-  run_conv(impl_->conv[0], in.data(), a.data());
-  run_conv(impl_->conv[1], a.data(), b.data());
-  run_conv(impl_->conv[2], b.data(), a.data());
-  run_conv(impl_->conv[3], a.data(), b.data());
-  std::array<float, 3 * L> z{};
-  for (int j = 0; j < 3 * L; ++j) z[j] = impl_->fc_b[j];
-  for (int i = 0; i < 64 * L; ++i) {
-    const float v = b[i];
-    if (v == 0.0f) continue;  // ReLU zeros: about half the inputs
-    const float* w = &impl_->fc_w[static_cast<std::size_t>(i) * 3 * L];
-    for (int j = 0; j < 3 * L; ++j) z[j] += w[j] * v;
-  }
-  softmax_rows(z.data(), n, out);
-  return out;
-}
-
-std::vector<std::array<float, 3>> ColourNet::classify_torch(
-    const std::vector<std::array<float, 2>>& cones) const {
-  const int n = static_cast<int>(std::min<std::size_t>(cones.size(), kColourSlots));
-  std::vector<std::array<float, 3>> out(static_cast<std::size_t>(n));
-  if (n == 0) return out;
-  // Unscaled input: the module scales by kInputScale itself.
+  // [1, 2, 15] in metres (the module scales); slots past the cones stay (0, 0).
   std::array<float, 2 * kColourSlots> in{};
   for (int k = 0; k < n; ++k) {
     in[k] = cones[k][0];
     in[kColourSlots + k] = cones[k][1];
   }
-  const torch::NoGradGuard no_grad;
+  const c10::InferenceMode inference;
   const torch::Tensor x = torch::from_blob(in.data(), {1, 2, kColourSlots}, torch::kFloat32);
   const torch::Tensor scores = impl_->net->forward(x).contiguous();
   softmax_rows(scores.data_ptr<float>(), n, out);

@@ -70,14 +70,9 @@ class ColourNet {
   // Per slot probabilities (padding, left, right) for cones (x, y) in the
   // body frame, nearest first: one entry per cone used, i.e. the first
   // min(cones.size(), 15); the input is zero-padded to 15 slots as in training.
-  // Single-threaded, no autograd, no allocation beyond the result.
-  // A plain C++ forward pass over the loaded weights (libtorch's per-op
-  // overhead would dominate this small net).
+  // libtorch inference (no autograd), one intra-op thread (set process-wide
+  // when the model loads). Never throws for finite input.
   std::vector<std::array<float, 3>> classify(const std::vector<std::array<float, 2>>& cones) const;
-  // The same through libtorch's modules: the reference classify() is tested
-  // against; slower.
-  std::vector<std::array<float, 3>> classify_torch(
-      const std::vector<std::array<float, 2>>& cones) const;
 
  private:
   struct Impl;

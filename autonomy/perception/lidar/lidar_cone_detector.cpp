@@ -310,7 +310,10 @@ struct LidarConeDetector::Impl {
       ConeObservation o;
       o.x_m = cx;
       o.y_m = cy;
-      o.color = ObservedColor::Unknown;
+      // Taller than any small cone can look: a big (orange) cone.
+      o.color = top >= cfg.big_cone_min_top_m && range <= cfg.big_cone_max_range_m
+                    ? ObservedColor::BigOrange
+                    : ObservedColor::Unknown;
       o.confidence = 1.0 - std::exp(-n / 4.0);
       const double sd = cfg.base_std_m + cfg.std_per_m * range;
       o.var_x_m2 = o.var_y_m2 = sd * sd;

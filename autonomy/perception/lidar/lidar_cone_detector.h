@@ -49,7 +49,13 @@ struct LidarConeDetectorConfig {
   ClusterConfig cluster;
   double max_range_m = 25.0;             // cones reported up to this range from the car
   double near_side_correction_m = 0.07;  // cluster centroid pushed away from the sensor by this
-  double base_std_m = 0.03;              // position std at 0 m, grows with range
+  // A cluster whose highest point stands this far above the ground is a big
+  // cone (505 mm; a small one is 325 mm), which the rules make orange: it is
+  // reported BigOrange. Far away the rings pass over a big cone's top, so it
+  // may look small there.
+  double big_cone_min_top_m = 0.40;
+  double big_cone_max_range_m = 10.0;  // ... told apart only this near (ground fit, ring spacing)
+  double base_std_m = 0.03;            // position std at 0 m, grows with range
   double std_per_m = 0.004;
 };
 
@@ -65,8 +71,8 @@ class LidarConeDetector {
  public:
   explicit LidarConeDetector(const LidarConeDetectorConfig& cfg);
   ~LidarConeDetector();
-  // Cones in the body frame at the scan's stamp (colour Unknown; the colour
-  // classifier fills it). Never throws.
+  // Cones in the body frame at the scan's stamp (colour Unknown, or
+  // BigOrange by height; the colour classifier fills the rest). Never throws.
   ConeObservations detect(const LidarScan& scan, LidarDetectionDebug* debug = nullptr);
   // The same with the motion distortion undone: body_velocity (vx, vy, r)
   // during the scan, e.g. the EKF's; each point is moved to the body frame
