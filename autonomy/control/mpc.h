@@ -1,0 +1,173 @@
+// The paper's MPC path-following controller (§II-E, eq. 18-28) on Ipopt.
+//
+// Each call: project the car onto the path (arc length s0, lateral error e_y,
+// heading error e_psi; + = left of the path), predict the progress s_k of the
+// horizon nodes from the warm-start guess's speeds, look up the curvature
+// kappa(s_k) (circumcircle over +-curvature_stencil_m), the corridor widths
+// and the reference speed there, and solve the NLP of mpc_transcription.h
+// (model in mpc_model.h) with exact AD derivatives, warm-started from the
+// previous solution shifted by one step (primal and dual).
+//
+// Actuation. Steering: the planned delta_f at steer_lead_s ahead (covers the
+// actuator's delay and lag). Longitudinal: the planned a_x averaged over the
+// next step, turned into a force by force balance
+//   F = M a_x + 0.5 rho CdA U|U| + c_rr (M g + 0.5 rho ClA U^2)
+// then throttle = F / min(F_drive, eta P / max(U, 1)) for F >= 0, else
+// brake = -F / F_brake (both clamped to 0..1).
+//
+// Failure policy (a failed solve is a status, never an exception):
+//   - success (Ipopt Solve_Succeeded or Solved_To_Acceptable_Level, finite, and
+//     the plan's constraint violation <= max_violation): use the new plan.
+//   - anything else (iteration cap, cpu-time cap, infeasible, restoration
+//     failure, NaN): count a failure and keep driving on the previous good plan
+//     shifted by the time elapsed since it was made, while it lasts.
+//   - after reset_warm_start_after consecutive failures: the next solves start
+//     cold (the warm start may be what is wrong).
+//   - after fallback_after consecutive failures, or when no plan is left: steer
+//     and drive with the own PurePursuit; the MPC keeps trying each step and
+//     takes over again after recover_after consecutive successes.
+//   - after emergency_after consecutive failures: request_emergency() latches
+//     true (the stack turns it into AS Emergency); reset() clears it.
+// No allocation in the solve loop once the path buffers have grown; Ipopt
+// allocates internally. The solve time is not measured here (no wall clock in
+// the simulation); max_cpu_time_s is Ipopt's own safety cap.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "autonomy/control/mpc_transcription.h"
+#include "autonomy/control/pure_pursuit.h"
+#include "autonomy/io.h"
+
+namespace shark::autonomy {
+
+struct MpcConfig {
+  // Model, bounds (eq. 21-27) and weights (eq. 28): see mpc_transcription.h.
+  MpcProblemSettings problem;
+  double curvature_stencil_m =
+      1.5;                     // kappa from the circle through points this far either side [m]
+  double steer_lead_s = 0.05;  // steering command taken this far ahead in the plan [s]
+  // Ipopt
+  int max_iterations = 30;             // iteration cap per solve
+  double max_cpu_time_s = 0.05;        // safety cap per solve [s] (Ipopt's own clock)
+  double tolerance = 1e-4;             // Ipopt tol
+  double acceptable_tolerance = 1e-3;  // Ipopt acceptable_tol
+  double max_violation = 1e-3;         // largest constraint violation of a plan that is used
+  bool warm_start = true;              // shifted previous primal and dual solution
+  bool adaptive_mu = true;             // mu_strategy adaptive (bench_mpc: half the iterations)
+  // Failure policy (consecutive failed solves)
+  int reset_warm_start_after = 3;
+  int fallback_after = 5;
+  int emergency_after = 20;
+  int recover_after = 3;  // consecutive successes to leave the fallback
+  PurePursuitConfig fallback;
+};
+
+enum class MpcStatus : std::uint8_t {
+  NotRun,
+  Solved,
+  Acceptable,    // Ipopt's acceptable level
+  IterationCap,  // max_iterations reached
+  TimeCap,       // max_cpu_time_s reached
+  Infeasible,    // locally infeasible or restoration failed
+  Failed,        // any other solver failure, or a non-finite / violating plan
+  BadInput,      // no usable path or non-finite state: braking
+};
+const char* to_string(MpcStatus s);
+
+// One node of the plan, the time relative to when it was made.
+struct MpcPlanPoint {
+  double t_s = 0.0;
+  double x_m = 0.0, y_m = 0.0, yaw_rad = 0.0;
+  double vx_mps = 0.0, vy_mps = 0.0, yaw_rate_radps = 0.0;
+  double steer_rad = 0.0, ax_mps2 = 0.0;
+  double ey_m = 0.0, epsi_rad = 0.0;
+  double steer_rate_radps = 0.0, jerk_mps3 = 0.0;
+  double slack_corridor_m = 0.0, slack_sideslip_mps = 0.0;
+  double s_m = 0.0, kappa_pm = 0.0;       // progress along the path and its curvature
+  double ey_max_m = 0.0, ey_min_m = 0.0;  // corridor after d_s
+  double v_ref_mps = 0.0;
+};
+
+struct MpcDiagnostics {
+  MpcStatus status = MpcStatus::NotRun;  // of the last solve
+  int iterations = 0;                    // of the last solve
+  double objective = 0.0;
+  double violation = 0.0;  // of the last solve's result
+  std::uint64_t solves = 0;
+  std::uint64_t failures = 0;  // failed solves in total
+  std::uint64_t cap_hits = 0;  // iteration or time cap reached
+  std::uint64_t total_iterations = 0;
+  std::uint64_t shifted_plan_steps = 0;  // steps driven on a shifted old plan
+  std::uint64_t fallback_steps = 0;      // steps driven by pure pursuit
+  std::uint64_t warm_resets = 0;
+  int consecutive_failures = 0;
+  bool used_shifted_plan = false;                // this step
+  bool fallen_back = false;                      // pure pursuit in command
+  bool request_emergency = false;                // latched
+  double ey_m = 0.0, epsi_rad = 0.0, s_m = 0.0;  // the car's projection this step
+};
+
+class MpcController {
+ public:
+  explicit MpcController(const MpcConfig& cfg);  // throws std::invalid_argument on bad config
+  ~MpcController();
+  MpcController(const MpcController&) = delete;
+  MpcController& operator=(const MpcController&) = delete;
+
+  // path in the world frame with corridor widths, speeds per point; dt since
+  // the last call (the plan is shifted by round(dt / step)).
+  ControlCommand control(const VehicleStateEstimate& state, const std::vector<PathPoint>& path,
+                         const std::vector<double>& speeds, double dt_s);
+  void reset();
+
+  // Changes Ipopt's caps from the next solve on (tests, or a stack that adapts).
+  void set_solver_caps(int max_iterations, double max_cpu_time_s);
+
+  const MpcDiagnostics& diagnostics() const { return diag_; }
+  bool fallen_back() const { return diag_.fallen_back; }
+  bool request_emergency() const { return diag_.request_emergency; }
+  // The plan in use (the last good one) and how many steps old it is.
+  const std::vector<MpcPlanPoint>& plan() const { return plan_; }
+  int plan_age_steps() const { return plan_age_; }
+  double last_target_speed_mps() const { return last_target_speed_mps_; }
+  const MpcConfig& config() const { return cfg_; }
+
+  // The throttle/brake that give acceleration a at speed u (force balance above).
+  static void accel_to_pedals(const MpcVehicleModel& m, double a_mps2, double u_mps,
+                              double& throttle, double& brake);
+
+ private:
+  struct Solver;
+  bool prepare_path(const std::vector<PathPoint>& path, const std::vector<double>& speeds);
+  void project(double x, double y, double& s, double& ey, double& heading) const;
+  void sample(double s, double& kappa, double& wl, double& wr, double& v, double& x, double& y,
+              double& heading) const;
+  void build_guess(const VehicleStateEstimate& st, int shift);
+  ControlCommand command_from_plan(const VehicleStateEstimate& st, double t_in_plan) const;
+
+  MpcConfig cfg_;
+  MpcTranscription nlp_;
+  std::unique_ptr<Solver> solver_;
+  PurePursuit pp_;
+  // Path buffers (grow, never shrink).
+  const std::vector<PathPoint>* path_ = nullptr;
+  const std::vector<double>* speeds_ = nullptr;
+  std::vector<double> ps_, pheading_, pkappa_;
+  // Warm start (the last iterate) and the last good plan.
+  std::vector<double> w_, zl_, zu_, lam_;
+  std::vector<double> w_prev_, zl_prev_, zu_prev_, lam_prev_;
+  bool have_prev_ = false;
+  bool cold_next_ = true;
+  std::vector<MpcPlanPoint> plan_;
+  bool have_plan_ = false;
+  int plan_age_ = 0;
+  int consecutive_success_ = 0;
+  double last_ax_cmd_ = 0.0;  // acceleration being applied: a_x of node 0
+  double last_target_speed_mps_ = 0.0;
+  MpcDiagnostics diag_;
+};
+
+}  // namespace shark::autonomy

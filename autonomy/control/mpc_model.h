@@ -1,0 +1,165 @@
+// The MPC's prediction model: the paper's 3-DoF vehicle (eq. 18) with brush
+// (Fiala) lateral tyre forces and the slip angles of eq. 19-20, plus the
+// rear-tyre sideslip limit of eq. 26. Written once as a template on the scalar
+// type so the same code gives values (double), the exact Jacobian (first-order
+// Eigen AutoDiff) and the exact Hessian (nested second-order AutoDiff).
+//
+// States xi = [x, y, psi, U, V, r, delta_f, a_x, e_y, e_psi], inputs
+// u1 = [steer rate, jerk], auxiliary input u2 = kappa (path curvature):
+//   x'     = U cos psi - V sin psi          y' = U sin psi + V cos psi
+//   psi'   = r                              U' = a_x
+//   V'     = (F_yf cos delta + F_yr) / M - U r
+//   r'     = (l_f F_yf cos delta - l_r F_yr) / I_zz
+//   delta' = steer rate                     a_x' = jerk
+//   e_y'   = U sin e_psi + V cos e_psi      e_psi' = r - U kappa
+// The paper writes e_y' = U e_psi + V (small angle) and y' with a sign typo;
+// F_yf acts in the wheel frame, hence cos delta (0.9 at full lock).
+// Slip angles (eq. 19-20) with U replaced by U_eff = sqrt(U^2 + u0^2) so the
+// model stays finite and smooth at standstill (u0 = 0.5 m/s by default: 1 cm/s
+// error at 10 m/s):
+//   tan alpha_f = tan(atan((V + l_f r)/U_eff) - delta)
+//               = (a cos delta - sin delta) / (cos delta + a sin delta),  a = (V + l_f r)/U_eff
+//   tan alpha_r = (V - l_r r) / U_eff
+// Brush tyre (Pacejka, Tire and Vehicle Dynamics, ch. 3.2; Hindiyeh & Gerdes
+// 2014 eq. 4 with mu_s = mu): with t = tan alpha, F = mu F_z,
+//   F_y = -C t + C^2/(3F) |t| t - C^3/(27 F^2) t^3   for |t| < 3F/C, else -F sgn t.
+// The normal loads are static plus aero downforce 0.5 rho ClA U^2 (split by
+// the aero balance); load transfer and the friction ellipse are left out.
+// Eq. 26 as two smooth inequalities: |V - l_r r| <= alpha_r,lim U_eff.
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+#include <unsupported/Eigen/AutoDiff>
+
+namespace shark::autonomy {
+
+// The stack's own copy of the car's parameters (autonomy never includes sim/).
+struct MpcVehicleModel {
+  double mass_kg = 230.0;                          // M [kg]
+  double yaw_inertia_kgm2 = 110.0;                 // I_zz [kg m^2]
+  double wheelbase_m = 1.53;                       // [m]
+  double cg_to_rear_m = 0.73;                      // l_r [m]; l_f = wheelbase - l_r = 0.80
+  double cornering_stiffness_front_npr = 40000.0;  // C_f, axle [N/rad]
+  double cornering_stiffness_rear_npr = 45000.0;   // C_r, axle [N/rad]
+  double mu = 1.5;                                 // peak friction coefficient [-]
+  double air_density_kgpm3 = 1.2;                  // [kg/m^3]
+  double drag_area_m2 = 1.1;                       // Cd A [m^2]
+  double downforce_area_m2 = 2.6;                  // Cl A [m^2]
+  double aero_balance_front = 0.45;                // share of downforce on the front axle [-]
+  double rolling_resistance = 0.015;               // [-]
+  double max_drive_force_n = 3200.0;               // at the contact patch [N]
+  double max_power_w = 80000.0;                    // [W]
+  double drivetrain_efficiency = 0.9;              // [-]
+  double max_brake_force_n = 5500.0;               // all wheels [N]
+  double slip_speed_floor_mps = 0.5;               // u0 in U_eff = sqrt(U^2 + u0^2) [m/s]
+
+  double lf() const { return wheelbase_m - cg_to_rear_m; }
+};
+
+namespace mpc {
+
+// Layout of one node of the NLP: the 10 states, the 2 inputs, 2 slacks.
+enum : int {
+  kX = 0,
+  kY,
+  kPsi,
+  kU,
+  kV,
+  kR,
+  kDelta,
+  kAx,
+  kEy,
+  kEpsi,
+  kSteerRate,
+  kJerk,
+  kSlackCorridor,
+  kSlackSideslip,
+};
+constexpr int kNx = 10;    // states
+constexpr int kNw = 12;    // model inputs: states + controls
+constexpr int kNode = 14;  // NLP variables per node
+constexpr int kNf = 12;    // node function outputs: 10 state rates + 2 sideslip margins
+// Variables that enter the node function nonlinearly (the Hessian block).
+constexpr int kNl = 6;
+constexpr int kNonlinear[kNl] = {kPsi, kU, kV, kR, kDelta, kEpsi};
+// deps[i][j]: output i of the node function depends on model input j.
+constexpr bool kDeps[kNf][kNw] = {
+    //  x  y  psi U  V  r  del ax ey eps sr jk
+    {0, 0, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0},  // x'
+    {0, 0, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0},  // y'
+    {0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0},  // psi'
+    {0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0},  // U'
+    {0, 0, 0, 1, 1, 1, 1, 0, 0, 0, 0, 0},  // V'
+    {0, 0, 0, 1, 1, 1, 1, 0, 0, 0, 0, 0},  // r'
+    {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0},  // delta'
+    {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1},  // a_x'
+    {0, 0, 0, 1, 1, 0, 0, 0, 0, 1, 0, 0},  // e_y'
+    {0, 0, 0, 1, 0, 1, 0, 0, 0, 0, 0, 0},  // e_psi'
+    {0, 0, 0, 1, 1, 1, 0, 0, 0, 0, 0, 0},  // sideslip upper margin
+    {0, 0, 0, 1, 1, 1, 0, 0, 0, 0, 0, 0},  // sideslip lower margin
+};
+
+inline double value_of(double v) { return v; }
+template <class D>
+double value_of(const Eigen::AutoDiffScalar<D>& v) {
+  return value_of(v.value());
+}
+
+// Brush lateral force of an axle, t = tan(alpha), f_max = mu F_z.
+template <class T>
+T fiala_force(const T& t, double c, const T& f_max) {
+  const double tv = value_of(t);
+  if (std::abs(tv) >= 3.0 * value_of(f_max) / c) return tv > 0.0 ? T(-f_max) : T(f_max);
+  const T abs_t = tv >= 0.0 ? T(t) : T(-t);
+  const T inv_f = T(1.0) / f_max;
+  return T(-c * t + (c * c / 3.0) * abs_t * t * inv_f -
+           (c * c * c / 27.0) * t * t * t * inv_f * inv_f);
+}
+
+// out[0..9] = state rates, out[10] = V - l_r r - lim U_eff (<= 0),
+// out[11] = V - l_r r + lim U_eff (>= 0); w has kNw entries.
+template <class T>
+void node_function(const MpcVehicleModel& p, double alpha_rear_limit_rad, const T* w, double kappa,
+                   T* out) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  constexpr double g = 9.81;
+  const double lf = p.lf(), lr = p.cg_to_rear_m, L = p.wheelbase_m;
+  const T& psi = w[kPsi];
+  const T& u = w[kU];
+  const T& v = w[kV];
+  const T& r = w[kR];
+  const T& delta = w[kDelta];
+  const T& epsi = w[kEpsi];
+  const T cpsi = cos(psi), spsi = sin(psi);
+  const T cd = cos(delta), sd = sin(delta);
+  const double u0 = p.slip_speed_floor_mps;
+  const T ueff = sqrt(T(u * u + u0 * u0));
+  const T a = T(v + lf * r) / ueff;
+  const T tf = T(a * cd - sd) / T(cd + a * sd);
+  const T tr = T(v - lr * r) / ueff;
+  const T down = T(0.5 * p.air_density_kgpm3 * p.downforce_area_m2) * u * u;
+  const T fzf = T(p.mass_kg * g * lr / L) + p.aero_balance_front * down;
+  const T fzr = T(p.mass_kg * g * lf / L) + (1.0 - p.aero_balance_front) * down;
+  const T fyf = fiala_force(tf, p.cornering_stiffness_front_npr, T(p.mu * fzf));
+  const T fyr = fiala_force(tr, p.cornering_stiffness_rear_npr, T(p.mu * fzr));
+  const T fyf_body = fyf * cd;
+  out[kX] = u * cpsi - v * spsi;
+  out[kY] = u * spsi + v * cpsi;
+  out[kPsi] = r;
+  out[kU] = w[kAx];
+  out[kV] = T(fyf_body + fyr) / p.mass_kg - u * r;
+  out[kR] = T(lf * fyf_body - lr * fyr) / p.yaw_inertia_kgm2;
+  out[kDelta] = w[kSteerRate];
+  out[kAx] = w[kJerk];
+  out[kEy] = u * sin(epsi) + v * cos(epsi);
+  out[kEpsi] = r - kappa * u;
+  const T rear = v - lr * r;
+  out[10] = rear - alpha_rear_limit_rad * ueff;
+  out[11] = rear + alpha_rear_limit_rad * ueff;
+}
+
+}  // namespace mpc
+}  // namespace shark::autonomy

@@ -1,0 +1,177 @@
+// MPC solve time per control step, closed loop at 20 Hz on the paper's test
+// field (tracks::stock_track("test_field"): 15 m radius circle, 4 m wide) in
+// the Box2D world (1 kHz physics, the sim's brush-tyre car with its actuator
+// delay and lag), ground-truth state, the known centerline as the path (a 50 m
+// window, as the stack follows it after lap 1) and a speed profile capped at
+// max speed. From standstill, 60 s of driving per run.
+// Counters: median / p99 / max solve time [ms] of MpcController::control()
+// (wall clock here, never inside the simulation), Ipopt iterations per solve,
+// the fraction of solves that hit the iteration or time cap, failures, and how
+// well it drove: lateral error RMS over the last 30 s, mean speed, DOO.
+// Targets (issue 6): median <= 3 ms, p99 <= 10 ms on one core.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <vector>
+
+#include "autonomy/control/mpc.h"
+#include "autonomy/planning/speed_profile.h"
+#include "sim/world.h"
+#include "tracks/stock.h"
+
+namespace au = shark::autonomy;
+
+namespace {
+
+// CPU time of this thread: what one core spends, without the waits of a
+// shared machine.
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+struct Figures {
+  double cpu_median_ms = 0, cpu_p99_ms = 0;
+  double median_ms = 0, p99_ms = 0, max_ms = 0, iters = 0, cap_fraction = 0;
+  double ey_rms_m = 0, mean_speed_mps = 0;
+  std::uint64_t failures = 0, fallback_steps = 0, solves = 0;
+  int doo = 0;
+};
+
+Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
+  const shark::tracks::Track track = shark::tracks::stock_track("test_field");
+  shark::sim::World world(track, shark::sim::VehicleParams{}, shark::sim::WorldConfig{});
+  au::MpcController mpc(cfg);
+  std::vector<au::PathPoint> route;
+  for (const auto& c : track.centerline)
+    route.push_back({c.x_m, c.y_m, c.width_left_m, c.width_right_m});
+  const std::size_t n = route.size();
+  au::SpeedProfileConfig sp;
+  sp.max_speed_mps = max_speed_mps;
+  sp.max_lat_accel_mps2 = 11.0;
+  sp.end_speed_mps = max_speed_mps;
+  std::vector<au::PathPoint> window;
+  std::vector<double> speeds;
+  std::vector<double> times_ms, cpu_ms;
+  const double dt = 0.05;
+  const int steps = static_cast<int>(seconds / dt);
+  const int sub = static_cast<int>(std::lround(dt / world.config().dt_s));
+  double ey2 = 0.0, speed_sum = 0.0;
+  int tail = 0;
+  for (int i = 0; i < steps; ++i) {
+    const shark::sim::VehicleState& v = world.vehicle();
+    // The known route's window: 4 points behind the nearest, 50 m ahead.
+    std::size_t near = 0;
+    double best = INFINITY;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double d = std::hypot(route[j].x_m - v.x_m, route[j].y_m - v.y_m);
+      if (d < best) best = d, near = j;
+    }
+    window.clear();
+    const double spacing = track.length_m() / static_cast<double>(n);
+    const int ahead = static_cast<int>(50.0 / spacing);
+    for (int j = -4; j <= ahead; ++j) window.push_back(route[(near + n + j) % n]);
+    au::speed_profile(window, sp, v.vx_mps, false, speeds);
+    au::VehicleStateEstimate st;
+    st.stamp_s = world.time_s();
+    st.x_m = v.x_m, st.y_m = v.y_m, st.yaw_rad = v.yaw_rad;
+    st.vx_mps = v.vx_mps, st.vy_mps = v.vy_mps, st.yaw_rate_radps = v.yaw_rate_radps;
+    st.steer_rad = v.steer_rad;
+    const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = thread_cpu_ms();
+    const au::ControlCommand cmd = mpc.control(st, window, speeds, dt);
+    cpu_ms.push_back(thread_cpu_ms() - c0);
+    const auto t1 = std::chrono::steady_clock::now();
+    times_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    world.command(cmd);
+    for (int k = 0; k < sub; ++k) world.step();
+    if (i >= steps / 2) {
+      const auto pr =
+          shark::tracks::project(track.centerline, track.centerline_closed,
+                                 Eigen::Vector2d(world.vehicle().x_m, world.vehicle().y_m));
+      const double ey = pr.lateral_m;
+      ey2 += ey * ey;
+      speed_sum += world.vehicle().vx_mps;
+      ++tail;
+    }
+  }
+  Figures f;
+  f.median_ms = percentile(times_ms, 0.5);
+  f.p99_ms = percentile(times_ms, 0.99);
+  f.max_ms = percentile(times_ms, 1.0);
+  f.cpu_median_ms = percentile(cpu_ms, 0.5);
+  f.cpu_p99_ms = percentile(cpu_ms, 0.99);
+  const au::MpcDiagnostics& d = mpc.diagnostics();
+  f.solves = d.solves;
+  f.iters = static_cast<double>(d.total_iterations) / static_cast<double>(d.solves);
+  f.cap_fraction = static_cast<double>(d.cap_hits) / static_cast<double>(d.solves);
+  f.failures = d.failures;
+  f.fallback_steps = d.fallback_steps;
+  f.ey_rms_m = std::sqrt(ey2 / tail);
+  f.mean_speed_mps = speed_sum / tail;
+  for (const auto& c : world.cones()) f.doo += c.down_or_out ? 1 : 0;
+  return f;
+}
+
+void report(benchmark::State& state, const char* name, const Figures& f) {
+  state.counters["median_ms"] = f.median_ms;
+  state.counters["p99_ms"] = f.p99_ms;
+  state.counters["max_ms"] = f.max_ms;
+  state.counters["cpu_median_ms"] = f.cpu_median_ms;
+  state.counters["cpu_p99_ms"] = f.cpu_p99_ms;
+  state.counters["iters_per_solve"] = f.iters;
+  state.counters["cap_fraction"] = f.cap_fraction;
+  state.counters["failures"] = static_cast<double>(f.failures);
+  state.counters["fallback_steps"] = static_cast<double>(f.fallback_steps);
+  state.counters["ey_rms_m"] = f.ey_rms_m;
+  state.counters["mean_speed_mps"] = f.mean_speed_mps;
+  state.counters["doo"] = f.doo;
+  std::printf(
+      "%s: solves %llu wall median %.2f ms p99 %.2f ms max %.2f ms (thread cpu median %.2f ms "
+      "p99 %.2f ms), %.2f iterations/solve, cap %.4f, "
+      "failures %llu, fallback steps %llu; e_y RMS %.3f m, mean speed %.2f m/s, DOO %d\n",
+      name, static_cast<unsigned long long>(f.solves), f.median_ms, f.p99_ms, f.max_ms,
+      f.cpu_median_ms, f.cpu_p99_ms, f.iters, f.cap_fraction,
+      static_cast<unsigned long long>(f.failures),
+      static_cast<unsigned long long>(f.fallback_steps), f.ey_rms_m, f.mean_speed_mps, f.doo);
+}
+
+}  // namespace
+
+// arg 0: max speed [m/s]
+static void BM_MpcTestField(benchmark::State& state) {
+  Figures f;
+  for (auto _ : state) f = run(au::MpcConfig{}, static_cast<double>(state.range(0)), 60.0);
+  report(state, "test_field", f);
+}
+BENCHMARK(BM_MpcTestField)->Arg(10)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
+
+static void BM_MpcTestFieldMonotoneMu(benchmark::State& state) {
+  au::MpcConfig cfg;
+  cfg.adaptive_mu = false;
+  Figures f;
+  for (auto _ : state) f = run(cfg, static_cast<double>(state.range(0)), 60.0);
+  report(state, "test_field monotone mu", f);
+}
+BENCHMARK(BM_MpcTestFieldMonotoneMu)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
+
+static void BM_MpcTestFieldCold(benchmark::State& state) {
+  au::MpcConfig cfg;
+  cfg.warm_start = false;
+  Figures f;
+  for (auto _ : state) f = run(cfg, static_cast<double>(state.range(0)), 60.0);
+  report(state, "test_field cold start", f);
+}
+BENCHMARK(BM_MpcTestFieldCold)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
+
+BENCHMARK_MAIN();

@@ -1,0 +1,556 @@
+// The MPC (autonomy/control/mpc*.h): AD derivatives against central finite
+// differences, closed loop on a plant written here (explicit Euler at 1 ms,
+// atan slip angles, a steering lag, pedals through the drive/brake forces:
+// a different integration and a different actuation than the MPC's model),
+// constraints of every plan, and the failure policy.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "autonomy/control/mpc.h"
+#include "common/rng.h"
+
+namespace shark::autonomy {
+namespace {
+
+using namespace mpc;
+
+MpcProblemSettings small_problem() {
+  MpcProblemSettings s;
+  s.horizon_steps = 5;
+  return s;
+}
+
+// A random point with the tyres in and out of saturation, and random stage data.
+std::vector<double> random_point(MpcTranscription& nlp, Rng& rng) {
+  const int N = nlp.horizon();
+  std::array<double, kNx> xi0{};
+  for (int k = 0; k <= N; ++k)
+    nlp.set_node(k, rng.uniform(-0.1, 0.1), rng.uniform(1.5, 2.5), -rng.uniform(1.5, 2.5),
+                 rng.uniform(3.0, 12.0));
+  std::vector<double> w(nlp.num_variables());
+  for (int k = 0; k <= N; ++k) {
+    double* x = w.data() + k * kNode;
+    x[kX] = rng.uniform(-50, 50);
+    x[kY] = rng.uniform(-50, 50);
+    x[kPsi] = rng.uniform(-3, 3);
+    x[kU] = rng.uniform(0.2, 15.0);
+    x[kV] = rng.uniform(-1.0, 1.0);
+    x[kR] = rng.uniform(-1.0, 1.0);
+    x[kDelta] = rng.uniform(-0.4, 0.4);
+    x[kAx] = rng.uniform(-5, 5);
+    x[kEy] = rng.uniform(-2, 2);
+    x[kEpsi] = rng.uniform(-0.5, 0.5);
+    x[kSteerRate] = rng.uniform(-2, 2);
+    x[kJerk] = rng.uniform(-20, 20);
+    x[kSlackCorridor] = rng.uniform(0, 0.5);
+    x[kSlackSideslip] = rng.uniform(0, 0.5);
+  }
+  std::copy_n(w.begin(), kNx, xi0.begin());
+  nlp.set_initial_state(xi0);
+  return w;
+}
+
+// Dense m x n from the sparse Jacobian.
+std::vector<double> dense_jacobian(const MpcTranscription& nlp, const std::vector<double>& w) {
+  const int n = nlp.num_variables(), m = nlp.num_constraints(), nnz = nlp.num_jacobian_nonzeros();
+  std::vector<int> r(nnz), c(nnz);
+  std::vector<double> v(nnz);
+  nlp.jacobian_structure(r.data(), c.data());
+  nlp.jacobian_values(w.data(), v.data());
+  std::vector<double> d(static_cast<std::size_t>(m) * n, 0.0);
+  for (int i = 0; i < nnz; ++i) {
+    EXPECT_TRUE(r[i] >= 0 && r[i] < m && c[i] >= 0 && c[i] < n);
+    d[static_cast<std::size_t>(r[i]) * n + c[i]] += v[i];
+  }
+  return d;
+}
+
+// Gradient of the Lagrangian sigma f + lambda^T g, from the analytic
+// gradient and the AD Jacobian (both checked on their own).
+std::vector<double> lagrangian_gradient(const MpcTranscription& nlp, const std::vector<double>& w,
+                                        double sigma, const std::vector<double>& lambda) {
+  const int n = nlp.num_variables(), m = nlp.num_constraints();
+  std::vector<double> g(n);
+  nlp.gradient(w.data(), g.data());
+  for (double& x : g) x *= sigma;
+  const std::vector<double> J = dense_jacobian(nlp, w);
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < n; ++j) g[j] += lambda[i] * J[static_cast<std::size_t>(i) * n + j];
+  return g;
+}
+
+double fd_step(double x) { return 1e-6 * std::max(1.0, std::abs(x)); }
+
+void expect_close(double ad, double fd, double rel, const char* what, int i, int j) {
+  EXPECT_LE(std::abs(ad - fd), rel * std::max(1.0, std::abs(fd)))
+      << what << " (" << i << ", " << j << "): ad " << ad << " fd " << fd;
+}
+
+TEST(MpcDerivatives, ObjectiveGradientMatchesFiniteDifferences) {
+  MpcTranscription nlp(small_problem());
+  Rng rng(11);
+  for (int trial = 0; trial < 3; ++trial) {
+    std::vector<double> w = random_point(nlp, rng);
+    std::vector<double> g(nlp.num_variables());
+    nlp.gradient(w.data(), g.data());
+    for (int j = 0; j < nlp.num_variables(); ++j) {
+      const double hstep = fd_step(w[j]), x0 = w[j];
+      w[j] = x0 + hstep;
+      const double fp = nlp.objective(w.data());
+      w[j] = x0 - hstep;
+      const double fm = nlp.objective(w.data());
+      w[j] = x0;
+      expect_close(g[j], (fp - fm) / (2 * hstep), 1e-5, "grad", 0, j);
+    }
+  }
+}
+
+TEST(MpcDerivatives, ConstraintJacobianMatchesFiniteDifferences) {
+  MpcTranscription nlp(small_problem());
+  const int n = nlp.num_variables(), m = nlp.num_constraints();
+  Rng rng(12);
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<double> w = random_point(nlp, rng);
+    const std::vector<double> J = dense_jacobian(nlp, w);
+    std::vector<double> gp(m), gm(m);
+    for (int j = 0; j < n; ++j) {
+      const double hstep = fd_step(w[j]), x0 = w[j];
+      w[j] = x0 + hstep;
+      nlp.constraints(w.data(), gp.data());
+      w[j] = x0 - hstep;
+      nlp.constraints(w.data(), gm.data());
+      w[j] = x0;
+      // Entries outside the declared sparsity are zero in J: the comparison
+      // also checks the pattern.
+      for (int i = 0; i < m; ++i)
+        expect_close(J[static_cast<std::size_t>(i) * n + j], (gp[i] - gm[i]) / (2 * hstep), 1e-5,
+                     "jac", i, j);
+    }
+  }
+}
+
+TEST(MpcDerivatives, DynamicsJacobianMatchesFiniteDifferences) {
+  // The node function alone, on a grid of speeds including near standstill.
+  const MpcVehicleModel p;
+  Rng rng(13);
+  for (int trial = 0; trial < 50; ++trial) {
+    double w[kNw];
+    for (double& x : w) x = rng.uniform(-0.5, 0.5);
+    w[kU] = trial < 10 ? rng.uniform(-0.2, 0.5) : rng.uniform(0.5, 20.0);
+    w[kPsi] = rng.uniform(-3, 3);
+    const double kappa = rng.uniform(-0.2, 0.2);
+    using Ad = Eigen::AutoDiffScalar<Eigen::Matrix<double, kNw, 1>>;
+    Ad ad[kNw], out[kNf];
+    for (int j = 0; j < kNw; ++j) ad[j] = Ad(w[j], kNw, j);
+    node_function(p, 0.08, ad, kappa, out);
+    for (int j = 0; j < kNw; ++j) {
+      double fp[kNf], fm[kNf];
+      const double x0 = w[j], hstep = fd_step(x0);
+      w[j] = x0 + hstep;
+      node_function(p, 0.08, w, kappa, fp);
+      w[j] = x0 - hstep;
+      node_function(p, 0.08, w, kappa, fm);
+      w[j] = x0;
+      for (int i = 0; i < kNf; ++i) {
+        expect_close(out[i].derivatives()(j), (fp[i] - fm[i]) / (2 * hstep), 1e-5, "f", i, j);
+        if (!kDeps[i][j]) {
+          EXPECT_EQ(out[i].derivatives()(j), 0.0) << i << " " << j;
+        }
+      }
+    }
+  }
+}
+
+TEST(MpcDerivatives, LagrangianHessianMatchesFiniteDifferences) {
+  MpcTranscription nlp(small_problem());
+  const int n = nlp.num_variables(), m = nlp.num_constraints(), nnz = nlp.num_hessian_nonzeros();
+  Rng rng(14);
+  std::vector<int> r(nnz), c(nnz);
+  nlp.hessian_structure(r.data(), c.data());
+  for (int i = 0; i < nnz; ++i) ASSERT_GE(r[i], c[i]) << "lower triangle";
+  for (int trial = 0; trial < 3; ++trial) {
+    std::vector<double> w = random_point(nlp, rng);
+    std::vector<double> lambda(m);
+    for (double& l : lambda) l = rng.uniform(-10, 10);
+    const double sigma = rng.uniform(0.5, 2.0);
+    std::vector<double> v(nnz);
+    nlp.hessian_values(w.data(), sigma, lambda.data(), v.data());
+    std::vector<double> H(static_cast<std::size_t>(n) * n, 0.0);
+    for (int i = 0; i < nnz; ++i) {
+      H[static_cast<std::size_t>(r[i]) * n + c[i]] += v[i];
+      if (r[i] != c[i]) H[static_cast<std::size_t>(c[i]) * n + r[i]] += v[i];
+    }
+    for (int j = 0; j < n; ++j) {
+      const double hstep = fd_step(w[j]), x0 = w[j];
+      w[j] = x0 + hstep;
+      const std::vector<double> gp = lagrangian_gradient(nlp, w, sigma, lambda);
+      w[j] = x0 - hstep;
+      const std::vector<double> gm = lagrangian_gradient(nlp, w, sigma, lambda);
+      w[j] = x0;
+      for (int i = 0; i < n; ++i)
+        expect_close(H[static_cast<std::size_t>(i) * n + j], (gp[i] - gm[i]) / (2 * hstep), 1e-5,
+                     "hess", i, j);
+    }
+  }
+}
+
+// ---- Closed loop ---------------------------------------------------------
+
+// The test's own car: 3-DoF, Fiala tyres with atan slip angles, explicit
+// Euler at 1 ms, first-order steering lag, drive/brake forces from the pedals.
+struct Plant {
+  MpcVehicleModel p;
+  double x = 0, y = 0, yaw = 0, u = 0, v = 0, r = 0, steer = 0;
+  double steer_cmd = 0, throttle = 0, brake = 0;
+  double steer_tau_s = 0.03;
+
+  static double fiala(double alpha, double c, double f) {
+    const double t = std::tan(alpha), tsl = 3 * f / c;
+    if (std::abs(t) >= tsl) return alpha > 0 ? -f : f;
+    return -c * t + c * c / (3 * f) * std::abs(t) * t - c * c * c / (27 * f * f) * t * t * t;
+  }
+  void step(double dt) {
+    const double g = 9.81, lf = p.lf(), lr = p.cg_to_rear_m, L = p.wheelbase_m;
+    const double ue = std::max(u, 1.0);
+    const double af = std::atan((v + lf * r) / ue) - steer;
+    const double ar = std::atan((v - lr * r) / ue);
+    const double q = 0.5 * p.air_density_kgpm3 * u * u;
+    const double fzf = p.mass_kg * g * lr / L + p.aero_balance_front * p.downforce_area_m2 * q;
+    const double fzr =
+        p.mass_kg * g * lf / L + (1 - p.aero_balance_front) * p.downforce_area_m2 * q;
+    const double fyf = fiala(af, p.cornering_stiffness_front_npr, p.mu * fzf);
+    const double fyr = fiala(ar, p.cornering_stiffness_rear_npr, p.mu * fzr);
+    const double drive =
+        throttle *
+        std::min(p.max_drive_force_n, p.drivetrain_efficiency * p.max_power_w / std::max(u, 1.0));
+    const double moving = std::clamp(u / 0.1, -1.0, 1.0);
+    const double fx = drive - brake * p.max_brake_force_n * moving - q * p.drag_area_m2 -
+                      p.rolling_resistance * (fzf + fzr) * moving;
+    const double du = fx / p.mass_kg + v * r;
+    const double dv = (fyf * std::cos(steer) + fyr) / p.mass_kg - u * r;
+    const double dr = (lf * fyf * std::cos(steer) - lr * fyr) / p.yaw_inertia_kgm2;
+    x += dt * (u * std::cos(yaw) - v * std::sin(yaw));
+    y += dt * (u * std::sin(yaw) + v * std::cos(yaw));
+    yaw += dt * r;
+    u += dt * du;
+    v += dt * dv;
+    r += dt * dr;
+    steer += dt * (steer_cmd - steer) / steer_tau_s;
+  }
+  VehicleStateEstimate estimate(double t) const {
+    VehicleStateEstimate s;
+    s.stamp_s = t;
+    s.x_m = x, s.y_m = y, s.yaw_rad = yaw;
+    s.vx_mps = u, s.vy_mps = v, s.yaw_rate_radps = r, s.steer_rad = steer;
+    return s;
+  }
+};
+
+// Every returned plan meets the bounds of eq. 21-25, the slacks are >= 0 and
+// the soft constraints hold with their slack.
+void expect_plan_feasible(const MpcController& mpc, double u0) {
+  const MpcProblemSettings& s = mpc.config().problem;
+  const double tol = 1e-4;
+  const auto& plan = mpc.plan();
+  for (std::size_t k = 0; k < plan.size(); ++k) {
+    const MpcPlanPoint& p = plan[k];
+    EXPECT_LE(std::abs(p.steer_rate_radps), s.max_steer_rate_radps + tol) << k;
+    EXPECT_LE(std::abs(p.jerk_mps3), s.max_jerk_mps3 + tol) << k;
+    EXPECT_GE(p.slack_corridor_m, -tol) << k;
+    EXPECT_GE(p.slack_sideslip_mps, -tol) << k;
+    if (k == 0) continue;
+    EXPECT_LE(std::abs(p.steer_rad), s.max_steer_rad + tol) << k;
+    EXPECT_GE(p.vx_mps, std::min(s.min_speed_mps, u0) - tol) << k;
+    EXPECT_LE(p.vx_mps, std::max(s.max_speed_mps, u0) + tol) << k;
+    EXPECT_GE(p.ax_mps2, s.min_accel_mps2 - tol) << k;
+    EXPECT_LE(p.ax_mps2, s.max_accel_mps2 + tol) << k;
+    EXPECT_LE(p.ey_m - p.slack_corridor_m, p.ey_max_m + tol) << k;
+    EXPECT_GE(p.ey_m + p.slack_corridor_m, p.ey_min_m - tol) << k;
+    const double u0 = s.model.slip_speed_floor_mps;
+    const double ueff = std::sqrt(p.vx_mps * p.vx_mps + u0 * u0);
+    EXPECT_LE(std::abs(p.vy_mps - s.model.cg_to_rear_m * p.yaw_rate_radps),
+              s.alpha_rear_limit_rad * ueff + p.slack_sideslip_mps + tol)
+        << k;
+  }
+  EXPECT_LE(mpc.diagnostics().violation, mpc.config().max_violation);
+}
+
+struct LoopResult {
+  std::vector<double> ey;  // per control step, from the plant
+  std::vector<double> speed;
+};
+
+// Runs the plant under the MPC at 20 Hz. path_fn(x, y, path, speeds) fills
+// the path window the controller sees; ey_fn gives the true lateral error.
+template <class PathFn, class EyFn>
+LoopResult run_loop(MpcController& mpc, Plant& car, double seconds, PathFn path_fn, EyFn ey_fn) {
+  LoopResult out;
+  std::vector<PathPoint> path;
+  std::vector<double> speeds;
+  const double dt_ctrl = 0.05, dt_phys = 0.001;
+  const int sub = static_cast<int>(std::lround(dt_ctrl / dt_phys));
+  for (int i = 0; i < static_cast<int>(seconds / dt_ctrl); ++i) {
+    path_fn(car.x, car.y, path, speeds);
+    const ControlCommand cmd = mpc.control(car.estimate(i * dt_ctrl), path, speeds, dt_ctrl);
+    const MpcStatus st = mpc.diagnostics().status;
+    EXPECT_TRUE(st == MpcStatus::Solved || st == MpcStatus::Acceptable)
+        << "step " << i << ": " << to_string(st);
+    if (st == MpcStatus::Solved || st == MpcStatus::Acceptable) expect_plan_feasible(mpc, car.u);
+    car.steer_cmd = cmd.steer_rad;
+    car.throttle = cmd.throttle;
+    car.brake = cmd.brake;
+    for (int j = 0; j < sub; ++j) car.step(dt_phys);
+    out.ey.push_back(ey_fn(car));
+    out.speed.push_back(car.u);
+  }
+  return out;
+}
+
+double mean_abs_tail(const std::vector<double>& v, std::size_t tail) {
+  double s = 0.0;
+  for (std::size_t i = v.size() - tail; i < v.size(); ++i) s += std::abs(v[i]);
+  return s / static_cast<double>(tail);
+}
+
+TEST(MpcClosedLoop, HoldsStraightLineFromOffset) {
+  MpcController mpc{MpcConfig{}};
+  Plant car;
+  car.y = 0.5;
+  car.u = 8.0;
+  auto path_fn = [](double x, double, std::vector<PathPoint>& path, std::vector<double>& speeds) {
+    path.clear();
+    speeds.clear();
+    for (int i = -4; i < 100; ++i) {
+      PathPoint p;
+      p.x_m = std::floor(x / 0.5) * 0.5 + 0.5 * i;
+      p.width_left_m = p.width_right_m = 2.0;
+      path.push_back(p);
+      speeds.push_back(8.0);
+    }
+  };
+  const LoopResult r = run_loop(mpc, car, 8.0, path_fn, [](const Plant& c) { return c.y; });
+  // Converges from 0.5 m and stays: the last 2 s within a few centimetres.
+  EXPECT_LT(mean_abs_tail(r.ey, 40), 0.02);
+  EXPECT_LT(std::abs(r.ey.back()), 0.02);
+  double max_overshoot = 0.0;
+  for (double e : r.ey) max_overshoot = std::max(max_overshoot, -e);
+  EXPECT_LT(max_overshoot, 0.1);  // approaches from the left without swinging far through
+  EXPECT_NEAR(r.speed.back(), 8.0, 0.3);
+  EXPECT_EQ(mpc.diagnostics().failures, 0u);
+  EXPECT_FALSE(mpc.fallen_back());
+}
+
+TEST(MpcClosedLoop, HoldsCircleAtSteadyState) {
+  const double R = 15.0, v = 8.0, spacing = 0.5;
+  MpcController mpc{MpcConfig{}};
+  Plant car;
+  car.x = R;
+  car.yaw = std::numbers::pi / 2;  // counter-clockwise
+  car.u = v;
+  car.r = v / R;
+  car.steer = car.steer_cmd = std::atan(1.53 / R);
+  const int per_lap = static_cast<int>(std::round(2 * std::numbers::pi * R / spacing));
+  auto path_fn = [&](double x, double y, std::vector<PathPoint>& path,
+                     std::vector<double>& speeds) {
+    path.clear();
+    speeds.clear();
+    const double a = std::atan2(y, x);
+    const int i0 = static_cast<int>(std::floor(a / (2 * std::numbers::pi) * per_lap));
+    for (int i = i0 - 4; i < i0 + 100; ++i) {
+      const double th = 2 * std::numbers::pi * i / per_lap;
+      PathPoint p;
+      p.x_m = R * std::cos(th);
+      p.y_m = R * std::sin(th);
+      p.width_left_m = p.width_right_m = 2.0;
+      path.push_back(p);
+      speeds.push_back(v);
+    }
+  };
+  // + = left of the path = inside the circle.
+  auto ey_fn = [&](const Plant& c) { return R - std::hypot(c.x, c.y); };
+  const LoopResult r = run_loop(mpc, car, 10.0, path_fn, ey_fn);
+  EXPECT_LT(mean_abs_tail(r.ey, 60), 0.05);
+  double max_tail = 0.0;
+  for (std::size_t i = r.ey.size() - 60; i < r.ey.size(); ++i)
+    max_tail = std::max(max_tail, std::abs(r.ey[i]));
+  EXPECT_LT(max_tail, 0.08);
+  double mean_speed = 0.0;
+  for (std::size_t i = r.speed.size() - 60; i < r.speed.size(); ++i) mean_speed += r.speed[i];
+  EXPECT_NEAR(mean_speed / 60.0, v, 0.3);
+  EXPECT_EQ(mpc.diagnostics().failures, 0u);
+}
+
+TEST(MpcClosedLoop, TracksSpeedProfileFromStandstill) {
+  MpcController mpc{MpcConfig{}};
+  Plant car;
+  // A profile as speed_profile() makes it: accelerate at 4 m/s^2 to 10 m/s,
+  // brake at 4 m/s^2 to 5 m/s at x = 60 m, hold 5 m/s.
+  auto profile = [](double x) {
+    const double up = std::sqrt(1.0 + 2 * 4.0 * std::max(0.0, x));
+    const double down = std::sqrt(25.0 + 2 * 4.0 * std::max(0.0, 60.0 - x));
+    return std::min({10.0, up, down});
+  };
+  auto path_fn = [&](double x, double, std::vector<PathPoint>& path, std::vector<double>& speeds) {
+    path.clear();
+    speeds.clear();
+    for (int i = -4; i < 100; ++i) {
+      PathPoint p;
+      p.x_m = std::floor(x / 0.5) * 0.5 + 0.5 * i;
+      path.push_back(p);
+      speeds.push_back(profile(p.x_m));
+    }
+  };
+  std::vector<double> xs;
+  const LoopResult r = run_loop(mpc, car, 14.0, path_fn, [&](const Plant& c) {
+    xs.push_back(c.x);
+    return c.y;
+  });
+  // Once rolling, the speed stays close to the profile, accelerating and braking.
+  double worst = 0.0;
+  for (std::size_t i = 0; i < xs.size(); ++i)
+    if (xs[i] > 5.0) worst = std::max(worst, std::abs(r.speed[i] - profile(xs[i])));
+  EXPECT_LT(worst, 0.5);
+  EXPECT_GT(xs.back(), 80.0);
+  EXPECT_LT(mean_abs_tail(r.ey, 40), 0.02);
+}
+
+// ---- Failure policy ------------------------------------------------------
+
+TEST(MpcFailurePolicy, ShiftedPlanThenPurePursuitThenEmergency) {
+  MpcConfig cfg;
+  cfg.reset_warm_start_after = 2;
+  cfg.fallback_after = 4;
+  cfg.emergency_after = 8;
+  cfg.recover_after = 2;
+  MpcController mpc(cfg);
+  PurePursuit reference_pp(cfg.fallback);
+  std::vector<PathPoint> path;
+  std::vector<double> speeds;
+  for (int i = 0; i < 120; ++i) {
+    PathPoint p;
+    p.x_m = 0.5 * i - 2.0;
+    path.push_back(p);
+    speeds.push_back(8.0);
+  }
+  VehicleStateEstimate st;
+  st.y_m = 0.3;
+  st.vx_mps = 8.0;
+  auto advance = [&](double t) {
+    st.stamp_s = t;
+    st.x_m = 8.0 * t;
+  };
+  advance(0.0);
+  mpc.control(st, path, speeds, 0.05);
+  ASSERT_EQ(mpc.diagnostics().status, MpcStatus::Solved);
+  const std::vector<MpcPlanPoint> good = mpc.plan();
+
+  // One iteration cannot converge: every solve now fails at the cap.
+  mpc.set_solver_caps(1, 1.0);
+  for (int i = 1; i <= 10; ++i) {
+    advance(0.05 * i);
+    const ControlCommand cmd = mpc.control(st, path, speeds, 0.05);
+    const MpcDiagnostics& d = mpc.diagnostics();
+    EXPECT_EQ(d.status, MpcStatus::IterationCap) << i;
+    EXPECT_EQ(d.consecutive_failures, i);
+    EXPECT_EQ(d.failures, static_cast<std::uint64_t>(i));
+    EXPECT_EQ(d.cap_hits, static_cast<std::uint64_t>(i));
+    EXPECT_EQ(d.warm_resets, i >= 2 ? 1u : 0u);
+    if (i < 4) {
+      // Driving on the good plan, shifted by i steps.
+      EXPECT_TRUE(d.used_shifted_plan) << i;
+      EXPECT_FALSE(d.fallen_back) << i;
+      EXPECT_EQ(mpc.plan_age_steps(), i);
+      const double t = 0.05 * i + cfg.steer_lead_s;
+      const int k = static_cast<int>(std::lround(t / 0.05));
+      EXPECT_NEAR(cmd.steer_rad, good[k].steer_rad, 1e-9) << i;
+    } else {
+      EXPECT_TRUE(d.fallen_back) << i;
+      EXPECT_FALSE(d.used_shifted_plan) << i;
+    }
+    EXPECT_EQ(d.request_emergency, i >= 8) << i;
+  }
+  // Pure pursuit steers: the same angle a pure pursuit of the same config
+  // gives (steering has no memory; the speed integrator does).
+  {
+    advance(0.55);
+    const ControlCommand expect = reference_pp.control(st, path, speeds, 0.05);
+    const ControlCommand got = mpc.control(st, path, speeds, 0.05);
+    EXPECT_TRUE(mpc.fallen_back());
+    EXPECT_NEAR(got.steer_rad, expect.steer_rad, 1e-12);
+  }
+  // Caps back: the MPC takes over after recover_after successes; the
+  // emergency request stays latched until reset().
+  mpc.set_solver_caps(cfg.max_iterations, cfg.max_cpu_time_s);
+  for (int i = 12; i < 16; ++i) {
+    advance(0.05 * i);
+    mpc.control(st, path, speeds, 0.05);
+  }
+  EXPECT_FALSE(mpc.fallen_back());
+  EXPECT_EQ(mpc.diagnostics().consecutive_failures, 0);
+  EXPECT_TRUE(mpc.request_emergency());
+  mpc.reset();
+  EXPECT_FALSE(mpc.request_emergency());
+  EXPECT_EQ(mpc.diagnostics().failures, 0u);
+}
+
+TEST(MpcFailurePolicy, FirstSolveFailingFallsBackAtOnce) {
+  // No plan to shift yet: pure pursuit from the first failed step.
+  MpcConfig cfg;
+  cfg.max_iterations = 1;
+  MpcController mpc(cfg);
+  std::vector<PathPoint> path(50);
+  std::vector<double> speeds(50, 5.0);
+  for (int i = 0; i < 50; ++i) path[i].x_m = i;
+  VehicleStateEstimate st;
+  st.vx_mps = 5.0;
+  mpc.control(st, path, speeds, 0.05);
+  EXPECT_EQ(mpc.diagnostics().status, MpcStatus::IterationCap);
+  EXPECT_TRUE(mpc.fallen_back());
+  EXPECT_EQ(mpc.diagnostics().fallback_steps, 1u);
+}
+
+TEST(MpcController, BadInputBrakes) {
+  MpcController mpc{MpcConfig{}};
+  VehicleStateEstimate st;
+  const ControlCommand c = mpc.control(st, {}, {}, 0.05);
+  EXPECT_EQ(c.brake, 1.0);
+  EXPECT_EQ(mpc.diagnostics().status, MpcStatus::BadInput);
+  std::vector<PathPoint> path(10);
+  for (int i = 0; i < 10; ++i) path[i].x_m = i;
+  st.x_m = NAN;
+  EXPECT_EQ(mpc.control(st, path, std::vector<double>(10, 3.0), 0.05).brake, 1.0);
+}
+
+TEST(MpcController, RejectsBadConfig) {
+  MpcConfig c;
+  c.problem.horizon_steps = 1;
+  EXPECT_THROW(MpcController{c}, std::invalid_argument);
+  c = MpcConfig{};
+  c.problem.model.cg_to_rear_m = 2.0;
+  EXPECT_THROW(MpcController{c}, std::invalid_argument);
+  c = MpcConfig{};
+  c.emergency_after = 2;
+  EXPECT_THROW(MpcController{c}, std::invalid_argument);
+}
+
+TEST(MpcController, PedalMapInvertsForceBalance) {
+  const MpcVehicleModel m;
+  double th, br;
+  MpcController::accel_to_pedals(m, 2.0, 10.0, th, br);
+  const double q = 0.5 * m.air_density_kgpm3 * 100.0;
+  const double force = m.mass_kg * 2.0 + q * m.drag_area_m2 +
+                       m.rolling_resistance * (m.mass_kg * 9.81 + q * m.downforce_area_m2);
+  EXPECT_NEAR(th * m.max_drive_force_n, force, 1e-9);
+  EXPECT_EQ(br, 0.0);
+  MpcController::accel_to_pedals(m, -6.0, 10.0, th, br);
+  EXPECT_EQ(th, 0.0);
+  EXPECT_GT(br, 0.0);
+  EXPECT_LT(br, 1.0);
+}
+
+}  // namespace
+}  // namespace shark::autonomy
