@@ -65,6 +65,7 @@ struct Stack::Impl {
   StackDiagnostics diag;
   Localizer loc;
   std::unique_ptr<LidarConePerception> lidar_perception;  // cones == Lidar
+  std::unique_ptr<MpcController> mpc;                     // controller == Mpc
   ConeObservations lidar_frame;                           // in the body frame at its stamp
   VehicleStateEstimate est;
   double loc_bad_since = std::numeric_limits<double>::quiet_NaN();
@@ -88,6 +89,12 @@ struct Stack::Impl {
     est.yaw_rad = c.localization.initial_yaw_rad;
     if (c.perception.cones == ConeSource::Lidar)
       lidar_perception = std::make_unique<LidarConePerception>(c.perception.lidar);
+    if (c.controller == ControllerKind::Mpc) {
+      MpcConfig mc = c.mpc;
+      mc.fallback = c.pure_pursuit;
+      mpc = std::make_unique<MpcController>(mc);
+      diag.mpc = &mpc->diagnostics();
+    }
     known = resample(route, std::max(0.05, c.planner.path_spacing_m));
     known_s.resize(known.size(), 0.0);
     for (std::size_t i = 1; i < known.size(); ++i)
@@ -119,6 +126,7 @@ struct Stack::Impl {
     start_y = last_y = st.y_m;
     last_path_t = t;
     pp.reset();
+    if (mpc) mpc->reset();
     if (!known.empty()) start_s = track_known(st);
   }
 
@@ -191,6 +199,13 @@ struct Stack::Impl {
       // A known route is known beyond the window; only its true end is a stop.
       if (!known.empty()) sc.end_speed_mps = closed_end ? 0.0 : sc.max_speed_mps;
       speed_profile(path, sc, v, false, speeds);
+    }
+    if (mpc) {
+      ControlCommand cmd = mpc->control(st, path, speeds, dt);
+      diag.lookahead_m = 0.0;
+      diag.target_speed_mps = mpc->last_target_speed_mps();
+      diag.status = mission_done ? "stopping" : (mpc->fallen_back() ? "mpc fallback" : "ok");
+      return cmd;
     }
     ControlCommand cmd = pp.control(st, path, speeds, dt);
     diag.lookahead_m = pp.last_lookahead_m();
@@ -280,7 +295,9 @@ ControlCommand Stack::Impl::step(double t_s, const VehicleStateEstimate& state,
     m.mission_done = m.mission_done || m.check_done(state);
   }
   const bool driving = m.started && m.as.state() == AsState::Driving;
-  const bool fault = driving && (t_s - m.last_path_t > m.cfg.no_path_fault_s || loc_fault);
+  const bool mpc_fault = m.mpc && m.mpc->request_emergency();
+  const bool fault =
+      driving && (t_s - m.last_path_t > m.cfg.no_path_fault_s || loc_fault || mpc_fault);
   if (driving && loc_fault) m.loc_fault_seen = true;
   m.as.update(t_s, signals, m.mission_done, standstill, fault);
 
@@ -299,7 +316,9 @@ ControlCommand Stack::Impl::step(double t_s, const VehicleStateEstimate& state,
     case AsState::Emergency:
       cmd.ebs = true;
       cmd.brake = m.cfg.mission.ebs_brake;
-      m.diag.status = m.loc_fault_seen ? "emergency: localization" : "emergency";
+      m.diag.status = m.loc_fault_seen                        ? "emergency: localization"
+                      : (m.mpc && m.mpc->request_emergency()) ? "emergency: mpc"
+                                                              : "emergency";
       break;
     case AsState::Driving:
       // Entered Driving this very step: begin from here.

@@ -9,7 +9,9 @@
 // the start; skidpad skidpad_stop_m before the route's end.
 // Localization (autonomy/localization/localizer.h) gives the pose the stack
 // drives on; its health not ok for localization_fault_s while Driving is a
-// fault (AS Emergency, EBS).
+// fault (AS Emergency, EBS). With the MPC, its failure policy's emergency
+// request is a fault too. The MPC follows the same path the pure pursuit
+// would (local midline on unknown tracks, the known route otherwise).
 #pragma once
 
 #include <memory>
@@ -17,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "autonomy/control/mpc.h"
 #include "autonomy/control/pure_pursuit.h"
 #include "autonomy/io.h"
 #include "autonomy/localization/localizer.h"
@@ -38,11 +41,19 @@ struct PerceptionConfig {
   LidarPerceptionConfig lidar;  // used when cones == Lidar
 };
 
+// Which controller follows the path (with the speed profile on it).
+enum class ControllerKind : std::uint8_t {
+  PurePursuit,  // autonomy/control/pure_pursuit.h (the baseline)
+  Mpc,          // autonomy/control/mpc.h (paper §II-E); its own pure pursuit as fallback
+};
+
 struct StackConfig {
   double rate_hz = 50.0;  // control loop
   PlannerConfig planner;
   SpeedProfileConfig speed;
   PurePursuitConfig pure_pursuit;
+  ControllerKind controller = ControllerKind::PurePursuit;
+  MpcConfig mpc;  // used when controller == Mpc (its fallback = pure_pursuit above)
   MissionConfig mission;
   LocalizationConfig localization;  // EKF (default) or ground truth
   PerceptionConfig perception;      // ground-truth cones (default) or LiDAR cones
@@ -69,6 +80,8 @@ struct StackDiagnostics {
   std::size_t lidar_cones = 0;
   std::size_t lidar_coloured = 0;
   std::size_t lidar_scans = 0;  // scans processed so far
+  // MPC (controller == Mpc): the controller's own counters and last solve.
+  const MpcDiagnostics* mpc = nullptr;
 };
 
 class Stack {

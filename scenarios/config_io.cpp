@@ -1094,6 +1094,88 @@ const Table<autonomy::PerceptionConfig>& perception_table() {
   return t;
 }
 
+const Table<autonomy::MpcVehicleModel>& mpc_model_table() {
+  using M = autonomy::MpcVehicleModel;
+  static const Table<M> t = {
+      real("mass_kg", &M::mass_kg, 1.0, 1e5, "kg"),
+      real("yaw_inertia_kgm2", &M::yaw_inertia_kgm2, 0.1, 1e6, "kg m^2"),
+      real("wheelbase_m", &M::wheelbase_m, 0.3, 10.0, "m"),
+      real("cg_to_rear_m", &M::cg_to_rear_m, 0.05, 10.0, "m"),
+      real("cornering_stiffness_front_npr", &M::cornering_stiffness_front_npr, 1.0, 1e7, "N/rad"),
+      real("cornering_stiffness_rear_npr", &M::cornering_stiffness_rear_npr, 1.0, 1e7, "N/rad"),
+      real("mu", &M::mu, 0.05, 5.0, ""),
+      real("air_density_kgpm3", &M::air_density_kgpm3, 0.0, 10.0, "kg/m^3"),
+      real("drag_area_m2", &M::drag_area_m2, 0.0, 100.0, "m^2"),
+      real("downforce_area_m2", &M::downforce_area_m2, 0.0, 100.0, "m^2"),
+      real("aero_balance_front", &M::aero_balance_front, 0.0, 1.0, ""),
+      real("rolling_resistance", &M::rolling_resistance, 0.0, 1.0, ""),
+      real("max_drive_force_n", &M::max_drive_force_n, 1.0, 1e6, "N"),
+      real("max_power_w", &M::max_power_w, 1.0, 1e8, "W"),
+      real("drivetrain_efficiency", &M::drivetrain_efficiency, 0.01, 1.0, ""),
+      real("max_brake_force_n", &M::max_brake_force_n, 1.0, 1e6, "N"),
+      real("slip_speed_floor_mps", &M::slip_speed_floor_mps, 0.01, 10.0, "m/s"),
+  };
+  return t;
+}
+
+const Table<autonomy::MpcProblemSettings>& mpc_problem_table() {
+  using P = autonomy::MpcProblemSettings;
+  static const Table<P> t = {
+      integer("horizon_steps", &P::horizon_steps, 2, 1000, "N"),
+      real("step_s", &P::step_s, 0.001, 1.0, "s"),
+      nested("model", &P::model, &mpc_model_table),
+      real("max_steer_rad", &P::max_steer_rad, 0.01, 1.5, "rad", "eq. 21"),
+      real("min_speed_mps", &P::min_speed_mps, 0.0, 100.0, "m/s", "eq. 22"),
+      real("max_speed_mps", &P::max_speed_mps, 0.1, 100.0, "m/s", "eq. 22"),
+      real("min_accel_mps2", &P::min_accel_mps2, -100.0, 0.0, "m/s^2", "eq. 23"),
+      real("max_accel_mps2", &P::max_accel_mps2, 0.0, 100.0, "m/s^2", "eq. 23"),
+      real("max_steer_rate_radps", &P::max_steer_rate_radps, 0.01, 100.0, "rad/s", "eq. 24"),
+      real("max_jerk_mps3", &P::max_jerk_mps3, 0.01, 1e4, "m/s^3", "eq. 25"),
+      real("alpha_rear_limit_rad", &P::alpha_rear_limit_rad, 0.001, 1.0, "rad", "eq. 26"),
+      real("comfort_distance_m", &P::comfort_distance_m, 0.0, 10.0, "m", "d_s of eq. 27"),
+      real("weight_steer_change", &P::weight_steer_change, 0.0, 1e9, "1/rad^2", "eq. 28"),
+      real("weight_jerk", &P::weight_jerk, 0.0, 1e9, "s^6/m^2"),
+      real("weight_lateral_error", &P::weight_lateral_error, 0.0, 1e9, "1/m^2"),
+      real("weight_heading_error", &P::weight_heading_error, 0.0, 1e9, "1/rad^2"),
+      real("weight_speed", &P::weight_speed, 0.0, 1e9, "s^2/m^2"),
+      real("weight_accel", &P::weight_accel, 0.0, 1e9, "s^4/m^2"),
+      real("weight_slack_linear", &P::weight_slack_linear, 0.0, 1e12, "1/m"),
+      real("weight_slack_quadratic", &P::weight_slack_quadratic, 0.0, 1e12, "1/m^2"),
+  };
+  return t;
+}
+
+const Table<autonomy::MpcConfig>& mpc_table() {
+  using M = autonomy::MpcConfig;
+  static const Table<M> t = {
+      nested("problem", &M::problem, &mpc_problem_table),
+      real("curvature_stencil_m", &M::curvature_stencil_m, 0.05, 50.0, "m"),
+      real("steer_lead_s", &M::steer_lead_s, 0.0, 1.0, "s"),
+      real("speed_preview_m", &M::speed_preview_m, 0.0, 100.0, "m"),
+      real("preview_below_mps", &M::preview_below_mps, 0.0, 100.0, "m/s"),
+      integer("max_iterations", &M::max_iterations, 1, 10000, "Ipopt iteration cap per solve"),
+      real("max_cpu_time_s", &M::max_cpu_time_s, 0.001, 100.0, "s",
+           "Ipopt's own safety cap (machine-dependent: keep it well above the solve time)"),
+      real("tolerance", &M::tolerance, 1e-12, 1.0, ""),
+      real("acceptable_tolerance", &M::acceptable_tolerance, 1e-12, 1.0, ""),
+      real("max_violation", &M::max_violation, 0.0, 10.0, ""),
+      flag("warm_start", &M::warm_start),
+      flag("adaptive_mu", &M::adaptive_mu),
+      integer("reset_warm_start_after", &M::reset_warm_start_after, 1, 100000),
+      integer("fallback_after", &M::fallback_after, 1, 100000),
+      integer("emergency_after", &M::emergency_after, 1, 100000),
+      integer("recover_after", &M::recover_after, 1, 100000),
+  };
+  return t;
+}
+
+const Names<autonomy::ControllerKind>& controller_names() {
+  static const Names<autonomy::ControllerKind> n = {
+      {"pure_pursuit", autonomy::ControllerKind::PurePursuit},
+      {"mpc", autonomy::ControllerKind::Mpc}};
+  return n;
+}
+
 const Table<autonomy::StackConfig>& stack_table() {
   using S = autonomy::StackConfig;
   static const Table<S> t = {
@@ -1105,6 +1187,8 @@ const Table<autonomy::StackConfig>& stack_table() {
       nested("planner", &S::planner, &planner_table),
       nested("speed", &S::speed, &speed_table),
       nested("pure_pursuit", &S::pure_pursuit, &pure_pursuit_table),
+      enumeration("controller", &S::controller, controller_names(), "pure_pursuit | mpc"),
+      nested("mpc", &S::mpc, &mpc_table),
       nested("mission", &S::mission, &mission_table),
       nested("localization", &S::localization, &localization_table),
       nested("perception", &S::perception, &perception_table),

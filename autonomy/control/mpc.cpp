@@ -437,6 +437,16 @@ void MpcController::build_guess(const VehicleStateEstimate& st, int shift) {
     }
     double kappa, wl, wr, v, px, py, hd;
     sample(s, kappa, wl, wr, v, px, py, hd);
+    // A profile that starts at the current speed (0 at a standstill) would
+    // hold the car there: where it is below preview_below_mps the reference
+    // is taken speed_preview_m further on; before the path's start (the car
+    // behind its first point) from the start on.
+    if (s < 0.0 || v < cfg_.preview_below_mps) {
+      double k2, wl2, wr2, px2, py2, hd2, v2;
+      sample(std::max(s, 0.0) + (v < cfg_.preview_below_mps ? cfg_.speed_preview_m : 0.0), k2, wl2,
+             wr2, v2, px2, py2, hd2);
+      v = std::max(v, v2);
+    }
     nlp_.set_node(k, kappa, wl, -wr, v);
     if (warm || k == 0) continue;
     const double frac = 1.0 - static_cast<double>(k) / N;
@@ -595,9 +605,7 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
     const int i = std::min(static_cast<int>(f), N - 1);
     last_ax_cmd_ = plan_[i].ax_mps2 + (f - i) * (plan_[i + 1].ax_mps2 - plan_[i].ax_mps2);
     last_target_speed_mps_ = plan_[std::min(plan_age_ + 1, N)].v_ref_mps;
-    double kappa, wl, wr, v, px, py, hd;
-    sample(diag_.s_m, kappa, wl, wr, v, px, py, hd);
-    if (v <= 1e-3 && state.vx_mps < 0.5) {
+    if (last_target_speed_mps_ <= 1e-3 && state.vx_mps < 0.5) {
       // Asked to stop and nearly stopped: hold.
       cmd.throttle = 0.0;
       cmd.brake = 1.0;

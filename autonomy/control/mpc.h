@@ -47,11 +47,16 @@ struct MpcConfig {
   // Model, bounds (eq. 21-27) and weights (eq. 28): see mpc_transcription.h.
   MpcProblemSettings problem;
   double curvature_stencil_m =
-      1.5;                     // kappa from the circle through points this far either side [m]
-  double steer_lead_s = 0.05;  // steering command taken this far ahead in the plan [s]
+      1.5;                         // kappa from the circle through points this far either side [m]
+  double steer_lead_s = 0.05;      // steering command taken this far ahead in the plan [s]
+  double speed_preview_m = 1.0;    // where the profile is slow, the reference this far on [m]
+  double preview_below_mps = 1.0;  // ... i.e. below this speed [m/s]
   // Ipopt
-  int max_iterations = 30;             // iteration cap per solve
-  double max_cpu_time_s = 0.05;        // safety cap per solve [s] (Ipopt's own clock)
+  int max_iterations = 30;  // iteration cap per solve
+  // Ipopt's own clock: a safety cap only. Set well above any solve time so
+  // the iteration cap decides, or runs would depend on the machine's load
+  // (bench_mpc measures the real solve times).
+  double max_cpu_time_s = 1.0;         // [s]
   double tolerance = 1e-4;             // Ipopt tol
   double acceptable_tolerance = 1e-3;  // Ipopt acceptable_tol
   double max_violation = 1e-3;         // largest constraint violation of a plan that is used

@@ -52,3 +52,17 @@ TEST(LidarConesTestField, GroundTruthRunReportsNoLidarFrames) {
   EXPECT_EQ(o.perception.cones, "ground_truth");
   EXPECT_EQ(o.perception.frames, 0u);
 }
+
+// The MPC drives the same mission in the loop (issue 6's controller wired
+// into the stack): both laps, no penalties, solves counted, no emergency.
+TEST(MpcTestField, CompletesFsacWithoutPenalties) {
+  const sc::Scenario s = load("mpc_test_field");
+  EXPECT_EQ(s.autonomy.controller, shark::autonomy::ControllerKind::Mpc);
+  const sc::RunOutcome o = sc::simulate(s, sc::make_track(s));
+  EXPECT_EQ(o.result, "pass") << o.reason;
+  EXPECT_EQ(o.laps.size(), 2u);
+  EXPECT_EQ(o.metrics.cones_hit, 0);
+  EXPECT_EQ(o.metrics.off_course, 0);
+  EXPECT_EQ(o.final_as_state, "finished");
+  EXPECT_LT(o.metrics.lateral_error_rms_m, 0.3);
+}
