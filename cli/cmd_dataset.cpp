@@ -42,10 +42,11 @@ int cmd_dataset(int argc, char** argv) {
     std::printf("%s", kHelp);
     return argc < 1 ? 2 : 0;
   }
+  if (std::string(argv[0]) == "camera") return cmd_dataset_camera(argc - 1, argv + 1);
   try {
     if (std::string(argv[0]) != "colour")
       throw std::runtime_error("dataset: unknown kind '" + std::string(argv[0]) +
-                               "' (only 'colour'; see shark dataset --help)");
+                               "' (colour or camera; see shark dataset --help)");
     scenarios::ColourDatasetConfig cfg;
     long long tracks = -1, seed = 1, spt = 0, every = 1;
     std::string out;

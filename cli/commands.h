@@ -4,11 +4,14 @@
 
 namespace shark::cli {
 
-int cmd_run(int argc, char** argv);      // cli/cmd_run.cpp
-int cmd_compare(int argc, char** argv);  // cli/cmd_compare.cpp
-int cmd_track(int argc, char** argv);    // cli/cmd_track.cpp: generate|check|render|convert
-int cmd_dataset(int argc, char** argv);  // cli/cmd_dataset.cpp: colour
-int cmd_train(int argc, char** argv);    // cli/cmd_train.cpp: colour
-int cmd_eval(int argc, char** argv);     // cli/cmd_eval.cpp: colour|lidar
+int cmd_run(int argc, char** argv);              // cli/cmd_run.cpp
+int cmd_compare(int argc, char** argv);          // cli/cmd_compare.cpp
+int cmd_track(int argc, char** argv);            // cli/cmd_track.cpp: generate|check|render|convert
+int cmd_dataset(int argc, char** argv);          // cli/cmd_dataset.cpp: colour
+int cmd_train(int argc, char** argv);            // cli/cmd_train.cpp: colour
+int cmd_eval(int argc, char** argv);             // cli/cmd_eval.cpp: colour|lidar
+int cmd_render_scenario(int argc, char** argv);  // cli/cmd_render.cpp: `shark render`
+// cli/cmd_render.cpp: `shark dataset camera` (the arguments after 'camera')
+int cmd_dataset_camera(int argc, char** argv);
 
 }  // namespace shark::cli

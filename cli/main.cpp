@@ -22,6 +22,8 @@ void usage(std::FILE* out) {
       "  train colour DATA --out MODEL                        train the colour CNN\n"
       "  eval colour|lidar ...                                accuracy, recall and precision vs "
       "range\n"
+      "  render SCENARIO --at T --out FILE.png [--labels]     one camera frame of a scenario\n"
+      "  dataset camera --tracks N --frames-per-track K --out DIR   labelled camera frames\n"
       "\n"
       "'shark <verb> --help' tells more.\n");
 }
@@ -41,6 +43,7 @@ int main(int argc, char** argv) {
     if (verb == "dataset") return shark::cli::cmd_dataset(argc - 2, argv + 2);
     if (verb == "train") return shark::cli::cmd_train(argc - 2, argv + 2);
     if (verb == "eval") return shark::cli::cmd_eval(argc - 2, argv + 2);
+    if (verb == "render") return shark::cli::cmd_render_scenario(argc - 2, argv + 2);
     if (verb == "--help" || verb == "-h" || verb == "help") {
       usage(stdout);
       return 0;

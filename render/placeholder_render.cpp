@@ -1,2 +1,0 @@
-// Placeholder so CMake configures shark::render until the renderer lands.
-namespace shark::render {}

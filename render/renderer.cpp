@@ -1,0 +1,663 @@
+#include "render/renderer.h"
+
+#define GL_GLEXT_PROTOTYPES 1
+#include <GL/gl.h>
+#include <GL/glext.h>
+#include <GL/osmesa.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <numbers>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
+
+#include "render/cone_mesh.h"
+
+namespace shark::render {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kGroundHalfM = 900.0;  // ground square half side, < far_m
+constexpr int kTexSize = 512;
+constexpr std::uint64_t kTextureSeed = 0x6A09E667F3BCC908ull;
+constexpr std::uint64_t kNoiseSeed = 0xBB67AE8584CAA73Bull;
+constexpr std::size_t kNoiseOffsets = std::size_t{1} << 20;  // distinct noise frames
+constexpr double kNoiseScale = 24.0;  // table value per sigma (int8: +-5.3 sigma)
+
+std::uint64_t mix64(std::uint64_t z) {
+  z += 0x9E3779B97F4A7C15ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+std::uint64_t bits(double d) {
+  std::uint64_t u = 0;
+  std::memcpy(&u, &d, sizeof u);
+  return u;
+}
+
+const char* kConeVs = R"(#version 130
+uniform mat4 u_mvp;
+uniform vec3 u_sun_dir;
+uniform vec3 u_sun;
+uniform vec3 u_amb;
+out vec3 v_col;
+void main() {
+  gl_Position = u_mvp * gl_Vertex;
+  v_col = gl_Color.rgb * (u_amb + u_sun * max(dot(gl_Normal, u_sun_dir), 0.0));
+}
+)";
+const char* kConeFs = R"(#version 130
+in vec3 v_col;
+void main() { gl_FragColor = vec4(v_col, 1.0); }
+)";
+
+const char* kGroundVs = R"(#version 130
+uniform mat4 u_mvp;
+uniform mat2 u_tex_rot;
+uniform vec2 u_tex_off;
+uniform float u_tex_scale;
+out vec2 v_uv;
+void main() {
+  gl_Position = u_mvp * gl_Vertex;
+  v_uv = u_tex_rot * gl_Vertex.xy * u_tex_scale + u_tex_off;
+}
+)";
+const char* kGroundFs = R"(#version 130
+uniform sampler2D u_tex;
+uniform vec3 u_lit;
+uniform float u_contrast;
+in vec2 v_uv;
+void main() {
+  float t = texture2D(u_tex, v_uv).r;
+  gl_FragColor = vec4(u_lit * (1.0 + u_contrast * (2.0 * t - 1.0)), 1.0);
+}
+)";
+
+// The sky: a 16 x 12 grid over the screen at the far plane, drawn last
+// behind the depth test (only where nothing else is); the colour per vertex
+// (the gradient varies slowly over the screen), so fragments only copy it.
+const char* kSkyVs = R"(#version 130
+uniform vec4 u_ray;
+uniform mat3 u_eye_to_world;
+uniform vec3 u_horizon;
+uniform vec3 u_zenith;
+uniform vec3 u_sun_dir;
+uniform vec3 u_glow;
+out vec3 v_col;
+void main() {
+  gl_Position = vec4(gl_Vertex.xy, 0.99999, 1.0);
+  vec3 eye = vec3((gl_Vertex.x + u_ray.x) * u_ray.y, (gl_Vertex.y + u_ray.z) * u_ray.w, -1.0);
+  vec3 d = normalize(u_eye_to_world * eye);
+  float e = sqrt(max(d.z, 0.0));
+  v_col = mix(u_horizon, u_zenith, e) + u_glow * pow(max(dot(d, u_sun_dir), 0.0), 8.0);
+}
+)";
+const char* kSkyFs = R"(#version 130
+in vec3 v_col;
+void main() { gl_FragColor = vec4(v_col, 1.0); }
+)";
+
+const char* kIdVs = R"(#version 130
+uniform mat4 u_mvp;
+flat out vec4 v_id;
+void main() {
+  gl_Position = u_mvp * gl_Vertex;
+  v_id = gl_Color;
+}
+)";
+const char* kIdFs = R"(#version 130
+flat in vec4 v_id;
+void main() { gl_FragColor = v_id; }
+)";
+
+GLuint compile(GLenum kind, const char* src) {
+  const GLuint s = glCreateShader(kind);
+  glShaderSource(s, 1, &src, nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[1024] = {0};
+    glGetShaderInfoLog(s, sizeof log, nullptr, log);
+    throw std::runtime_error(std::string("OsMesaRenderer: shader compile failed: ") + log);
+  }
+  return s;
+}
+
+GLuint program(const char* vs, const char* fs) {
+  const GLuint p = glCreateProgram();
+  const GLuint v = compile(GL_VERTEX_SHADER, vs), f = compile(GL_FRAGMENT_SHADER, fs);
+  glAttachShader(p, v);
+  glAttachShader(p, f);
+  glLinkProgram(p);
+  glDeleteShader(v);
+  glDeleteShader(f);
+  GLint ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[1024] = {0};
+    glGetProgramInfoLog(p, sizeof log, nullptr, log);
+    throw std::runtime_error(std::string("OsMesaRenderer: program link failed: ") + log);
+  }
+  return p;
+}
+
+// Tileable value noise: a lattice of random values with period `cells`,
+// smoothstep-interpolated.
+double lattice(const std::vector<double>& g, int cells, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const double fx = x - x0, fy = y - y0;
+  const double sx = fx * fx * (3.0 - 2.0 * fx), sy = fy * fy * (3.0 - 2.0 * fy);
+  auto at = [&](int i, int j) {
+    i = ((i % cells) + cells) % cells;
+    j = ((j % cells) + cells) % cells;
+    return g[static_cast<std::size_t>(j * cells + i)];
+  };
+  const double a = at(x0, y0) + sx * (at(x0 + 1, y0) - at(x0, y0));
+  const double b = at(x0, y0 + 1) + sx * (at(x0 + 1, y0 + 1) - at(x0, y0 + 1));
+  return a + sy * (b - a);
+}
+
+// Asphalt-like grey: fBm over 4..256 cells plus per-texel grain, mean ~0.5.
+std::vector<std::uint8_t> ground_texture() {
+  Rng rng(kTextureSeed);
+  std::vector<double> acc(static_cast<std::size_t>(kTexSize * kTexSize), 0.0);
+  double amp = 0.5, total = 0.0;
+  for (int cells = 4; cells <= 256; cells *= 2) {
+    std::vector<double> g(static_cast<std::size_t>(cells * cells));
+    for (double& v : g) v = rng.uniform(-1.0, 1.0);
+    const double k = static_cast<double>(cells) / kTexSize;
+    for (int y = 0; y < kTexSize; ++y)
+      for (int x = 0; x < kTexSize; ++x)
+        acc[static_cast<std::size_t>(y * kTexSize + x)] += amp * lattice(g, cells, x * k, y * k);
+    total += amp;
+    amp *= 0.7;
+  }
+  std::vector<std::uint8_t> tex(acc.size());
+  for (std::size_t i = 0; i < acc.size(); ++i) {
+    const double grain = rng.uniform(-1.0, 1.0);
+    const double v = 0.5 + 0.35 * acc[i] / total + 0.15 * grain;
+    tex[i] = static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0, 1.0) * 255.0));
+  }
+  return tex;
+}
+
+std::uint64_t hash_cones(const std::vector<SceneCone>& cones) {
+  std::uint64_t h = 0xCBF29CE484222325ull;
+  auto eat = [&](std::uint64_t v) { h = (h ^ v) * 0x100000001B3ull; };
+  eat(cones.size());
+  for (const SceneCone& c : cones) {
+    eat(bits(c.x_m));
+    eat(bits(c.y_m));
+    eat(bits(c.yaw_rad));
+    eat(bits(c.tilt_rad));
+    eat(static_cast<std::uint64_t>(c.color));
+    for (float t : c.tint) eat(bits(t));
+  }
+  return h;
+}
+
+void set_mat4(GLint loc, const Eigen::Matrix4d& m) {
+  const Eigen::Matrix4f f = m.cast<float>();  // column-major, as GL wants
+  glUniformMatrix4fv(loc, 1, GL_FALSE, f.data());
+}
+
+}  // namespace
+
+autonomy::CameraImage NullRenderer::render(const Scene&, const tracks::Pose2&, double stamp_s) {
+  autonomy::CameraImage img;
+  img.stamp_s = stamp_s;
+  return img;
+}
+
+bool NullRenderer::render_ids(const Scene&, const tracks::Pose2&, IdImage& out) {
+  out = IdImage{};
+  return false;
+}
+
+struct OsMesaRenderer::Impl {
+  OSMesaContext ctx = nullptr;
+  int cw = 0, ch = 0;                // canvas (the pinhole render)
+  double ccx = 0.0, ccy = 0.0;       // canvas principal point
+  std::vector<std::uint8_t> canvas;  // RGBA, top row first
+  std::vector<std::int8_t> noise;    // kNoiseScale N(0, 1), kNoiseOffsets + w h 3 entries
+  cv::Mat map1, map2;                // distortion warp (empty: none)
+  cv::Mat warped;                    // RGBA after the warp
+  GLuint cone_prog = 0, ground_prog = 0, sky_prog = 0, id_prog = 0;
+  GLuint vbo = 0, ibo = 0, tex = 0;
+  std::uint64_t cone_hash = 0;
+  bool have_cones = false;
+  std::size_t triangles = 0;
+  // Per cone: first index, index count, bounding sphere (world).
+  std::vector<GLsizei> first, count;
+  std::vector<Eigen::Vector4d> spheres;
+  // The cones inside the view, as glMultiDrawElements wants them.
+  std::vector<GLsizei> draw_count;
+  std::vector<const void*> draw_offset;
+
+  void make_current() {
+    if (!OSMesaMakeCurrent(ctx, canvas.data(), GL_UNSIGNED_BYTE, cw, ch))
+      throw std::runtime_error("OsMesaRenderer: OSMesaMakeCurrent failed");
+  }
+  void bind_cones(const Scene& scene);  // uploads the buffers if the cone list changed
+  void cull(const CameraModel& cam, const Eigen::Isometry3d& w2c);
+  void draw_ground(const Eigen::Vector3d& cam_pos);
+  void to_rgba(bool ids);  // canvas -> (warped) image; sets src
+  const std::uint8_t* src = nullptr;
+};
+
+OsMesaRenderer::OsMesaRenderer(const CameraConfig& cfg) : camera_(cfg), impl_(new Impl) {
+  // One rasteriser thread: deterministic and, per DEPENDENCIES.md, faster
+  // here than llvmpipe's default thread pool.
+  setenv("LP_NUM_THREADS", "0", 0);
+  Impl& m = *impl_;
+  const int w = camera_.width(), h = camera_.height();
+  m.cw = w;
+  m.ch = h;
+  m.ccx = camera_.cx();
+  m.ccy = camera_.cy();
+  if (camera_.has_distortion()) {
+    // The pinhole canvas must hold every undistorted ray of the image: take
+    // the bounding box of the undistorted border (plus a margin).
+    double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
+    auto take = [&](double u, double v) {
+      const Eigen::Vector2d xn = camera_.undistort(
+          Eigen::Vector2d((u - camera_.cx()) / camera_.fx(), (v - camera_.cy()) / camera_.fy()));
+      const double pu = camera_.fx() * xn.x(), pv = camera_.fy() * xn.y();
+      umin = std::min(umin, pu), umax = std::max(umax, pu);
+      vmin = std::min(vmin, pv), vmax = std::max(vmax, pv);
+    };
+    for (int u = 0; u <= w; ++u) take(u - 0.5, -0.5), take(u - 0.5, h - 0.5);
+    for (int v = 0; v <= h; ++v) take(-0.5, v - 0.5), take(w - 0.5, v - 0.5);
+    if (!(umax - umin < 3.0 * w && vmax - vmin < 3.0 * h))
+      throw std::invalid_argument(
+          "CameraConfig: distortion too strong for the renderer's warp (the undistorted image "
+          "would be over 3x the frame)");
+    m.ccx = std::ceil(-umin) + 2.0;
+    m.ccy = std::ceil(-vmin) + 2.0;
+    m.cw = static_cast<int>(std::ceil(m.ccx + umax)) + 3;
+    m.ch = static_cast<int>(std::ceil(m.ccy + vmax)) + 3;
+    cv::Mat mx(h, w, CV_32FC1), my(h, w, CV_32FC1);
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        const Eigen::Vector2d xn = camera_.undistort(
+            Eigen::Vector2d((u - camera_.cx()) / camera_.fx(), (v - camera_.cy()) / camera_.fy()));
+        mx.at<float>(v, u) = static_cast<float>(camera_.fx() * xn.x() + m.ccx);
+        my.at<float>(v, u) = static_cast<float>(camera_.fy() * xn.y() + m.ccy);
+      }
+    cv::convertMaps(mx, my, m.map1, m.map2, CV_16SC2);
+  }
+  m.canvas.assign(static_cast<std::size_t>(m.cw) * m.ch * 4, 0);
+  {
+    Rng rng(kNoiseSeed);
+    m.noise.resize(kNoiseOffsets + static_cast<std::size_t>(w) * h * 3);
+    for (std::int8_t& v : m.noise)
+      v = static_cast<std::int8_t>(
+          std::lround(std::clamp(kNoiseScale * rng.normal(), -127.0, 127.0)));
+  }
+  const int attribs[] = {
+      OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_PROFILE, OSMESA_COMPAT_PROFILE, 0};
+  m.ctx = OSMesaCreateContextAttribs(attribs, nullptr);
+  if (!m.ctx) throw std::runtime_error("OsMesaRenderer: cannot create an OSMesa context");
+  m.make_current();
+  OSMesaPixelStore(OSMESA_Y_UP, 0);  // row 0 of the buffer = top of the image
+  m.cone_prog = program(kConeVs, kConeFs);
+  m.ground_prog = program(kGroundVs, kGroundFs);
+  m.sky_prog = program(kSkyVs, kSkyFs);
+  m.id_prog = program(kIdVs, kIdFs);
+  glGenBuffers(1, &m.vbo);
+  glGenBuffers(1, &m.ibo);
+  glGenTextures(1, &m.tex);
+  const std::vector<std::uint8_t> tex = ground_texture();
+  glBindTexture(GL_TEXTURE_2D, m.tex);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_R8, kTexSize, kTexSize, 0, GL_RED, GL_UNSIGNED_BYTE,
+               tex.data());
+  // Nearest texel, no mipmaps: on llvmpipe the textured ground cost 1.3 ms
+  // trilinear, 1.2 ms bilinear, 0.6 ms nearest per frame (measured); the far
+  // ground's aliasing looks like the grain it is.
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+  glViewport(0, 0, m.cw, m.ch);
+  glDisable(GL_DITHER);
+  glEnable(GL_CULL_FACE);
+  glCullFace(GL_BACK);
+  glFrontFace(GL_CCW);
+  glDepthFunc(GL_LEQUAL);
+  if (glGetError() != GL_NO_ERROR) throw std::runtime_error("OsMesaRenderer: GL setup failed");
+}
+
+OsMesaRenderer::~OsMesaRenderer() {
+  if (impl_ && impl_->ctx) OSMesaDestroyContext(impl_->ctx);
+}
+
+std::size_t OsMesaRenderer::cone_triangles() const { return impl_->triangles; }
+
+namespace {
+
+struct FrameGl {
+  Eigen::Isometry3d w2c;
+  Eigen::Matrix4d proj;
+  Eigen::Matrix4d mvp;
+  Eigen::Matrix3d eye_to_world;
+  Eigen::Vector3d cam_pos;
+};
+
+FrameGl frame_matrices(const CameraModel& cam, const tracks::Pose2& car, int cw, int ch, double ccx,
+                       double ccy) {
+  FrameGl f;
+  f.w2c = cam.world_to_camera(car);
+  Eigen::Matrix4d optical_to_eye = Eigen::Matrix4d::Identity();
+  optical_to_eye(1, 1) = -1.0;
+  optical_to_eye(2, 2) = -1.0;
+  f.proj = cam.gl_projection(cw, ch, ccx, ccy);
+  f.mvp = f.proj * optical_to_eye * f.w2c.matrix();
+  f.eye_to_world = f.w2c.linear().transpose() * optical_to_eye.topLeftCorner<3, 3>();
+  f.cam_pos = f.w2c.inverse().translation();
+  return f;
+}
+
+void uniform3(GLuint prog, const char* name, const Eigen::Vector3d& v) {
+  glUniform3f(glGetUniformLocation(prog, name), static_cast<float>(v.x()),
+              static_cast<float>(v.y()), static_cast<float>(v.z()));
+}
+
+}  // namespace
+
+void OsMesaRenderer::Impl::bind_cones(const Scene& scene) {
+  glBindBuffer(GL_ARRAY_BUFFER, vbo);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
+  const std::uint64_t h = hash_cones(scene.cones);
+  if (have_cones && h == cone_hash) return;
+  std::vector<MeshVertex> verts;
+  std::vector<std::uint32_t> idx;
+  verts.reserve(scene.cones.size() * 140);
+  idx.reserve(scene.cones.size() * 420);
+  first.clear();
+  count.clear();
+  spheres.clear();
+  for (std::size_t i = 0; i < scene.cones.size(); ++i) {
+    const std::size_t v0 = verts.size(), i0 = idx.size();
+    append_cone_mesh(scene.cones[i], static_cast<std::uint32_t>(i + 1), verts, idx);
+    first.push_back(static_cast<GLsizei>(i0));
+    count.push_back(static_cast<GLsizei>(idx.size() - i0));
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = -lo;
+    for (std::size_t k = v0; k < verts.size(); ++k) {
+      const Eigen::Vector3d p(verts[k].p[0], verts[k].p[1], verts[k].p[2]);
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const Eigen::Vector3d c = 0.5 * (lo + hi);
+    spheres.emplace_back(c.x(), c.y(), c.z(), 0.5 * (hi - lo).norm() + 1e-3);
+  }
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(verts.size() * sizeof(MeshVertex)),
+               verts.data(), GL_STATIC_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(idx.size() * sizeof(std::uint32_t)),
+               idx.data(), GL_STATIC_DRAW);
+  triangles = idx.size() / 3;
+  cone_hash = h;
+  have_cones = true;
+}
+
+// Keeps the cones whose bounding sphere meets the view frustum (the canvas's
+// four side planes and the near plane); neighbours in the buffer merge into
+// one range.
+void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d& w2c) {
+  draw_count.clear();
+  draw_offset.clear();
+  const double a0 = (-0.5 - ccx) / cam.fx(), a1 = (cw - 0.5 - ccx) / cam.fx();
+  const double b0 = (-0.5 - ccy) / cam.fy(), b1 = (ch - 0.5 - ccy) / cam.fy();
+  const double na0 = std::sqrt(1.0 + a0 * a0), na1 = std::sqrt(1.0 + a1 * a1);
+  const double nb0 = std::sqrt(1.0 + b0 * b0), nb1 = std::sqrt(1.0 + b1 * b1);
+  const double near = cam.config().near_m, far = cam.config().far_m;
+  GLsizei run_first = -1, run_end = -1;
+  for (std::size_t i = 0; i < spheres.size(); ++i) {
+    const Eigen::Vector3d p = w2c * spheres[i].head<3>();
+    const double r = spheres[i].w();
+    const bool in = p.z() > near - r && p.z() < far + r && (a0 * p.z() - p.x()) / na0 <= r &&
+                    (p.x() - a1 * p.z()) / na1 <= r && (b0 * p.z() - p.y()) / nb0 <= r &&
+                    (p.y() - b1 * p.z()) / nb1 <= r;
+    if (!in) continue;
+    if (first[i] == run_end) {
+      run_end += count[i];
+      continue;
+    }
+    if (run_first >= 0) {
+      draw_count.push_back(run_end - run_first);
+      draw_offset.push_back(
+          reinterpret_cast<const void*>(static_cast<std::uintptr_t>(run_first) * 4));
+    }
+    run_first = first[i];
+    run_end = first[i] + count[i];
+  }
+  if (run_first >= 0) {
+    draw_count.push_back(run_end - run_first);
+    draw_offset.push_back(
+        reinterpret_cast<const void*>(static_cast<std::uintptr_t>(run_first) * 4));
+  }
+}
+
+void OsMesaRenderer::Impl::draw_ground(const Eigen::Vector3d& cam_pos) {
+  // Centred on whole metres so the texture does not swim with the car.
+  const float gx = static_cast<float>(std::round(cam_pos.x()));
+  const float gy = static_cast<float>(std::round(cam_pos.y()));
+  const float g = static_cast<float>(kGroundHalfM);
+  glBegin(GL_TRIANGLE_STRIP);
+  glVertex3f(gx - g, gy - g, 0.0f);
+  glVertex3f(gx + g, gy - g, 0.0f);
+  glVertex3f(gx - g, gy + g, 0.0f);
+  glVertex3f(gx + g, gy + g, 0.0f);
+  glEnd();
+}
+
+void OsMesaRenderer::Impl::to_rgba(bool ids) {
+  src = canvas.data();
+  if (map1.empty()) return;
+  const cv::Mat c(ch, cw, CV_8UC4, canvas.data());
+  if (ids)
+    cv::remap(c, warped, map1, map2, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+              cv::Scalar(0, 0, 0, 0));
+  else
+    cv::remap(c, warped, map1, map2, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  src = warped.data;
+}
+
+autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::Pose2& car,
+                                             double stamp_s) {
+  validate(scene.look);
+  Impl& m = *impl_;
+  m.make_current();
+  const Appearance& a = scene.look;
+  const FrameGl f = frame_matrices(camera_, car, m.cw, m.ch, m.ccx, m.ccy);
+  const double light = a.exposure * camera_.config().gain;
+  const Eigen::Vector3d sun_dir(std::cos(a.sun_elevation_rad) * std::cos(a.sun_azimuth_rad),
+                                std::cos(a.sun_elevation_rad) * std::sin(a.sun_azimuth_rad),
+                                std::sin(a.sun_elevation_rad));
+  const Eigen::Vector3d sun =
+      Eigen::Vector3d(a.sun_rgb[0], a.sun_rgb[1], a.sun_rgb[2]) * (a.sun_intensity * light);
+  const Eigen::Vector3d amb = Eigen::Vector3d::Constant(a.ambient * light);
+  auto rgb = [](const Rgb& c, double k) { return Eigen::Vector3d(c[0] * k, c[1] * k, c[2] * k); };
+
+  // Ground and sky cover every pixel: only depth needs clearing.
+  glClear(GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthMask(GL_TRUE);
+
+  // Ground.
+  glUseProgram(m.ground_prog);
+  {
+    Rng place(a.ground_seed);
+    const double rot = place.uniform(-kPi, kPi);
+    const float c = static_cast<float>(std::cos(rot)), s = static_cast<float>(std::sin(rot));
+    const float r[4] = {c, s, -s, c};  // column-major
+    glUniformMatrix2fv(glGetUniformLocation(m.ground_prog, "u_tex_rot"), 1, GL_FALSE, r);
+    glUniform2f(glGetUniformLocation(m.ground_prog, "u_tex_off"),
+                static_cast<float>(place.uniform()), static_cast<float>(place.uniform()));
+    glUniform1f(glGetUniformLocation(m.ground_prog, "u_tex_scale"),
+                static_cast<float>(1.0 / a.ground_texture_m));
+    const Eigen::Vector3d lit =
+        rgb(a.ground_rgb, 1.0).cwiseProduct(amb + std::max(0.0, sun_dir.z()) * sun);
+    uniform3(m.ground_prog, "u_lit", lit);
+    glUniform1f(glGetUniformLocation(m.ground_prog, "u_contrast"),
+                static_cast<float>(a.ground_contrast));
+    glUniform1i(glGetUniformLocation(m.ground_prog, "u_tex"), 0);
+    set_mat4(glGetUniformLocation(m.ground_prog, "u_mvp"), f.mvp);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, m.tex);
+    m.draw_ground(f.cam_pos);
+  }
+
+  // Cones.
+  m.bind_cones(scene);
+  m.cull(camera_, f.w2c);
+  if (!m.draw_count.empty()) {
+    glUseProgram(m.cone_prog);
+    set_mat4(glGetUniformLocation(m.cone_prog, "u_mvp"), f.mvp);
+    uniform3(m.cone_prog, "u_sun_dir", sun_dir);
+    uniform3(m.cone_prog, "u_sun", sun);
+    uniform3(m.cone_prog, "u_amb", amb);
+    glEnableClientState(GL_VERTEX_ARRAY);
+    glEnableClientState(GL_NORMAL_ARRAY);
+    glEnableClientState(GL_COLOR_ARRAY);
+    glVertexPointer(3, GL_FLOAT, sizeof(MeshVertex),
+                    reinterpret_cast<const void*>(offsetof(MeshVertex, p)));
+    glNormalPointer(GL_FLOAT, sizeof(MeshVertex),
+                    reinterpret_cast<const void*>(offsetof(MeshVertex, n)));
+    glColorPointer(4, GL_UNSIGNED_BYTE, sizeof(MeshVertex),
+                   reinterpret_cast<const void*>(offsetof(MeshVertex, c)));
+    glMultiDrawElements(GL_TRIANGLES, m.draw_count.data(), GL_UNSIGNED_INT, m.draw_offset.data(),
+                        static_cast<GLsizei>(m.draw_count.size()));
+    glDisableClientState(GL_COLOR_ARRAY);
+    glDisableClientState(GL_NORMAL_ARRAY);
+    glDisableClientState(GL_VERTEX_ARRAY);
+  }
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+
+  // Sky: last, at the far plane, only where nothing was drawn.
+  glDepthMask(GL_FALSE);
+  glUseProgram(m.sky_prog);
+  {
+    glUniform4f(glGetUniformLocation(m.sky_prog, "u_ray"), static_cast<float>(f.proj(0, 2)),
+                static_cast<float>(1.0 / f.proj(0, 0)), static_cast<float>(f.proj(1, 2)),
+                static_cast<float>(1.0 / f.proj(1, 1)));
+    const Eigen::Matrix3f e2w = f.eye_to_world.cast<float>();
+    glUniformMatrix3fv(glGetUniformLocation(m.sky_prog, "u_eye_to_world"), 1, GL_FALSE, e2w.data());
+    uniform3(m.sky_prog, "u_horizon", rgb(a.sky_horizon_rgb, light));
+    uniform3(m.sky_prog, "u_zenith", rgb(a.sky_zenith_rgb, light));
+    uniform3(m.sky_prog, "u_sun_dir", sun_dir);
+    uniform3(m.sky_prog, "u_glow", rgb(a.sun_rgb, 0.3 * a.sun_intensity * light));
+    constexpr int kGx = 16, kGy = 12;
+    for (int j = 0; j < kGy; ++j) {
+      const float y0 = -1.0f + 2.0f * j / kGy, y1 = -1.0f + 2.0f * (j + 1) / kGy;
+      glBegin(GL_TRIANGLE_STRIP);
+      for (int i = 0; i <= kGx; ++i) {
+        const float x = -1.0f + 2.0f * i / kGx;
+        glVertex2f(x, y1);  // this order: counter-clockwise (not culled)
+        glVertex2f(x, y0);
+      }
+      glEnd();
+    }
+  }
+  glDepthMask(GL_TRUE);
+  glUseProgram(0);
+  glFinish();
+
+  m.to_rgba(false);
+  const int w = camera_.width(), h = camera_.height();
+  autonomy::CameraImage img;
+  img.stamp_s = stamp_s;
+  img.width = w;
+  img.height = h;
+  img.rgb.resize(static_cast<std::size_t>(w) * h * 3);
+  const double sigma = std::hypot(camera_.config().noise_sigma_dn, a.noise_sigma_dn);
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  const std::uint8_t* src = m.src;
+  std::uint8_t* dst = img.rgb.data();
+  if (sigma <= 0.0) {
+    for (std::size_t i = 0; i < n; ++i) {
+      dst[3 * i] = src[4 * i];
+      dst[3 * i + 1] = src[4 * i + 1];
+      dst[3 * i + 2] = src[4 * i + 2];
+    }
+  } else {
+    // The frame's noise: the renderer's table of N(0, 1) draws, read from an
+    // offset the noise seed and the stamp pick.
+    // Integer lookups (the float loop cost as much as the rendering).
+    const double k = sigma / kNoiseScale;
+    std::int16_t step[256];
+    for (int q = -128; q < 128; ++q) step[q + 128] = static_cast<std::int16_t>(std::lround(k * q));
+    const std::size_t off =
+        static_cast<std::size_t>(mix64(a.noise_seed ^ mix64(bits(stamp_s))) % kNoiseOffsets);
+    const std::int8_t* z = m.noise.data() + off;
+    for (std::size_t i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) {
+        const int v = src[4 * i + c] + step[z[3 * i + c] + 128];
+        dst[3 * i + c] = static_cast<std::uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
+      }
+  }
+  return img;
+}
+
+bool OsMesaRenderer::render_ids(const Scene& scene, const tracks::Pose2& car, IdImage& out) {
+  if (scene.cones.size() >= (1u << 24) - 1)
+    throw std::invalid_argument("OsMesaRenderer: too many cones for the id pass");
+  Impl& m = *impl_;
+  m.make_current();
+  const FrameGl f = frame_matrices(camera_, car, m.cw, m.ch, m.ccx, m.ccy);
+  glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthMask(GL_TRUE);
+  glUseProgram(m.id_prog);
+  set_mat4(glGetUniformLocation(m.id_prog, "u_mvp"), f.mvp);
+  // The ground, id 0, to hide what lies below it (parts of fallen cones).
+  glColor4ub(0, 0, 0, 0);
+  m.draw_ground(f.cam_pos);
+  m.bind_cones(scene);
+  m.cull(camera_, f.w2c);
+  if (!m.draw_count.empty()) {
+    glEnableClientState(GL_VERTEX_ARRAY);
+    glEnableClientState(GL_COLOR_ARRAY);
+    glVertexPointer(3, GL_FLOAT, sizeof(MeshVertex),
+                    reinterpret_cast<const void*>(offsetof(MeshVertex, p)));
+    glColorPointer(4, GL_UNSIGNED_BYTE, sizeof(MeshVertex),
+                   reinterpret_cast<const void*>(offsetof(MeshVertex, id)));
+    glMultiDrawElements(GL_TRIANGLES, m.draw_count.data(), GL_UNSIGNED_INT, m.draw_offset.data(),
+                        static_cast<GLsizei>(m.draw_count.size()));
+    glDisableClientState(GL_COLOR_ARRAY);
+    glDisableClientState(GL_VERTEX_ARRAY);
+  }
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+  glUseProgram(0);
+  glFinish();
+
+  m.to_rgba(true);
+  const int w = camera_.width(), h = camera_.height();
+  out.width = w;
+  out.height = h;
+  out.id.resize(static_cast<std::size_t>(w) * h);
+  const std::uint8_t* src = m.src;
+  for (std::size_t i = 0; i < out.id.size(); ++i)
+    out.id[i] = static_cast<std::uint32_t>(src[4 * i]) |
+                (static_cast<std::uint32_t>(src[4 * i + 1]) << 8) |
+                (static_cast<std::uint32_t>(src[4 * i + 2]) << 16);
+  return true;
+}
+
+std::unique_ptr<Renderer> make_renderer(const std::string& kind, const CameraConfig& cfg) {
+  if (kind == "osmesa") return std::make_unique<OsMesaRenderer>(cfg);
+  if (kind == "null") return std::make_unique<NullRenderer>(cfg);
+  throw std::invalid_argument("renderer: unknown kind '" + kind + "' (osmesa or null)");
+}
+
+}  // namespace shark::render

@@ -1,0 +1,322 @@
+// The OSMesa renderer on staged scenes: cone pixels land where the camera
+// model projects the cone, same seed gives the same pixels, labels match the
+// projected geometry, occlusion removes a hidden cone, the YOLO files round
+// trip.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "render/cone_mesh.h"
+#include "render/image_io.h"
+#include "render/labels.h"
+#include "render/renderer.h"
+
+namespace {
+
+using namespace shark;
+using render::CameraConfig;
+using render::ConeLabel;
+using render::IdImage;
+using render::OsMesaRenderer;
+using render::Scene;
+using render::SceneCone;
+using tracks::ConeColor;
+
+const tracks::Pose2 kCar{0.0, 0.0, 0.0};
+
+CameraConfig quiet() {
+  CameraConfig c;
+  c.noise_sigma_dn = 0.0;
+  return c;
+}
+
+Scene staged() {
+  Scene s;
+  s.look.noise_sigma_dn = 0.0;
+  SceneCone a;
+  a.x_m = 6.0, a.y_m = 0.0, a.color = ConeColor::Blue;
+  SceneCone b;
+  b.x_m = 9.0, b.y_m = 2.0, b.color = ConeColor::Yellow;
+  SceneCone c;
+  c.x_m = 12.0, c.y_m = -3.0, c.color = ConeColor::BigOrange;
+  s.cones = {a, b, c};
+  return s;
+}
+
+struct Extent {
+  int n = 0, umin = 1 << 30, umax = -1, vmin = 1 << 30, vmax = -1;
+};
+Extent extent(const IdImage& ids, std::uint32_t id) {
+  Extent e;
+  for (int v = 0; v < ids.height; ++v)
+    for (int u = 0; u < ids.width; ++u)
+      if (ids.id[static_cast<std::size_t>(v) * ids.width + u] == id) {
+        ++e.n;
+        e.umin = std::min(e.umin, u), e.umax = std::max(e.umax, u);
+        e.vmin = std::min(e.vmin, v), e.vmax = std::max(e.vmax, v);
+      }
+  return e;
+}
+
+const std::uint8_t* pixel(const autonomy::CameraImage& img, int u, int v) {
+  return img.rgb.data() + (static_cast<std::size_t>(v) * img.width + u) * 3;
+}
+
+TEST(OsMesaRenderer, ConePixelsLandWhereTheModelProjects) {
+  OsMesaRenderer r(quiet());
+  const Scene s = staged();
+  IdImage ids;
+  ASSERT_TRUE(r.render_ids(s, kCar, ids));
+  ASSERT_EQ(ids.width, 640);
+  ASSERT_EQ(ids.height, 480);
+  for (std::size_t i = 0; i < s.cones.size(); ++i) {
+    const SceneCone& c = s.cones[i];
+    const render::ConeDims& d = render::cone_dims(c.color);
+    const Extent e = extent(ids, static_cast<std::uint32_t>(i + 1));
+    ASSERT_GT(e.n, 50) << "cone " << i;
+    // Apex (cap) and base (front plate corner, nearest the camera) rows.
+    const auto apex = r.camera().project_world({c.x_m, c.y_m, d.height_m}, kCar);
+    const auto base =
+        r.camera().project_world({c.x_m - d.plate_half_m, c.y_m, 0.0}, kCar);  // front edge
+    ASSERT_TRUE(apex && base);
+    EXPECT_NEAR(e.vmin, apex->y(), 2.0) << "cone " << i;
+    EXPECT_NEAR(e.vmax, base->y(), 2.0) << "cone " << i;
+    const double u_mid = 0.5 * (e.umin + e.umax);
+    EXPECT_NEAR(u_mid, apex->x(), 2.0) << "cone " << i;
+    // The projected mesh bounds the visible pixels to within a pixel.
+    render::Box pb;
+    ASSERT_TRUE(render::projected_box(c, r.camera(), kCar, pb));
+    EXPECT_NEAR(e.umin - 0.5, pb.left, 1.0);
+    EXPECT_NEAR(e.umax + 0.5, pb.right, 1.0);
+    EXPECT_NEAR(e.vmin - 0.5, pb.top, 1.0);
+    EXPECT_NEAR(e.vmax + 0.5, pb.bottom, 1.0);
+  }
+  // The colour frame shows the cone's colour there: blue at the near blue
+  // cone's body below the stripe, sky above its apex, ground beside it.
+  const autonomy::CameraImage img = r.render(s, kCar, 0.0);
+  ASSERT_EQ(img.rgb.size(), 640u * 480u * 3u);
+  const SceneCone& blue = s.cones[0];
+  const auto body = r.camera().project_world({blue.x_m - 0.09, blue.y_m, 0.08}, kCar);
+  ASSERT_TRUE(body);
+  const std::uint8_t* p = pixel(img, static_cast<int>(std::lround(body->x())),
+                                static_cast<int>(std::lround(body->y())));
+  EXPECT_GT(p[2], p[0] + 30) << "not blue: " << int(p[0]) << " " << int(p[1]) << " " << int(p[2]);
+  const Extent e = extent(ids, 1);
+  const std::uint8_t* beside = pixel(img, e.umax + 8, e.vmax - 2);
+  EXPECT_LT(std::abs(int(beside[0]) - int(beside[2])), 25) << "ground should be grey";
+}
+
+TEST(OsMesaRenderer, SameSeedSamePixels) {
+  Scene s = staged();
+  Rng rng1(11), rng2(11), rng3(12);
+  const render::AppearanceRanges ranges;
+  Scene s1 = s, s2 = s, s3 = s;
+  s1.look = render::draw_appearance(ranges, rng1);
+  s2.look = render::draw_appearance(ranges, rng2);
+  s3.look = render::draw_appearance(ranges, rng3);
+  ASSERT_GT(s1.look.noise_sigma_dn, 0.0);
+  OsMesaRenderer a{CameraConfig{}}, b{CameraConfig{}};
+  const auto i1 = a.render(s1, kCar, 0.5);
+  const auto i2 = b.render(s2, kCar, 0.5);
+  EXPECT_EQ(i1.rgb, i2.rgb);
+  // Rendering again in the same renderer (cached buffers) changes nothing.
+  EXPECT_EQ(a.render(s1, kCar, 0.5).rgb, i1.rgb);
+  EXPECT_NE(a.render(s3, kCar, 0.5).rgb, i1.rgb);
+  // The noise follows the stamp: another frame, other noise.
+  EXPECT_NE(a.render(s1, kCar, 0.6).rgb, i1.rgb);
+}
+
+TEST(Labels, MatchProjectedGeometry) {
+  OsMesaRenderer r(quiet());
+  const Scene s = staged();
+  IdImage ids;
+  ASSERT_TRUE(r.render_ids(s, kCar, ids));
+  const auto labels = render::label_cones(s, r.camera(), kCar, ids);
+  ASSERT_EQ(labels.size(), 3u);
+  for (const ConeLabel& l : labels) {
+    EXPECT_EQ(l.cls, static_cast<int>(s.cones[l.cone].color));
+    EXPECT_FALSE(l.truncated);
+    EXPECT_NEAR(l.box.left, l.projected.left, 1.0);
+    EXPECT_NEAR(l.box.right, l.projected.right, 1.0);
+    EXPECT_NEAR(l.box.top, l.projected.top, 1.0);
+    EXPECT_NEAR(l.box.bottom, l.projected.bottom, 1.0);
+    EXPECT_DOUBLE_EQ(l.contact_px.x(), 0.5 * (l.box.left + l.box.right));
+    EXPECT_DOUBLE_EQ(l.contact_px.y(), l.box.bottom);
+    // The contact point lies a little below the base centre's pixel (the
+    // plate's front edge is nearer the camera) and within the box.
+    EXPECT_GE(l.contact_px.y(), l.ground_px.y());
+    EXPECT_LT(l.contact_px.y() - l.ground_px.y(), 0.25 * l.box.height());
+    EXPECT_NEAR(l.contact_px.x(), l.ground_px.x(), 1.5);
+    EXPECT_NEAR(l.range_m,
+                std::hypot(s.cones[l.cone].x_m + 0.2, s.cones[l.cone].y_m),  // camera 0.2 m back
+                1e-9);
+  }
+  EXPECT_EQ(labels[2].cls, 4);  // big orange
+  // Scale: the box is about f h / range tall (the view from above adds a little).
+  for (const ConeLabel& l : labels) {
+    const double h = render::cone_dims(s.cones[l.cone].color).height_m;
+    EXPECT_NEAR(l.box.height(), r.camera().fy() * h / l.range_m, 0.25 * l.box.height());
+  }
+}
+
+TEST(Labels, OcclusionRemovesAHiddenCone) {
+  OsMesaRenderer r(quiet());
+  Scene s;
+  s.look.noise_sigma_dn = 0.0;
+  SceneCone front, hidden;
+  front.x_m = 10.0, front.color = ConeColor::BigOrange;
+  hidden.x_m = 11.0, hidden.color = ConeColor::Blue;
+  s.cones = {front, hidden};
+  IdImage ids;
+  r.render_ids(s, kCar, ids);
+  auto labels = render::label_cones(s, r.camera(), kCar, ids);
+  ASSERT_EQ(labels.size(), 1u);
+  EXPECT_EQ(labels[0].cone, 0u);
+  EXPECT_EQ(extent(ids, 2).n, 0);
+  // Without the front cone the other one is seen and labelled.
+  s.cones = {hidden};
+  r.render_ids(s, kCar, ids);
+  labels = render::label_cones(s, r.camera(), kCar, ids);
+  ASSERT_EQ(labels.size(), 1u);
+  EXPECT_GT(labels[0].visible_px, 50);
+  // Half hidden: the box covers the visible part only, smaller than the mesh.
+  hidden.y_m = 0.12;
+  s.cones = {front, hidden};
+  r.render_ids(s, kCar, ids);
+  labels = render::label_cones(s, r.camera(), kCar, ids);
+  ASSERT_EQ(labels.size(), 2u);
+  EXPECT_LT(labels[1].box.width(), labels[1].projected.width() - 1.0);
+  // A minimum pixel count above what is left drops it.
+  render::LabelConfig strict;
+  strict.min_visible_px = labels[1].visible_px + 1;
+  EXPECT_EQ(render::label_cones(s, r.camera(), kCar, ids, strict).size(), 1u);
+}
+
+TEST(Labels, KnockedOverConeLiesOnTheGround) {
+  SceneCone c;
+  c.x_m = 6.0, c.color = ConeColor::Yellow, c.yaw_rad = 1.0;
+  c.tilt_rad = render::lying_tilt_rad(c.color);
+  double zmin = 1e9, zmax = -1e9;
+  for (const auto& p : render::cone_mesh_points(c))
+    zmin = std::min(zmin, p.z()), zmax = std::max(zmax, p.z());
+  EXPECT_NEAR(zmin, 0.0, 1e-9);
+  EXPECT_LT(zmax, 0.25);  // lying: lower than the 325 mm it stands
+  OsMesaRenderer r(quiet());
+  Scene s;
+  s.cones = {c};
+  IdImage ids;
+  r.render_ids(s, kCar, ids);
+  const auto labels = render::label_cones(s, r.camera(), kCar, ids);
+  ASSERT_EQ(labels.size(), 1u);
+  EXPECT_GT(labels[0].box.width(), labels[0].box.height());
+  render::LabelConfig no_knocked;
+  no_knocked.label_knocked = false;
+  EXPECT_TRUE(render::label_cones(s, r.camera(), kCar, ids, no_knocked).empty());
+}
+
+TEST(OsMesaRenderer, DistortedCameraAgreesWithTheModel) {
+  CameraConfig c = quiet();
+  c.k1 = -0.1;
+  c.k2 = 0.01;
+  OsMesaRenderer r(c);
+  Scene s = staged();
+  s.cones[1].y_m = 5.5;  // towards the edge, where distortion shows
+  IdImage ids;
+  r.render_ids(s, kCar, ids);
+  const auto labels = render::label_cones(s, r.camera(), kCar, ids);
+  ASSERT_EQ(labels.size(), 3u);
+  for (const ConeLabel& l : labels) {
+    EXPECT_NEAR(l.box.left, l.projected.left, 1.5);
+    EXPECT_NEAR(l.box.right, l.projected.right, 1.5);
+    EXPECT_NEAR(l.box.top, l.projected.top, 1.5);
+    EXPECT_NEAR(l.box.bottom, l.projected.bottom, 1.5);
+  }
+}
+
+TEST(Yolo, RoundTrip) {
+  OsMesaRenderer r(quiet());
+  const Scene s = staged();
+  IdImage ids;
+  r.render_ids(s, kCar, ids);
+  const auto labels = render::label_cones(s, r.camera(), kCar, ids);
+  const auto dir = std::filesystem::temp_directory_path() / "shark_render_yolo_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "frame.txt").string();
+  render::write_yolo(path, labels, 640, 480);
+  const auto back = render::read_yolo(path);
+  ASSERT_EQ(back.size(), labels.size());
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    const render::YoloBox y = render::to_yolo(labels[i], 640, 480);
+    EXPECT_EQ(back[i].cls, y.cls);
+    EXPECT_NEAR(back[i].cx, y.cx, 1e-6);
+    EXPECT_NEAR(back[i].cy, y.cy, 1e-6);
+    EXPECT_NEAR(back[i].w, y.w, 1e-6);
+    EXPECT_NEAR(back[i].h, y.h, 1e-6);
+    // Normalised box edges are the pixel edges over the image size.
+    EXPECT_NEAR((y.cx - 0.5 * y.w) * 640.0, labels[i].box.left + 0.5, 1e-9);
+    EXPECT_NEAR((y.cy + 0.5 * y.h) * 480.0, labels[i].box.bottom + 0.5, 1e-9);
+  }
+  render::write_class_list((dir / "classes.txt").string());
+  std::ifstream cls(dir / "classes.txt");
+  std::string line;
+  int n = 0;
+  while (std::getline(cls, line)) ++n;
+  EXPECT_EQ(n, 5);
+  std::ofstream(dir / "bad.txt") << "0 0.5 0.5 0.1\n";
+  EXPECT_THROW(render::read_yolo((dir / "bad.txt").string()), std::runtime_error);
+  std::ofstream(dir / "bad2.txt") << "9 0.5 0.5 0.1 0.1\n";
+  EXPECT_THROW(render::read_yolo((dir / "bad2.txt").string()), std::runtime_error);
+  // PNG round trip keeps the pixels.
+  const auto img = r.render(s, kCar, 0.0);
+  render::write_png((dir / "frame.png").string(), img);
+  const auto png = render::read_png((dir / "frame.png").string());
+  EXPECT_EQ(png.width, img.width);
+  EXPECT_EQ(png.rgb, img.rgb);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(NullRenderer, DrawsNothing) {
+  render::NullRenderer r{CameraConfig{}};
+  const auto img = r.render(staged(), kCar, 1.5);
+  EXPECT_EQ(img.width, 0);
+  EXPECT_TRUE(img.rgb.empty());
+  EXPECT_DOUBLE_EQ(img.stamp_s, 1.5);
+  IdImage ids;
+  EXPECT_FALSE(r.render_ids(staged(), kCar, ids));
+  EXPECT_THROW(render::make_renderer("vulkan", CameraConfig{}), std::invalid_argument);
+}
+
+TEST(Appearance, DrawnFromTheSeed) {
+  const render::AppearanceRanges ranges;
+  Rng a(5), b(5);
+  const render::Appearance x = render::draw_appearance(ranges, a);
+  const render::Appearance y = render::draw_appearance(ranges, b);
+  EXPECT_EQ(x.ground_seed, y.ground_seed);
+  EXPECT_DOUBLE_EQ(x.sun_elevation_rad, y.sun_elevation_rad);
+  EXPECT_GE(x.exposure, ranges.exposure_min);
+  EXPECT_LE(x.exposure, ranges.exposure_max);
+  // Every cone knocked over / none moved, as the probabilities say.
+  render::AppearanceRanges all = ranges;
+  all.knocked_probability = 1.0;
+  auto cones = staged().cones;
+  render::vary_cones(cones, all, a);
+  for (const auto& c : cones) EXPECT_TRUE(c.knocked_over());
+  render::AppearanceRanges none = ranges;
+  none.knocked_probability = 0.0;
+  none.moved_probability = 0.0;
+  cones = staged().cones;
+  render::vary_cones(cones, none, a);
+  for (std::size_t i = 0; i < cones.size(); ++i) {
+    EXPECT_FALSE(cones[i].knocked_over());
+    EXPECT_DOUBLE_EQ(cones[i].x_m, staged().cones[i].x_m);
+  }
+  render::Appearance bad;
+  bad.exposure = 0.0;
+  EXPECT_THROW(render::validate(bad), std::invalid_argument);
+}
+
+}  // namespace
