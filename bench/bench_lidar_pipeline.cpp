@@ -1,9 +1,14 @@
 // The LiDAR cone pipeline per VLP-16 scan of a stock track (autocross_a, the
-// car at its start, flat ground, 2 cm range noise): ground removal alone and
-// ground removal + clustering. The colour CNN is timed by its own benchmark.
+// car at its start, flat ground, 2 cm range noise), on one core: ground
+// removal alone, ground removal + clustering, and the whole pipeline the
+// stack runs (LidarConePerception::process: detector + the shipped colour
+// CNN, libtorch on one thread), without and with deskew (body velocity
+// 10 m/s forward, 0.3 rad/s yaw rate). Targets (issue 4): whole pipeline
+// <= 5 ms, ground removal <= 2 ms.
 #include <benchmark/benchmark.h>
 
 #include "autonomy/perception/lidar/lidar_cone_detector.h"
+#include "autonomy/perception/lidar/lidar_cone_perception.h"
 #include "sim/lidar.h"
 #include "sim/world.h"
 #include "tracks/stock.h"
@@ -37,8 +42,30 @@ void BM_Vlp16GroundRemovalAndClustering(benchmark::State& state) {
   state.counters["cones"] = static_cast<double>(cones);
 }
 
+// Arg 0: no deskew (zero velocity); 1: deskew at (10 m/s, 0, 0.3 rad/s).
+void BM_Vlp16WholePipeline(benchmark::State& state) {
+  const auto scan = stock_scan();
+  shark::autonomy::LidarPerceptionConfig cfg;
+  cfg.colour_model = SHARK_SOURCE_DIR "/autonomy/models/colour_fsac.pt";
+  shark::autonomy::LidarConePerception perception(cfg);
+  const Eigen::Vector3d vel =
+      state.range(0) ? Eigen::Vector3d(10.0, 0.0, 0.3) : Eigen::Vector3d::Zero();
+  std::size_t cones = 0, coloured = 0;
+  for (auto _ : state) {
+    const auto obs = perception.process(scan, vel);
+    cones = obs.cones.size();
+    benchmark::DoNotOptimize(obs.cones.data());
+  }
+  for (const auto& c : perception.process(scan, vel).cones)
+    coloured += c.color != shark::autonomy::ObservedColor::Unknown;
+  state.counters["cones"] = static_cast<double>(cones);
+  state.counters["coloured"] = static_cast<double>(coloured);
+  state.SetLabel(state.range(0) ? "deskew" : "no deskew");
+}
+
 BENCHMARK(BM_Vlp16GroundRemoval)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Vlp16GroundRemovalAndClustering)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Vlp16WholePipeline)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

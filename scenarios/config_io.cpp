@@ -1036,6 +1036,12 @@ const Table<autonomy::GroundRemovalConfig>& ground_removal_table() {
       real("max_line_gap_m", &G::max_line_gap_m, 0.0, 100.0, "m"),
       real("sensor_height_m", &G::sensor_height_m, 0.0, 10.0, "m", "prior for the first line"),
       real("max_slope_change", &G::max_slope_change, 0.0, 10.0, "1/m"),
+      real("min_line_span_m", &G::min_line_span_m, 0.0, 100.0, "m",
+           "shorter lines take the plane's slope"),
+      real("plane_fit_range_m", &G::plane_fit_range_m, 0.5, 1000.0, "m", "near-ground plane fit"),
+      real("plane_band_slope", &G::plane_band_slope, 0.0, 2.0, "", "rise/run"),
+      integer("plane_min_bins", &G::plane_min_bins, 3, 100000),
+      real("prior_slope_tolerance", &G::prior_slope_tolerance, 0.0, 2.0, "", "rise/run"),
   };
   return t;
 }
@@ -1061,6 +1067,9 @@ const Table<autonomy::LidarConeDetectorConfig>& lidar_cone_detector_table() {
       nested("cluster", &D::cluster, &cluster_table),
       real("max_range_m", &D::max_range_m, 0.1, 1000.0, "m", "cones reported up to this range"),
       real("near_side_correction_m", &D::near_side_correction_m, 0.0, 1.0, "m"),
+      real("big_cone_min_top_m", &D::big_cone_min_top_m, 0.0, 10.0, "m",
+           "a cluster this tall is a big (orange) cone"),
+      real("big_cone_max_range_m", &D::big_cone_max_range_m, 0.0, 1000.0, "m"),
       real("base_std_m", &D::base_std_m, 0.0, 10.0, "m"),
       real("std_per_m", &D::std_per_m, 0.0, 1.0, "m/m"),
   };

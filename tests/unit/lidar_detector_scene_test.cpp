@@ -32,20 +32,46 @@ SceneResult run(const sim::SceneConfig& scene, std::uint64_t seed, double advanc
   autonomy::LidarConeDetectorConfig dcfg;
   dcfg.mount = lcfg.mount;
   autonomy::LidarConeDetector det(dcfg);
-  const autonomy::ConeObservations obs = det.detect(scan);
+  autonomy::LidarDetectionDebug dbg;
+  const autonomy::ConeObservations obs = det.detect(scan, &dbg);
 
   const auto& v = w.vehicle();
   const double c = std::cos(v.yaw_rad), s = std::sin(v.yaw_rad);
+  // The rings' heights above the ground at a cone: the sensor stands
+  // mount.z_m above the ground under the CoG (the body is level).
+  std::vector<double> tan_e;
+  for (int i = 0; i < lcfg.channels; ++i)
+    tan_e.push_back(std::tan(lcfg.elevations_rad.empty()
+                                 ? lcfg.min_elevation_rad +
+                                       i * (lcfg.max_elevation_rad - lcfg.min_elevation_rad) /
+                                           (lcfg.channels - 1)
+                                 : lcfg.elevations_rad[i]));
+  const double sensor_z = scene.ground.height(v.x_m, v.y_m) + lcfg.mount.z_m;
   std::vector<std::pair<double, double>> truth;  // body frame, within 15 m
   for (const auto& cone : w.cones()) {
     const double dx = cone.x_m - v.x_m, dy = cone.y_m - v.y_m;
     const double bx = c * dx + s * dy, by = -s * dx + c * dy;
-    // VLP-16 at 0.75 m: the -3 deg ring meets the ground at 14.3 m and the
-    // -1 deg ring passes over a small cone (0.325 m) closer than 24 m, so a
-    // small cone past ~13 m from the sensor gets at most a few base hits
-    // inside the ground threshold: required within 15 m of the CoG and 13 m
-    // of the sensor; the rest are reported.
-    if (std::hypot(bx, by) <= 15.0 && std::hypot(bx - 1.0, by) <= 13.0) truth.emplace_back(bx, by);
+    // VLP-16 at 0.75 m on flat ground: the -3 deg ring meets the ground at
+    // 14.3 m and the -1 deg ring passes over a small cone (0.325 m) closer
+    // than 24 m, so a small cone past ~13 m from the sensor gets at most a
+    // few base hits inside the ground threshold: required within 15 m of the
+    // CoG and 13 m of the sensor. On a slope the same holds nearer uphill:
+    // also required, some ring must cross the cone's near face from 0.07 m
+    // above the ground there to its top (else its hits are
+    // ground or nothing). The rest are reported.
+    const double d = std::hypot(bx - lcfg.mount.x_m, by - lcfg.mount.y_m) - 0.1;
+    const double base = scene.ground.height(cone.x_m, cone.y_m);
+    const double top = sim::cone_shape(cone.role).height_m;
+    bool seen = false;
+    for (double t : tan_e) {
+      const double above = sensor_z + d * t - base;
+      seen |= above >= 0.07 && above <= top;
+    }
+    if (std::hypot(bx, by) > 15.0 || std::hypot(bx - 1.0, by) > 13.0) continue;
+    if (seen)
+      truth.emplace_back(bx, by);
+    else
+      std::printf("not required: no ring on the cone at (%.2f, %.2f)\n", bx, by);
   }
   SceneResult r;
   r.truth = static_cast<int>(truth.size());
@@ -85,18 +111,27 @@ TEST(LidarDetectorScene, TestFieldFlatGround) {
   }
 }
 
-// KNOWN FAILING (issue 4, detector): on 4 % / -2 % slopes the detector
-// misses cones inside the first ground ring (~3 m) and keeps ground patches
-// as false positives; disabled until fixed, see the helper's report.
-TEST(LidarDetectorScene, DISABLED_TestFieldSlopedUndulatingGround) {
+// 4 % / -2 % slopes (the car level on them): the near ground plane fitted
+// first lets the sector lines start at the sloped ground near the car.
+TEST(LidarDetectorScene, TestFieldSlopedUndulatingGround) {
   sim::SceneConfig scene;
   scene.ground.slope_x = 0.04;
   scene.ground.slope_y = -0.02;
   const SceneResult a = run(scene, 2);
+  const SceneResult a2 = run(scene, 4, 0.7);
+  EXPECT_GT(a2.truth, 10);
+  EXPECT_EQ(a2.found, a2.truth);
+  EXPECT_EQ(a2.false_positives, 0);
+  EXPECT_GT(a.truth, 10);
   EXPECT_EQ(a.found, a.truth);
   EXPECT_EQ(a.false_positives, 0);
   scene.ground.undulation_amplitude_m = 0.05;
   const SceneResult b = run(scene, 3);
+  const SceneResult b2 = run(scene, 5, 2.5);
+  EXPECT_GT(b2.truth, 10);
+  EXPECT_EQ(b2.found, b2.truth);
+  EXPECT_EQ(b2.false_positives, 0);
+  EXPECT_GT(b.truth, 10);
   EXPECT_EQ(b.found, b.truth);
   EXPECT_EQ(b.false_positives, 0);
 }

@@ -33,6 +33,11 @@ void validate(const LidarConeDetectorConfig& c) {
               g.max_line_gap_m > 0.0 && g.max_slope_change >= 0.0,
           "ground thresholds must be positive");
   require(std::isfinite(g.sensor_height_m), "ground.sensor_height_m must be finite");
+  require(g.min_line_span_m >= 0.0, "ground.min_line_span_m must be >= 0");
+  require(g.plane_fit_range_m > 0.0 && g.plane_band_slope >= 0.0 && g.plane_min_bins >= 3 &&
+              g.prior_slope_tolerance >= 0.0,
+          "need ground.plane_fit_range_m > 0, plane_band_slope >= 0, plane_min_bins >= 3 and "
+          "prior_slope_tolerance >= 0");
   const auto& k = c.cluster;
   require(k.tolerance_m > 0.0, "cluster.tolerance_m must be > 0");
   require(k.min_points >= 1 && k.max_points >= k.min_points,
@@ -69,10 +74,24 @@ struct Fit {
     r_last = r;
     z_last = z;
   }
-  // Slope, intercept and rms residual; false when degenerate (one point, or all at one range).
-  bool solve(double& a, double& b, double& rms) const {
+  // Slope, intercept and rms residual; false when degenerate (one point, or
+  // all at one range). Spanning less than min_span the slope of a fit is
+  // noise (two bins of one ring): the line then has the slope `fallback`
+  // (the ground plane's) through the points' centroid.
+  bool solve(double& a, double& b, double& rms, double fallback = 0.0,
+             double min_span = 0.0) const {
+    if (n < 2) return false;
+    if (r_last - r_first < min_span) {
+      b = fallback;
+      a = (sz - b * sr) / n;
+      // sum (z - a - b r)^2 expanded
+      const double rss =
+          szz + n * a * a + b * b * srr - 2.0 * a * sz - 2.0 * b * srz + 2.0 * a * b * sr;
+      rms = std::sqrt(std::max(0.0, rss) / n);
+      return true;
+    }
     const double den = n * srr - sr * sr;
-    if (n < 2 || den <= 1e-12 * std::max(1.0, n * srr)) return false;
+    if (den <= 1e-12 * std::max(1.0, n * srr)) return false;
     b = (n * srz - sr * sz) / den;
     a = (sz - b * sr) / n;
     const double rss = szz - a * sz - b * srz;
@@ -81,6 +100,20 @@ struct Fit {
   }
 };
 
+// atan2 to ~1e-5 rad (odd minimax polynomial for atan on [0, 1], then the
+// octant folds): only used to pick a polar sector (2 deg wide by default), so
+// a point within 1e-5 rad of a sector edge may fall in the neighbour, which
+// is as good. libm's atan2f was a tenth of the detector's time.
+inline float sector_angle(float y, float x) {
+  const float ax = std::abs(x), ay = std::abs(y);
+  const float a = std::min(ax, ay) / std::max(ax, ay);  // callers ensure (x, y) != 0
+  const float q = a * a;
+  float t = ((-0.0464964749f * q + 0.15931422f) * q - 0.327622764f) * q * a + a;
+  if (ay > ax) t = 1.57079637f - t;
+  if (x < 0.0f) t = 3.14159274f - t;
+  return y < 0.0f ? -t : t;
+}
+
 }  // namespace
 
 struct LidarConeDetector::Impl {
@@ -88,6 +121,7 @@ struct LidarConeDetector::Impl {
   Eigen::Matrix3f mount_r;
   Eigen::Vector3f mount_t;
   int bins = 0;
+  std::vector<double> sector_cos, sector_sin;  // of each sector's middle azimuth
 
   // Result of the ground segmentation of one scan, for the valid points.
   struct Segmentation {
@@ -99,8 +133,9 @@ struct LidarConeDetector::Impl {
     std::vector<std::uint8_t> ground;
     std::vector<float> bin_z;  // lowest z per (sector, bin), +inf when empty
     std::vector<float> bin_r;
-    std::vector<Line> lines;        // all sectors, each sector's sorted by range
-    std::vector<int> sector_first;  // lines of sector s: [sector_first[s], sector_first[s+1])
+    double c0 = 0.0, cx = 0.0, cy = 0.0;  // the near ground plane z = c0 + cx x + cy y
+    std::vector<Line> lines;              // all sectors, each sector's sorted by range
+    std::vector<int> sector_first;        // lines of sector s: [sector_first[s], sector_first[s+1])
   };
   Segmentation seg;
 
@@ -116,6 +151,12 @@ struct LidarConeDetector::Impl {
     mount_r = mount_rotation(m);
     mount_t = mount_translation(m);
     bins = static_cast<int>(std::ceil(cfg.ground.max_range_m / cfg.ground.bin_m));
+    const int ns = cfg.ground.sectors;
+    for (int sec = 0; sec < ns; ++sec) {
+      const double az = (sec + 0.5) * 2.0 * std::numbers::pi / ns - std::numbers::pi;
+      sector_cos.push_back(std::cos(az));
+      sector_sin.push_back(std::sin(az));
+    }
     ece.setClusterTolerance(cfg.cluster.tolerance_m);
     ece.setMinClusterSize(cfg.cluster.min_points);
     ece.setMaxClusterSize(cfg.cluster.max_points);
@@ -137,24 +178,34 @@ struct LidarConeDetector::Impl {
     s.bin_r.assign(s.bin_z.size(), 0.0f);
     const auto rmax = static_cast<float>(g.max_range_m);
     const auto inv_bin = static_cast<float>(1.0 / g.bin_m);
-    const double sector_scale = ns / (2.0 * std::numbers::pi);
+    const auto sector_scale = static_cast<float>(ns / (2.0 * std::numbers::pi));
+    // Points of one column share their time offset: the motion at that
+    // offset is computed once per run of equal offsets.
+    float motion_t = std::numeric_limits<float>::quiet_NaN();
+    float mc = 1.0f, ms = 0.0f, mx = 0.0f, my = 0.0f;
     for (std::size_t i = 0; i < scan.points.size(); ++i) {
       const LidarPoint& p = scan.points[i];
       const Eigen::Vector3f q(p.x_m, p.y_m, p.z_m);
       if (!q.allFinite()) continue;
       Eigen::Vector3f l = mount_r * q;
       if (deskew && std::isfinite(p.time_offset_s) && p.time_offset_s > 0.0f) {
-        const Eigen::Vector3d m = integrate_body_motion(vel.x(), vel.y(), vel.z(), p.time_offset_s);
-        const auto c = static_cast<float>(std::cos(m.z())),
-                   sn = static_cast<float>(std::sin(m.z()));
+        if (!(p.time_offset_s == motion_t)) {
+          motion_t = p.time_offset_s;
+          const Eigen::Vector3d m = integrate_body_motion(vel.x(), vel.y(), vel.z(), motion_t);
+          mc = static_cast<float>(std::cos(m.z()));
+          ms = static_cast<float>(std::sin(m.z()));
+          mx = static_cast<float>(m.x());
+          my = static_cast<float>(m.y());
+        }
         const Eigen::Vector3f b = l + mount_t;
-        l = Eigen::Vector3f(c * b.x() - sn * b.y() + static_cast<float>(m.x()),
-                            sn * b.x() + c * b.y() + static_cast<float>(m.y()), b.z()) -
+        l = Eigen::Vector3f(mc * b.x() - ms * b.y() + mx, ms * b.x() + mc * b.y() + my, b.z()) -
             mount_t;
       }
-      const float r = std::hypot(l.x(), l.y());
-      if (!(r < rmax) || r < 1e-3f) continue;
-      int sec = static_cast<int>((std::atan2(l.y(), l.x()) + std::numbers::pi) * sector_scale);
+      const float r2 = l.x() * l.x() + l.y() * l.y();
+      if (!(r2 < rmax * rmax) || r2 < 1e-6f) continue;
+      const float r = std::sqrt(r2);
+      int sec =
+          static_cast<int>((sector_angle(l.y(), l.x()) + std::numbers::pi_v<float>)*sector_scale);
       sec = std::clamp(sec, 0, ns - 1);
       const int bin = std::min(static_cast<int>(r * inv_bin), bins - 1);
       const std::size_t cell = static_cast<std::size_t>(sec) * bins + bin;
@@ -168,19 +219,21 @@ struct LidarConeDetector::Impl {
       s.range.push_back(r);
     }
 
+    fit_plane(s);
+
     // Lines per sector through the bins' lowest points, nearest bin first.
-    const double h = g.sensor_height_m;
     s.lines.clear();
     s.sector_first.assign(ns + 1, 0);
     for (int sec = 0; sec < ns; ++sec) {
       s.sector_first[sec] = static_cast<int>(s.lines.size());
-      // The previous line: first the prior (flat at -h, any slope up to max_slope).
-      Line prev{0.0, 0.0, -h, 0.0, -h};
+      // The previous line: first the near ground plane along this sector.
+      const double pa = s.c0, pb = s.cx * sector_cos[sec] + s.cy * sector_sin[sec];
+      Line prev{0.0, 0.0, pa, pb, pa};
       bool prev_is_prior = true;
       Fit cur;
       auto close = [&]() {
         double a, b, rms;
-        if (cur.solve(a, b, rms)) {
+        if (cur.solve(a, b, rms, pb, g.min_line_span_m)) {
           s.lines.push_back({cur.r_first, cur.r_last, a, b, cur.z_last});
           prev = s.lines.back();
           prev_is_prior = false;
@@ -193,8 +246,8 @@ struct LidarConeDetector::Impl {
         // line continued along its slope (a curved ground leaves a long
         // line's fit off at its end; its last prototype is not).
         double ra, rb, rrms, gap, pred;
-        double bend = prev_is_prior ? g.max_slope : g.max_slope_change;
-        if (cur.solve(ra, rb, rrms)) {
+        double bend = prev_is_prior ? g.prior_slope_tolerance : g.max_slope_change;
+        if (cur.solve(ra, rb, rrms, pb, g.min_line_span_m)) {
           gap = std::max(0.0, r - cur.r_last);
           pred = ra + rb * r;
           bend = g.max_slope_change;
@@ -207,11 +260,12 @@ struct LidarConeDetector::Impl {
         Fit t = cur;
         t.add(r, z);
         double a, b, rms;
-        if (!t.solve(a, b, rms)) return t.n == 1 || std::abs(z - pred) <= g.ground_threshold_m;
+        if (!t.solve(a, b, rms, pb, g.min_line_span_m))
+          return t.n == 1 || std::abs(z - pred) <= g.ground_threshold_m;
         if (std::abs(b) > g.max_slope || rms > g.max_fit_error_m) return false;
-        // The sector's first line passes under the sensor at its height
+        // The sector's first line passes under the sensor near the plane
         // (Himmelsbach's intercept test): a flat run of cone flanks does not.
-        if (prev_is_prior && std::abs(a + h) > g.ground_threshold_m + g.max_fit_error_m)
+        if (prev_is_prior && std::abs(a - pa) > g.ground_threshold_m + g.max_fit_error_m)
           return false;
         return true;
       };
@@ -238,8 +292,10 @@ struct LidarConeDetector::Impl {
     s.ground_z.assign(n, 0.0f);
     for (std::size_t i = 0; i < n; ++i) {
       const double r = s.range[i];
-      const int b0 = s.sector_first[s.sector[i]], b1 = s.sector_first[s.sector[i] + 1];
-      double gz = -h;
+      const int sec = s.sector[i];
+      const int b0 = s.sector_first[sec], b1 = s.sector_first[sec + 1];
+      // No line in the sector: the plane.
+      double gz = s.c0 + r * (s.cx * sector_cos[sec] + s.cy * sector_sin[sec]);
       double best = std::numeric_limits<double>::infinity();
       for (int k = b0; k < b1; ++k) {
         const Line& L = s.lines[k];
@@ -251,6 +307,61 @@ struct LidarConeDetector::Impl {
       }
       s.ground_z[i] = static_cast<float>(gz);
       s.ground[i] = std::abs(s.lev[i].z() - gz) <= g.ground_threshold_m ? 1 : 0;
+    }
+  }
+
+  // The near ground plane through the bins' lowest points (see the config):
+  // least squares in a band around the current plane, narrowing step by step,
+  // from the flat prior. Cone and box bins stand above the ground, are few
+  // against the ground bins, and fall out of the band as it narrows.
+  void fit_plane(Segmentation& s) const {
+    const GroundRemovalConfig& g = cfg.ground;
+    const double h = g.sensor_height_m;
+    double c0 = -h, cx = 0.0, cy = 0.0;
+    s.c0 = c0;
+    s.cx = s.cy = 0.0;
+    const int nb = std::min(bins, static_cast<int>(std::ceil(g.plane_fit_range_m / g.bin_m)));
+    for (const double band_slope :
+         {g.plane_band_slope, 0.4 * g.plane_band_slope, 0.15 * g.plane_band_slope, 0.0}) {
+      // Normal equations of z = c0 + cx x + cy y, summed by hand (a rank
+      // update per bin through Eigen cost more than the rest of the fit).
+      double n1 = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sz = 0, sxz = 0, syz = 0;
+      for (int sec = 0; sec < g.sectors; ++sec) {
+        const double cs = sector_cos[sec], sn = sector_sin[sec];
+        const std::size_t row = static_cast<std::size_t>(sec) * bins;
+        for (int bin = 0; bin < nb; ++bin) {
+          const float z = s.bin_z[row + bin];
+          if (!std::isfinite(z)) continue;
+          const double r = s.bin_r[row + bin];
+          if (r > g.plane_fit_range_m) continue;
+          const double x = r * cs, y = r * sn;
+          if (std::abs(z - (c0 + cx * x + cy * y)) > g.ground_threshold_m + band_slope * r)
+            continue;
+          n1 += 1.0;
+          sx += x;
+          sy += y;
+          sxx += x * x;
+          sxy += x * y;
+          syy += y * y;
+          sz += z;
+          sxz += x * z;
+          syz += y * z;
+        }
+      }
+      if (n1 < g.plane_min_bins) return;  // keep the last good plane (first: the prior)
+      Eigen::Matrix3d full;
+      full << n1, sx, sy, sx, sxx, sxy, sy, sxy, syy;
+      const Eigen::Vector3d atz(sz, sxz, syz);
+      const Eigen::LDLT<Eigen::Matrix3d> ldlt(full);
+      if (ldlt.info() != Eigen::Success || !(ldlt.rcond() > 1e-9)) return;
+      const Eigen::Vector3d c = ldlt.solve(atz);
+      if (!c.allFinite() || std::hypot(c.y(), c.z()) > g.max_slope) return;
+      c0 = c.x();
+      cx = c.y();
+      cy = c.z();
+      s.c0 = c0;
+      s.cx = cx;
+      s.cy = cy;
     }
   }
 

@@ -32,6 +32,22 @@ struct GroundRemovalConfig {
   // the previous line) of that line's extrapolation: the ground bends
   // gently, a cone's flank seen by a lone ring in a bin does not.
   double max_slope_change = 0.01;  // rise/run per metre of gap
+  // A line spanning less than this (one ring falling in two bins) takes the
+  // ground plane's slope along its sector: its own fitted slope is noise.
+  double min_line_span_m = 1.0;
+  // The local ground plane z = c0 + cx x + cy y (levelled sensor frame) is
+  // fitted first through the bins' lowest points within plane_fit_range_m,
+  // robustly (least squares in a band around the current plane that narrows
+  // from plane_band_slope * r + ground_threshold_m to ground_threshold_m),
+  // starting from the prior (flat at -sensor_height_m). Each sector's first
+  // line starts from it: within ground_threshold_m + prior_slope_tolerance * r
+  // of the plane, and passing under the sensor near the plane's c0. With too
+  // few bins (< plane_min_bins) or a plane steeper than max_slope, the prior
+  // is used. On a slope the flat prior alone would reject the near ground.
+  double plane_fit_range_m = 10.0;
+  double plane_band_slope = 0.15;  // rise/run: the first band, around the prior
+  int plane_min_bins = 30;
+  double prior_slope_tolerance = 0.03;  // rise/run between the plane and a sector's first bins
 };
 
 struct ClusterConfig {
