@@ -17,6 +17,15 @@ sc::Scenario load(const std::string& name) {
   return sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
 }
 
+// Both FSAC laps, no cone hit, no off-course, stopped and Finished.
+void expect_clean_fsac(const sc::RunOutcome& o) {
+  EXPECT_EQ(o.result, "pass") << o.reason;
+  EXPECT_EQ(o.laps.size(), 2u);
+  EXPECT_EQ(o.metrics.cones_hit, 0);
+  EXPECT_EQ(o.metrics.off_course, 0);
+  EXPECT_EQ(o.final_as_state, "finished");
+}
+
 }  // namespace
 
 class LidarConesTestField : public ::testing::TestWithParam<int> {};
@@ -25,11 +34,7 @@ TEST_P(LidarConesTestField, CompletesFsacWithoutPenalties) {
   sc::Scenario s = load("lidar_cones_test_field");
   s.seed = static_cast<std::uint64_t>(GetParam());
   const sc::RunOutcome o = sc::simulate(s, sc::make_track(s));
-  EXPECT_EQ(o.result, "pass") << o.reason;
-  EXPECT_EQ(o.laps.size(), 2u);
-  EXPECT_EQ(o.metrics.cones_hit, 0);
-  EXPECT_EQ(o.metrics.off_course, 0);
-  EXPECT_EQ(o.final_as_state, "finished");
+  expect_clean_fsac(o);
   // The cones came from the LiDAR pipeline: ~13 per frame at 10 Hz.
   const sc::PerceptionSummary& p = o.perception;
   EXPECT_EQ(p.cones, "lidar");
@@ -54,15 +59,11 @@ TEST(LidarConesTestField, GroundTruthRunReportsNoLidarFrames) {
 }
 
 // The MPC drives the same mission in the loop (issue 6's controller wired
-// into the stack): both laps, no penalties, solves counted, no emergency.
+// into the stack): both laps, no penalties, a lateral error of the right size.
 TEST(MpcTestField, CompletesFsacWithoutPenalties) {
   const sc::Scenario s = load("mpc_test_field");
   EXPECT_EQ(s.autonomy.controller, shark::autonomy::ControllerKind::Mpc);
   const sc::RunOutcome o = sc::simulate(s, sc::make_track(s));
-  EXPECT_EQ(o.result, "pass") << o.reason;
-  EXPECT_EQ(o.laps.size(), 2u);
-  EXPECT_EQ(o.metrics.cones_hit, 0);
-  EXPECT_EQ(o.metrics.off_course, 0);
-  EXPECT_EQ(o.final_as_state, "finished");
+  expect_clean_fsac(o);
   EXPECT_LT(o.metrics.lateral_error_rms_m, 0.3);
 }
