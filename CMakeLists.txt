@@ -49,6 +49,8 @@ target_link_libraries(torch_deps INTERFACE ${TORCH_LIBRARIES})
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET GLOBAL ipopt)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET GLOBAL osmesa)
+# NLopt (derivative-free optimisers for `shark tune`).
+pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET GLOBAL nlopt)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 add_library(opencv_deps INTERFACE)
 target_include_directories(opencv_deps SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
@@ -91,7 +93,7 @@ target_link_libraries(shark_render PUBLIC shark::common shark::tracks Eigen3::Ei
 
 shark_library(scenarios scenarios)
 target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::render shark::autonomy yaml-cpp
-                      PRIVATE nlohmann_json::nlohmann_json)
+                      PRIVATE nlohmann_json::nlohmann_json PkgConfig::NLOPT)
 target_compile_definitions(shark_scenarios PUBLIC
   SHARK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 

@@ -1,4 +1,4 @@
-// shark run SCENARIO [--out DIR] [--set k=v]... [--seed N] [--no-plots]
+// shark run SCENARIO [--out DIR] [--params FILE]... [--set k=v]... [--seed N] [--no-plots]
 #include <unistd.h>
 
 #include <cctype>
@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "scenarios/batch/tuning.h"
 #include "scenarios/config_io.h"
 #include "scenarios/runner/report.h"
 
@@ -19,7 +20,8 @@ namespace {
 void run_usage(std::FILE* out) {
   std::fprintf(
       out,
-      "usage: shark run SCENARIO [--out DIR] [--set KEY=VALUE]... [--seed N] [--no-plots]\n"
+      "usage: shark run SCENARIO [--out DIR] [--params FILE] [--set KEY=VALUE]... [--seed N]\n"
+      "                 [--no-plots]\n"
       "\n"
       "Runs a scenario file (e.g. scenarios/fsac_test_field.yaml) in closed loop and\n"
       "writes report.json, telemetry.csv, resolved.yaml, track.json and PNG plots.\n"
@@ -27,6 +29,8 @@ void run_usage(std::FILE* out) {
       "  --out DIR        output folder (default runs/<scenario-name>-<seed>)\n"
       "  --set KEY=VALUE  override any scenario field, e.g. --set vehicle.mass_kg=250\n"
       "                   or --set track.stock=autocross_a (repeatable, applied in order)\n"
+      "  --params FILE    a YAML overlay of scenario fields (e.g. the best.yaml of shark tune),\n"
+      "                   applied in order with the --set options\n"
       "  --seed N         the run's seed (same as --set seed=N)\n"
       "  --no-plots       skip the PNG plots\n"
       "\n"
@@ -99,6 +103,10 @@ int cmd_run(int argc, char** argv) {
       sets.push_back(value("--set"));
     } else if (a.rfind("--set=", 0) == 0) {
       sets.push_back(a.substr(6));
+    } else if (a == "--params") {
+      std::string file = value("--params");
+      file.insert(0, 1, '@');  // marks an overlay file among the --set assignments
+      sets.push_back(file);
     } else if (a == "--seed") {
       sets.push_back("seed=" + value("--seed"));
     } else if (a == "--no-plots") {
@@ -121,7 +129,19 @@ int cmd_run(int argc, char** argv) {
   scenarios::Scenario scenario;
   try {
     scenario = scenarios::load_scenario(path);
-    for (const auto& s : sets) scenarios::apply_override(scenario, s);
+    for (const auto& s : sets) {
+      if (s.rfind('@', 0) == 0) {
+        for (const auto& o : scenarios::batch::read_overlay(s.substr(1))) {
+          try {
+            scenarios::apply_override(scenario, o);
+          } catch (const std::exception& e) {
+            throw std::runtime_error(s.substr(1) + ": " + e.what());
+          }
+        }
+      } else {
+        scenarios::apply_override(scenario, s);
+      }
+    }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "shark run: %s\n", e.what());
     return 2;

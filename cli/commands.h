@@ -2,6 +2,8 @@
 // process exit code (0 ok/pass, 1 criteria failed / rules violated, 2 bad input or error).
 #pragma once
 
+#include <atomic>
+
 namespace shark::cli {
 
 int cmd_run(int argc, char** argv);              // cli/cmd_run.cpp
@@ -13,5 +15,12 @@ int cmd_eval(int argc, char** argv);             // cli/cmd_eval.cpp: colour|lid
 int cmd_render_scenario(int argc, char** argv);  // cli/cmd_render.cpp: `shark render`
 // cli/cmd_render.cpp: `shark dataset camera` (the arguments after 'camera')
 int cmd_dataset_camera(int argc, char** argv);
+int cmd_batch(int argc, char** argv);  // cli/cmd_batch.cpp
+int cmd_merge(int argc, char** argv);  // cli/cmd_batch.cpp
+int cmd_tune(int argc, char** argv);   // cli/cmd_tune.cpp
+
+// cli/cmd_batch.cpp: all cores; a SIGINT/SIGTERM handler that sets the returned flag.
+int default_jobs();
+const std::atomic<bool>* install_sigint();
 
 }  // namespace shark::cli

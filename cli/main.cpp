@@ -20,10 +20,15 @@ void usage(std::FILE* out) {
       "  dataset colour --tracks N --out DIR                  CNN training data from generated "
       "tracks\n"
       "  train colour DATA --out MODEL                        train the colour CNN\n"
+      "  train detector DATA --out MODEL                      train the camera cone detector\n"
       "  eval colour|lidar ...                                accuracy, recall and precision vs "
       "range\n"
+      "  eval detector MODEL --tracks N                       detector mAP@0.5, recall vs range\n"
       "  render SCENARIO --at T --out FILE.png [--labels]     one camera frame of a scenario\n"
       "  dataset camera --tracks N --frames-per-track K --out DIR   labelled camera frames\n"
+      "  batch SCENARIO --tracks SET [--seeds L] [--jobs N]   run a scenario over a track set\n"
+      "  tune TUNING.yaml [--jobs N] [--resume]               tune scenario fields (MPC weights)\n"
+      "  merge SHARD_DIR... --out DIR                         merge batch/tune shards\n"
       "\n"
       "'shark <verb> --help' tells more.\n");
 }
@@ -43,6 +48,9 @@ int main(int argc, char** argv) {
     if (verb == "dataset") return shark::cli::cmd_dataset(argc - 2, argv + 2);
     if (verb == "train") return shark::cli::cmd_train(argc - 2, argv + 2);
     if (verb == "eval") return shark::cli::cmd_eval(argc - 2, argv + 2);
+    if (verb == "batch") return shark::cli::cmd_batch(argc - 2, argv + 2);
+    if (verb == "tune") return shark::cli::cmd_tune(argc - 2, argv + 2);
+    if (verb == "merge") return shark::cli::cmd_merge(argc - 2, argv + 2);
     if (verb == "render") return shark::cli::cmd_render_scenario(argc - 2, argv + 2);
     if (verb == "--help" || verb == "-h" || verb == "help") {
       usage(stdout);
