@@ -9,7 +9,7 @@ PACKAGES=(
   libbox2d-dev libeigen3-dev libyaml-cpp-dev
   libpcl-dev libopencv-dev coinor-libipopt-dev libosmesa6-dev
   libtorch-dev libgeographiclib-dev libnlopt-cxx-dev nlohmann-json3-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev parallel
   python3 python3-matplotlib python3-numpy
 )
 

@@ -23,6 +23,11 @@ foreach(src ${test_srcs})
   target_compile_definitions(${name} PRIVATE
     SHARK_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
     SHARK_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  # Tests of batch runs start the shark binary as their worker process.
+  if(name MATCHES "^batch_")
+    target_compile_definitions(${name} PRIVATE SHARK_CLI="$<TARGET_FILE:shark>")
+    add_dependencies(${name} shark)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
@@ -31,3 +36,9 @@ add_test(NAME cli_exit_codes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/exit_codes.sh $<TARGET_FILE:shark>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(cli_exit_codes PROPERTIES TIMEOUT 300)
+
+# Batch shards through GNU Parallel (localhost) and the Slurm array script.
+add_test(NAME cli_cluster_recipes
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/cluster_recipes.sh $<TARGET_FILE:shark>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(cli_cluster_recipes PROPERTIES TIMEOUT 600)

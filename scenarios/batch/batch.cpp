@@ -192,7 +192,12 @@ std::string default_worker() {
   std::error_code ec;
   const auto self = fs::read_symlink("/proc/self/exe", ec);
   if (ec) throw std::runtime_error("cannot find the shark binary (/proc/self/exe)");
-  return self.string();
+  const std::string path = self.string();
+  const std::string gone = " (deleted)";
+  if (path.size() > gone.size() && path.compare(path.size() - gone.size(), gone.size(), gone) == 0)
+    throw std::runtime_error("the shark binary " + path.substr(0, path.size() - gone.size()) +
+                             " was rebuilt while this batch ran; start it again");
+  return path;
 }
 
 RunRecord read_run_record(const WorkUnit& unit, int wait_status) {
