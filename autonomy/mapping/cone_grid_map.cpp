@@ -1,0 +1,274 @@
+#include "autonomy/mapping/cone_grid_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace shark::autonomy {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double wrap(double a) {
+  while (a > kPi) a -= 2.0 * kPi;
+  while (a < -kPi) a += 2.0 * kPi;
+  return a;
+}
+
+std::int32_t floor_div(std::int32_t a, std::int32_t b) {
+  return a >= 0 ? a / b : -((-a + b - 1) / b);
+}
+
+std::int32_t unpack_x(std::int64_t k) { return static_cast<std::int32_t>(k >> 32); }
+std::int32_t unpack_y(std::int64_t k) {
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(k & 0xffffffffll));
+}
+
+}  // namespace
+
+ConeGridMap::ConeGridMap(const ConeMapConfig& cfg) : cfg_(cfg) {}
+
+std::int32_t ConeGridMap::cell_index(double v) const {
+  return static_cast<std::int32_t>(std::floor(v / cfg_.cell_m));
+}
+
+ConeGridMap::Tile& ConeGridMap::tile(std::int32_t tx, std::int32_t ty) {
+  auto [it, made] = tiles_.try_emplace(key(tx, ty));
+  if (made) {
+    const std::size_t n = static_cast<std::size_t>(cfg_.tile_cells) * cfg_.tile_cells;
+    it->second.s.assign(n, 0.0f);
+    it->second.colour.assign(n, std::array<float, kClasses>{});
+  }
+  return it->second;
+}
+
+const ConeGridMap::Tile* ConeGridMap::find_tile(std::int32_t tx, std::int32_t ty) const {
+  const auto it = tiles_.find(key(tx, ty));
+  return it == tiles_.end() ? nullptr : &it->second;
+}
+
+float* ConeGridMap::cell(std::int32_t cx, std::int32_t cy, std::array<float, kClasses>** colour) {
+  const std::int32_t n = cfg_.tile_cells;
+  const std::int32_t tx = floor_div(cx, n), ty = floor_div(cy, n);
+  Tile& t = tile(tx, ty);
+  const std::size_t i = static_cast<std::size_t>(cy - ty * n) * n + (cx - tx * n);
+  if (colour) *colour = &t.colour[i];
+  return &t.s[i];
+}
+
+const float* ConeGridMap::cell(std::int32_t cx, std::int32_t cy,
+                               const std::array<float, kClasses>** colour) const {
+  const std::int32_t n = cfg_.tile_cells;
+  const std::int32_t tx = floor_div(cx, n), ty = floor_div(cy, n);
+  const Tile* t = find_tile(tx, ty);
+  if (!t) return nullptr;
+  const std::size_t i = static_cast<std::size_t>(cy - ty * n) * n + (cx - tx * n);
+  if (colour) *colour = &t->colour[i];
+  return &t->s[i];
+}
+
+double ConeGridMap::log_odds(double x_m, double y_m) const {
+  const float* s = cell(cell_index(x_m), cell_index(y_m), nullptr);
+  return s ? *s : 0.0;
+}
+
+void ConeGridMap::integrate(const std::vector<ConeObservation>& world, const MapView& view) {
+  const double lo = cfg_.min_log_odds, hi = cfg_.max_log_odds;
+  // Negative evidence first, against this frame's detections: occupied cells
+  // in view with no detection near them.
+  scratch_.clear();
+  const double clear2 = cfg_.miss_clear_radius_m * cfg_.miss_clear_radius_m;
+  for (const Key k : active_) {
+    const double x = (unpack_x(k) + 0.5) * cfg_.cell_m, y = (unpack_y(k) + 0.5) * cfg_.cell_m;
+    const double dx = x - view.x_m, dy = y - view.y_m;
+    const double r = std::hypot(dx, dy);
+    if (r < view.min_range_m || r > view.max_range_m) continue;
+    if (std::abs(wrap(std::atan2(dy, dx) - view.yaw_rad)) > view.half_fov_rad) continue;
+    bool near = false;
+    for (const auto& c : world) {
+      const double ex = c.x_m - x, ey = c.y_m - y;
+      if (ex * ex + ey * ey <= clear2) {
+        near = true;
+        break;
+      }
+    }
+    if (!near) scratch_.push_back(k);
+  }
+  for (const Key k : scratch_) {
+    float* s = cell(unpack_x(k), unpack_y(k), nullptr);
+    *s = static_cast<float>(std::clamp(*s + cfg_.miss_log_odds, lo, hi));
+    if (*s <= 0.0f) active_.erase(k);
+  }
+  // Positive evidence: each detection's Gaussian footprint (eq. 17).
+  const double smin2 = cfg_.footprint_sigma_min_m * cfg_.footprint_sigma_min_m;
+  const double smax2 = cfg_.footprint_sigma_max_m * cfg_.footprint_sigma_max_m;
+  for (const auto& c : world) {
+    if (!std::isfinite(c.x_m) || !std::isfinite(c.y_m)) continue;
+    double a = std::clamp(c.var_x_m2, smin2, smax2), d = std::clamp(c.var_y_m2, smin2, smax2);
+    double b = c.cov_xy_m2;
+    const double lim = 0.95 * std::sqrt(a * d);
+    b = std::clamp(b, -lim, lim);
+    const double det = a * d - b * b;
+    const double ia = d / det, ib = -b / det, id = a / det;
+    const double rad = cfg_.footprint_cutoff_sigma * std::sqrt(std::max(a, d));
+    const std::int32_t x0 = cell_index(c.x_m - rad), x1 = cell_index(c.x_m + rad);
+    const std::int32_t y0 = cell_index(c.y_m - rad), y1 = cell_index(c.y_m + rad);
+    // Colour evidence of the detection.
+    std::array<float, kClasses> ev{};
+    switch (c.color) {
+      case ObservedColor::SmallOrange:
+        ev[2] = 1.0f;
+        break;
+      case ObservedColor::BigOrange:
+        ev[3] = 1.0f;
+        break;
+      default:
+        if (c.p_left > 0.0 || c.p_right > 0.0) {
+          ev[0] = static_cast<float>(c.p_left);
+          ev[1] = static_cast<float>(c.p_right);
+        } else if (c.color == ObservedColor::Left) {
+          ev[0] = 1.0f;
+        } else if (c.color == ObservedColor::Right) {
+          ev[1] = 1.0f;
+        }
+    }
+    const double conf = std::clamp(c.confidence, 0.0, 1.0);
+    for (std::int32_t cy = y0; cy <= y1; ++cy) {
+      for (std::int32_t cx = x0; cx <= x1; ++cx) {
+        const double ex = (cx + 0.5) * cfg_.cell_m - c.x_m, ey = (cy + 0.5) * cfg_.cell_m - c.y_m;
+        const double m = ia * ex * ex + 2.0 * ib * ex * ey + id * ey * ey;
+        if (m > cfg_.footprint_cutoff_sigma * cfg_.footprint_cutoff_sigma) continue;
+        const double g = std::exp(-0.5 * m);
+        std::array<float, kClasses>* col = nullptr;
+        float* s = cell(cx, cy, &col);
+        *s = static_cast<float>(std::clamp(*s + conf * cfg_.hit_log_odds * g, lo, hi));
+        for (int k = 0; k < kClasses; ++k) (*col)[k] += static_cast<float>(g) * ev[k];
+        if (*s > 0.0f) active_.insert(key(cx, cy));
+      }
+    }
+  }
+}
+
+std::vector<MappedCone> ConeGridMap::cones(double x_m, double y_m, double radius_m) const {
+  std::vector<MappedCone> out;
+  // Seeds: occupied cells, in a fixed order so the result does not depend on hashing.
+  std::vector<Key> seeds;
+  const float thr = static_cast<float>(cfg_.occupied_log_odds);
+  for (const Key k : active_) {
+    const float* s = cell(unpack_x(k), unpack_y(k), nullptr);
+    if (s && *s >= thr) seeds.push_back(k);
+  }
+  std::sort(seeds.begin(), seeds.end());
+  std::unordered_set<Key> done;
+  std::vector<Key> stack;
+  for (const Key seed : seeds) {
+    if (done.count(seed)) continue;
+    double sw = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0, peak = 0.0;
+    std::array<double, kClasses> col{};
+    int cells = 0;
+    stack.assign(1, seed);
+    done.insert(seed);
+    while (!stack.empty()) {
+      const Key k = stack.back();
+      stack.pop_back();
+      const std::int32_t cx = unpack_x(k), cy = unpack_y(k);
+      const std::array<float, kClasses>* c = nullptr;
+      const float* s = cell(cx, cy, &c);
+      const double w = *s;
+      const double x = (cx + 0.5) * cfg_.cell_m, y = (cy + 0.5) * cfg_.cell_m;
+      sw += w;
+      sx += w * x;
+      sy += w * y;
+      sxx += w * x * x;
+      syy += w * y * y;
+      sxy += w * x * y;
+      peak = std::max(peak, w);
+      for (int i = 0; i < kClasses; ++i) col[i] += (*c)[i];
+      ++cells;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (!dx && !dy) continue;
+          const Key n = key(cx + dx, cy + dy);
+          if (done.count(n)) continue;
+          const float* ns = cell(cx + dx, cy + dy, nullptr);
+          if (!ns || *ns < thr) continue;
+          done.insert(n);
+          stack.push_back(n);
+        }
+    }
+    if (sw < cfg_.min_blob_log_odds) continue;
+    MappedCone m;
+    m.x_m = sx / sw;
+    m.y_m = sy / sw;
+    const double cell2 = cfg_.cell_m * cfg_.cell_m / 12.0;
+    m.var_x_m2 = std::max(0.0, sxx / sw - m.x_m * m.x_m) + cell2;
+    m.var_y_m2 = std::max(0.0, syy / sw - m.y_m * m.y_m) + cell2;
+    m.cov_xy_m2 = sxy / sw - m.x_m * m.y_m;
+    m.peak_log_odds = peak;
+    m.cells = cells;
+    if (radius_m > 0.0 && std::hypot(m.x_m - x_m, m.y_m - y_m) > radius_m) continue;
+    const double lr = col[0] + col[1];
+    const double orange = col[2] + col[3];
+    if (orange > lr) {
+      m.color = col[3] >= col[2] ? ObservedColor::BigOrange : ObservedColor::SmallOrange;
+    } else if (lr > 0.0) {
+      m.p_left = col[0] / lr;
+      m.p_right = col[1] / lr;
+      m.color = m.p_left >= m.p_right ? ObservedColor::Left : ObservedColor::Right;
+    }
+    out.push_back(m);
+  }
+  std::sort(out.begin(), out.end(), [](const MappedCone& a, const MappedCone& b) {
+    return a.x_m < b.x_m || (a.x_m == b.x_m && a.y_m < b.y_m);
+  });
+  return out;
+}
+
+std::size_t ConeGridMap::memory_bytes() const {
+  const std::size_t n = static_cast<std::size_t>(cfg_.tile_cells) * cfg_.tile_cells;
+  return tiles_.size() *
+             (sizeof(Tile) + n * (sizeof(float) + sizeof(std::array<float, kClasses>))) +
+         active_.size() * (sizeof(Key) + 2 * sizeof(void*));
+}
+
+ConeGridMap::Raster ConeGridMap::raster() const {
+  Raster r;
+  if (tiles_.empty()) return r;
+  std::int32_t tx0 = std::numeric_limits<std::int32_t>::max(), ty0 = tx0;
+  std::int32_t tx1 = std::numeric_limits<std::int32_t>::min(), ty1 = tx1;
+  for (const auto& [k, t] : tiles_) {
+    tx0 = std::min(tx0, unpack_x(k));
+    tx1 = std::max(tx1, unpack_x(k));
+    ty0 = std::min(ty0, unpack_y(k));
+    ty1 = std::max(ty1, unpack_y(k));
+  }
+  const std::int32_t n = cfg_.tile_cells;
+  r.width = (tx1 - tx0 + 1) * n;
+  r.height = (ty1 - ty0 + 1) * n;
+  r.x0_m = static_cast<double>(tx0) * n * cfg_.cell_m;
+  r.y1_m = static_cast<double>(ty1 + 1) * n * cfg_.cell_m;
+  r.log_odds.assign(static_cast<std::size_t>(r.width) * r.height, 0.0f);
+  r.color_class.assign(r.log_odds.size(), 0);
+  for (const auto& [k, t] : tiles_) {
+    const std::int32_t bx = (unpack_x(k) - tx0) * n, by = (unpack_y(k) - ty0) * n;
+    for (std::int32_t j = 0; j < n; ++j)
+      for (std::int32_t i = 0; i < n; ++i) {
+        const std::size_t src = static_cast<std::size_t>(j) * n + i;
+        const std::size_t row = static_cast<std::size_t>(r.height - 1 - (by + j));
+        const std::size_t dst = row * r.width + (bx + i);
+        r.log_odds[dst] = t.s[src];
+        const auto& c = t.colour[src];
+        if (t.s[src] >= cfg_.occupied_log_odds) {
+          const float orange = c[2] + c[3];
+          if (orange > c[0] + c[1])
+            r.color_class[dst] = c[3] >= c[2] ? 4 : 3;
+          else if (c[0] + c[1] > 0.0f)
+            r.color_class[dst] = c[0] >= c[1] ? 1 : 2;
+        }
+      }
+  }
+  return r;
+}
+
+}  // namespace shark::autonomy

@@ -1,0 +1,129 @@
+// The cone map (paper §II-D): an occupancy grid in the world frame whose
+// cells hold the log-odds S of "a cone stands here", updated with every cone
+// detection of the LiDAR and camera pipelines (eq. 12-17):
+//   S_t = S_{t-1} + lomeas,   lomeas = log(p(z | s=1) / p(z | s=0)),
+// plus a colour belief per cell fused from the classifiers' probabilities;
+// cones are extracted from the grid as blobs of occupied cells.
+//
+// Our reading of the paper's update, made concrete:
+// - A detection at world (x, y) with position covariance P adds
+//   lomeas = hit_log_odds × g(cell) to the cells around it, g the Gaussian
+//   footprint exp(-d^T P^-1 d / 2) (P floored at footprint_sigma_min_m and
+//   capped at footprint_sigma_max_m), so a sharp detection counts in one or
+//   two cells and a vague one spreads out.
+// - Negative evidence (lomeas = miss_log_odds < 0): an occupied cell inside
+//   the sensor's view (range, bearing) that this frame saw no detection near
+//   (within miss_clear_radius_m) loses log-odds, so a ghost fades.
+// - S is clamped to [min_log_odds, max_log_odds] so the map stays able to
+//   change its mind.
+// - Colour: each cell sums, weighted by its footprint, the evidence of the
+//   detection's class: p_left, p_right from the colour CNN or the detector's
+//   class probabilities, and orange / big orange as certain classes.
+// - Blobs: 8-connected cells with S >= occupied_log_odds whose S sum to at
+//   least min_blob_log_odds (so a cone is the evidence of a few detections,
+//   wherever it sits on the cells); position = the cells' centroid weighted
+//   by S, covariance from the weighted spread plus the cell's own
+//   (cell^2 / 12); colour = argmax of the summed belief.
+//
+// Memory: the grid is stored in square tiles made on first touch, so it
+// grows with the area near the cones, not with the bounding box of the track
+// (a 500 m track: a few hundred tiles of 32 x 32 cells).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "autonomy/io.h"
+
+namespace shark::autonomy {
+
+struct ConeMapConfig {
+  double cell_m = 0.1;                  // [m] grid resolution (the paper: 0.1 m)
+  int tile_cells = 32;                  // cells per tile side
+  double hit_log_odds = 1.2;            // lomeas at the centre of a detection's footprint
+  double miss_log_odds = -0.4;          // lomeas for an occupied cell in view with no detection
+  double min_log_odds = -2.0;           // clamp
+  double max_log_odds = 8.0;            // clamp
+  double occupied_log_odds = 0.6;       // S at which a cell belongs to a cone blob
+  double min_blob_log_odds = 4.0;       // a blob is a cone when its cells' S sum to this
+                                        // (one detection adds ~2.7: a one-off stays out)
+  double footprint_sigma_min_m = 0.06;  // [m] detection footprint std floor
+  double footprint_sigma_max_m = 0.4;   // [m] ... and cap
+  double footprint_cutoff_sigma = 2.5;  // footprint radius in std
+  double miss_clear_radius_m = 0.6;     // [m] a detection this close keeps a cell from a miss
+};
+
+// A cone as the map has it (world frame).
+struct MappedCone {
+  double x_m = 0.0, y_m = 0.0;
+  double var_x_m2 = 0.0, var_y_m2 = 0.0, cov_xy_m2 = 0.0;
+  ObservedColor color = ObservedColor::Unknown;
+  double p_left = 0.0, p_right = 0.0;  // normalised colour belief of the boundary classes
+  double peak_log_odds = 0.0;
+  int cells = 0;
+};
+
+// The sensor's field of view for the miss update (pose in world frame).
+struct MapView {
+  double x_m = 0.0, y_m = 0.0, yaw_rad = 0.0;
+  double min_range_m = 1.0;
+  double max_range_m = 12.0;     // only cells the detector reliably sees there
+  double half_fov_rad = 3.1416;  // pi: all around (LiDAR)
+};
+
+class ConeGridMap {
+ public:
+  explicit ConeGridMap(const ConeMapConfig& cfg = {});
+
+  // One detection frame, already in the world frame (x_m, y_m world;
+  // covariance world). Never throws.
+  void integrate(const std::vector<ConeObservation>& world_cones, const MapView& view);
+
+  // Cones within `radius_m` of (x, y) (radius <= 0: all), ordered by x then y.
+  std::vector<MappedCone> cones(double x_m = 0.0, double y_m = 0.0, double radius_m = 0.0) const;
+
+  double log_odds(double x_m, double y_m) const;  // 0 for cells never touched
+  std::size_t tiles() const { return tiles_.size(); }
+  std::size_t memory_bytes() const;
+  const ConeMapConfig& config() const { return cfg_; }
+
+  // The occupied and coloured cells as an image like the paper's Fig. 9
+  // (rows from the north edge; RGB): background white, cells with S >=
+  // occupied_log_odds in their colour class (left red / right black for FSAC
+  // as the paper; the caller picks the palette), lighter with lower S.
+  struct Raster {
+    int width = 0, height = 0;
+    double x0_m = 0.0, y1_m = 0.0;          // world coordinates of the top-left corner
+    std::vector<float> log_odds;            // row-major, height x width
+    std::vector<std::uint8_t> color_class;  // 0 none, 1 left, 2 right, 3 orange, 4 big orange
+  };
+  Raster raster() const;
+
+ private:
+  static constexpr int kClasses = 4;  // left, right, small orange, big orange
+  struct Tile {
+    std::vector<float> s;                             // log-odds per cell
+    std::vector<std::array<float, kClasses>> colour;  // colour evidence per cell
+  };
+  using Key = std::int64_t;
+  static Key key(std::int32_t tx, std::int32_t ty) {
+    return (static_cast<std::int64_t>(tx) << 32) ^ static_cast<std::uint32_t>(ty);
+  }
+  Tile& tile(std::int32_t tx, std::int32_t ty);
+  const Tile* find_tile(std::int32_t tx, std::int32_t ty) const;
+  std::int32_t cell_index(double v) const;
+  float* cell(std::int32_t cx, std::int32_t cy, std::array<float, kClasses>** colour);
+  const float* cell(std::int32_t cx, std::int32_t cy,
+                    const std::array<float, kClasses>** colour) const;
+
+  ConeMapConfig cfg_;
+  std::unordered_map<Key, Tile> tiles_;
+  // Cells with S > 0 (world cell keys), for the miss update and extraction.
+  std::unordered_set<Key> active_;
+  std::vector<Key> scratch_;
+};
+
+}  // namespace shark::autonomy
