@@ -1,0 +1,65 @@
+// The whole track's centerline from the cone map, once the first lap has
+// closed it (paper §II-D/E: after the first lap the MPC follows the mapped
+// track's centerline with a speed profile from its curvature).
+//   1. Delaunay triangulation of the mapped boundary cones (OpenCV's
+//      Subdiv2D); every edge joining a left and a right cone whose length is
+//      within [min_pair_distance_m, max_pair_distance_m] gives a midpoint
+//      with the half widths to either cone. Orange cones take no part.
+//   2. A walk from the start pose along its heading: the nearest unused
+//      midpoint ahead within max_step_m whose direction turns by less than
+//      max_turn_rad (so the walk does not jump across a hairpin) and whose
+//      gate crosses the way ahead with its left cone on the left (within
+//      pair_max_skew_rad of the walk heading's normal: a gate made of two cones of
+//      one side, one of them miscoloured, runs along the way and is skipped).
+//   3. Lap closure: the walk is a lap when it comes back within
+//      closure_distance_m of its first point after at least min_lap_m.
+//   4. Smoothing by a periodic moving average (smooth_window points) and
+//      resampling every spacing_m.
+// And the paper's round trip of the map through geodetic coordinates
+// (GeographicLib's local tangent plane at the track origin).
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "autonomy/io.h"
+#include "autonomy/mapping/cone_grid_map.h"
+
+namespace shark::autonomy {
+
+struct MapCenterlineConfig {
+  double min_pair_distance_m = 2.0;  // [m] left-right edge length accepted as a gate
+  double max_pair_distance_m = 6.5;  // [m]
+  double max_step_m = 6.0;           // [m] largest gap between midpoints along the walk
+  double max_turn_rad = 1.0;         // [rad] largest heading change from one step to the next
+  double pair_max_skew_rad = 0.9;    // [rad] largest angle of a gate from the heading's normal
+                                     // (diagonal gates of the triangulation reach ~0.8)
+  double closure_distance_m = 4.0;   // [m] back this close to the first midpoint: a lap
+  double min_lap_m = 40.0;           // [m] shortest lap accepted
+  int smooth_window = 2;             // moving average over 2w+1 points
+  double spacing_m = 0.5;            // [m] resampled spacing
+};
+
+struct MapCenterline {
+  std::vector<PathPoint> points;  // world frame, closed (the last joins the first)
+  double length_m = 0.0;
+  std::size_t gates = 0;  // midpoints the walk used
+};
+
+// nullopt when the mapped cones do not (yet) close a lap.
+std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& cones,
+                                                 double start_x_m, double start_y_m,
+                                                 double start_yaw_rad,
+                                                 const MapCenterlineConfig& cfg = {});
+
+struct GeoPoint {
+  double lat_deg = 0.0, lon_deg = 0.0;
+};
+// World (local east-north) -> WGS84 and back at the given origin (altitude 0).
+std::vector<GeoPoint> to_geodetic(const std::vector<PathPoint>& path, double origin_lat_deg,
+                                  double origin_lon_deg);
+std::vector<PathPoint> from_geodetic(const std::vector<GeoPoint>& geo,
+                                     const std::vector<PathPoint>& widths_from,
+                                     double origin_lat_deg, double origin_lon_deg);
+
+}  // namespace shark::autonomy

@@ -1,0 +1,85 @@
+// The mapped track's centerline (autonomy/planning/map_centerline.h): a
+// closed lap from the Delaunay gates of mapped cones, robust to missing and
+// wrongly coloured cones, none before the lap is mapped, and the geodetic
+// round trip.
+#include "autonomy/planning/map_centerline.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace shark::autonomy;
+
+namespace {
+
+// A circle of radius R driven counter-clockwise: left cones inside, right outside.
+std::vector<MappedCone> ring(double R, double half_width, int n, double arc_fraction = 1.0) {
+  std::vector<MappedCone> out;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2.0 * M_PI * i / n;
+    if (a > 2.0 * M_PI * arc_fraction) break;
+    MappedCone l, r;
+    l.x_m = (R - half_width) * std::cos(a);
+    l.y_m = (R - half_width) * std::sin(a);
+    l.color = ObservedColor::Left;
+    r.x_m = (R + half_width) * std::cos(a + 0.3 / R);
+    r.y_m = (R + half_width) * std::sin(a + 0.3 / R);
+    r.color = ObservedColor::Right;
+    out.push_back(l);
+    out.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(MapCenterline, AMappedRingGivesItsClosedCenterline) {
+  const double R = 25.0;
+  const auto cones = ring(R, 1.6, 48);
+  const auto c = centerline_from_map(cones, R, 0.0, M_PI / 2);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_NEAR(c->length_m, 2.0 * M_PI * R, 0.02 * 2.0 * M_PI * R);
+  EXPECT_GE(c->gates, 48u);
+  for (const auto& p : c->points) {
+    EXPECT_NEAR(std::hypot(p.x_m, p.y_m), R, 0.15);
+    EXPECT_NEAR(p.width_left_m, 1.6, 0.15);
+  }
+  // Points are spaced as asked, and the last joins the first.
+  const auto& a = c->points.front();
+  const auto& b = c->points.back();
+  EXPECT_NEAR(std::hypot(a.x_m - b.x_m, a.y_m - b.y_m), 0.5, 0.05);
+}
+
+TEST(MapCenterline, MissingAndMiscolouredConesStillCloseTheLap) {
+  const double R = 25.0;
+  auto cones = ring(R, 1.6, 48);
+  cones.erase(cones.begin() + 20);  // a missed cone
+  cones.erase(cones.begin() + 50);
+  cones[70].color = cones[70].color == ObservedColor::Left ? ObservedColor::Right
+                                                           : ObservedColor::Left;  // wrong colour
+  const auto c = centerline_from_map(cones, R, 0.0, M_PI / 2);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_NEAR(c->length_m, 2.0 * M_PI * R, 0.03 * 2.0 * M_PI * R);
+  for (const auto& p : c->points) EXPECT_NEAR(std::hypot(p.x_m, p.y_m), R, 0.4);
+}
+
+TEST(MapCenterline, NoLapBeforeTheMapCloses) {
+  const auto half = ring(25.0, 1.6, 48, 0.6);
+  EXPECT_FALSE(centerline_from_map(half, 25.0, 0.0, M_PI / 2).has_value());
+  EXPECT_FALSE(centerline_from_map({}, 0.0, 0.0, 0.0).has_value());
+}
+
+TEST(MapCenterline, GeodeticRoundTripKeepsThePath) {
+  const auto c = centerline_from_map(ring(25.0, 1.6, 48), 25.0, 0.0, M_PI / 2);
+  ASSERT_TRUE(c.has_value());
+  const double lat0 = 31.0, lon0 = 121.4;  // near Shanghai, where FSAC is held
+  const auto geo = to_geodetic(c->points, lat0, lon0);
+  ASSERT_EQ(geo.size(), c->points.size());
+  EXPECT_NEAR(geo[0].lat_deg, lat0, 0.001);
+  const auto back = from_geodetic(geo, c->points, lat0, lon0);
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    EXPECT_NEAR(back[i].x_m, c->points[i].x_m, 1e-6);
+    EXPECT_NEAR(back[i].y_m, c->points[i].y_m, 1e-6);
+    EXPECT_EQ(back[i].width_left_m, c->points[i].width_left_m);
+  }
+}
