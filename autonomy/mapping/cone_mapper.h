@@ -1,0 +1,62 @@
+// What the stack does with the cone map (paper Fig. 1, §II-D): every LiDAR
+// and camera cone frame goes into the grid in the world frame (EKF pose);
+// the planner gets the mapped cones near the car instead of one sensor
+// frame; once the car has driven a lap's length the mapper tries to close
+// the lap (planning/map_centerline.h) and from then on offers the whole
+// track's centerline.
+#pragma once
+
+#include <optional>
+
+#include "autonomy/io.h"
+#include "autonomy/mapping/cone_grid_map.h"
+#include "autonomy/planning/map_centerline.h"
+
+namespace shark::autonomy {
+
+struct MappingConfig {
+  bool enabled = false;
+  ConeMapConfig grid;
+  // Where each sensor reliably detects cones (the miss update's view).
+  double lidar_min_range_m = 1.0;     // [m]
+  double lidar_max_range_m = 12.0;    // [m] VLP-16 recall is ~95 % to 10 m
+  double camera_min_range_m = 3.0;    // [m] the nose hides the nearest ground
+  double camera_max_range_m = 15.0;   // [m]
+  double camera_half_fov_rad = 0.55;  // [rad] a little inside the 70 deg lens
+  double planner_range_m = 25.0;      // [m] mapped cones this near go to the planner
+  MapCenterlineConfig centerline;
+  double closure_every_m = 5.0;  // [m] after a lap's length, try closing every this far
+};
+
+enum class MapSensor { Lidar, Camera };
+
+class ConeMapper {
+ public:
+  explicit ConeMapper(const MappingConfig& cfg);
+
+  // A cone frame in the body frame of `pose` (the step it arrived in).
+  void add(const ConeObservations& body_frame, const VehicleStateEstimate& pose, MapSensor sensor);
+  // The mapped cones within planner_range_m, in the body frame of `pose`.
+  const ConeObservations& planner_cones(const VehicleStateEstimate& pose);
+  // Distance bookkeeping and lap closure; call once per stack step.
+  void update(const VehicleStateEstimate& pose);
+
+  bool lap_closed() const { return centerline_.has_value(); }
+  const MapCenterline* centerline() const { return centerline_ ? &*centerline_ : nullptr; }
+  const ConeGridMap& grid() const { return grid_; }
+  double driven_m() const { return driven_m_; }
+  std::size_t frames() const { return frames_; }
+
+ private:
+  MappingConfig cfg_;
+  ConeGridMap grid_;
+  ConeObservations out_;
+  std::vector<ConeObservation> world_;
+  std::optional<MapCenterline> centerline_;
+  bool have_start_ = false;
+  double start_x_ = 0.0, start_y_ = 0.0, start_yaw_ = 0.0;
+  double last_x_ = 0.0, last_y_ = 0.0, driven_m_ = 0.0, next_try_m_ = 0.0;
+  std::size_t frames_ = 0;
+};
+
+}  // namespace shark::autonomy

@@ -1,0 +1,99 @@
+// The stack's mapper (autonomy/mapping/cone_mapper.h): body-frame frames in,
+// mapped cones back in the body frame of another pose, and the lap closing
+// into the track's centerline once the car has come round.
+#include "autonomy/mapping/cone_mapper.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/rng.h"
+
+using namespace shark::autonomy;
+
+namespace {
+
+struct Ring {
+  double R = 25.0, hw = 1.6;
+  std::vector<std::pair<double, double>> left, right;
+  Ring() {
+    for (int i = 0; i < 48; ++i) {
+      const double a = 2.0 * M_PI * i / 48;
+      left.push_back({(R - hw) * std::cos(a), (R - hw) * std::sin(a)});
+      right.push_back({(R + hw) * std::cos(a), (R + hw) * std::sin(a)});
+    }
+  }
+  VehicleStateEstimate pose(double a) const {
+    VehicleStateEstimate p;
+    p.x_m = R * std::cos(a);
+    p.y_m = R * std::sin(a);
+    p.yaw_rad = a + M_PI / 2;
+    return p;
+  }
+  // What a LiDAR-like sensor at `p` reports: cones within 12 m, body frame, noisy.
+  ConeObservations frame(const VehicleStateEstimate& p, shark::Rng& rng) const {
+    ConeObservations f;
+    const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+    auto add = [&](const std::vector<std::pair<double, double>>& side, ObservedColor col) {
+      for (const auto& [x, y] : side) {
+        const double dx = x - p.x_m, dy = y - p.y_m;
+        if (std::hypot(dx, dy) > 12.0) continue;
+        ConeObservation o;
+        o.x_m = c * dx + s * dy + 0.03 * rng.normal();
+        o.y_m = -s * dx + c * dy + 0.03 * rng.normal();
+        o.var_x_m2 = 0.01;
+        o.var_y_m2 = 0.0025;
+        o.color = col;
+        o.p_left = col == ObservedColor::Left ? 0.9 : 0.1;
+        o.p_right = 1.0 - o.p_left;
+        f.cones.push_back(o);
+      }
+    };
+    add(left, ObservedColor::Left);
+    add(right, ObservedColor::Right);
+    return f;
+  }
+};
+
+}  // namespace
+
+TEST(ConeMapper, MapsFramesAndClosesTheLap) {
+  const Ring ring;
+  MappingConfig cfg;
+  cfg.enabled = true;
+  ConeMapper mapper(cfg);
+  shark::Rng rng(11);
+  bool closed_early = false;
+  const int steps = 400;  // one lap at 0.39 m per step
+  for (int k = 0; k <= steps + 20; ++k) {
+    const double a = 2.0 * M_PI * k / steps;
+    const auto p = ring.pose(a);
+    mapper.update(p);
+    if (k < steps / 2 && mapper.lap_closed()) closed_early = true;
+    mapper.add(ring.frame(p, rng), p, MapSensor::Lidar);
+  }
+  EXPECT_FALSE(closed_early);
+  ASSERT_TRUE(mapper.lap_closed());
+  EXPECT_NEAR(mapper.centerline()->length_m, 2.0 * M_PI * ring.R, 0.02 * 2.0 * M_PI * ring.R);
+  EXPECT_NEAR(mapper.driven_m(), 2.0 * M_PI * ring.R * (steps + 20) / steps, 1.0);
+
+  // From a pose a quarter lap on, the mapped cones in its body frame are the
+  // true cones within range, with their colours.
+  const auto p = ring.pose(M_PI / 2);
+  const auto& cones = mapper.planner_cones(p);
+  std::size_t expected = 0;
+  for (const auto* side : {&ring.left, &ring.right})
+    for (const auto& [x, y] : *side) expected += std::hypot(x - p.x_m, y - p.y_m) <= 25.0;
+  EXPECT_EQ(cones.cones.size(), expected);
+  const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+  for (const auto& o : cones.cones) {
+    const double wx = p.x_m + c * o.x_m - s * o.y_m, wy = p.y_m + s * o.x_m + c * o.y_m;
+    const double r = std::hypot(wx, wy);
+    const bool left = std::abs(r - (ring.R - ring.hw)) < 0.1;
+    const bool right = std::abs(r - (ring.R + ring.hw)) < 0.1;
+    EXPECT_TRUE(left || right) << r;
+    EXPECT_EQ(o.color, left ? ObservedColor::Left : ObservedColor::Right);
+    EXPECT_GT(o.confidence, 0.9);
+    EXPECT_GT(o.var_x_m2, 0.0);
+  }
+}
