@@ -28,10 +28,10 @@ extern "C" void on_sigint(int) { g_stop.store(true); }
 void batch_usage(std::FILE* out) {
   std::fprintf(
       out,
-      "usage: shark batch SCENARIO --tracks SET [--seeds LIST] [--jobs N] [--out DIR]\n"
+      "usage: shark batch SCENARIO... --tracks SET [--seeds LIST] [--jobs N] [--out DIR]\n"
       "                   [--set KEY=VALUE]... [--shard I/N] [--timeout S] [--no-plots]\n"
       "\n"
-      "Runs the scenario on every track of SET (x every seed), each run in its own\n"
+      "Runs each scenario on every track of SET (x every seed), each run in its own\n"
       "process, and writes DIR/runs.csv, summary.txt, summary.json, summary.png and\n"
       "each run's folder under DIR/runs/.\n"
       "\n"
@@ -111,21 +111,19 @@ int cmd_batch(int argc, char** argv) {
       std::fprintf(stderr, "shark batch: unknown option '%s'\n", a.c_str());
       batch_usage(stderr);
       return 2;
-    } else if (spec.scenario_path.empty()) {
-      spec.scenario_path = a;
     } else {
-      std::fprintf(stderr, "shark batch: more than one scenario given ('%s')\n", a.c_str());
-      return 2;
+      spec.scenarios.push_back(a);
     }
   }
-  if (spec.scenario_path.empty() || !have_tracks) {
+  if (spec.scenarios.empty() || !have_tracks) {
     batch_usage(stderr);
     return 2;
   }
-  if (!std::filesystem::is_regular_file(spec.scenario_path))
-    throw std::runtime_error(spec.scenario_path + ": no such scenario file");
+  for (const auto& p : spec.scenarios)
+    if (!std::filesystem::is_regular_file(p))
+      throw std::runtime_error(p + ": no such scenario file");
   if (out_dir.empty())
-    out_dir = "runs/batch-" + std::filesystem::path(spec.scenario_path).stem().string() +
+    out_dir = "runs/batch-" + std::filesystem::path(spec.scenarios.front()).stem().string() +
               (spec.shard.count > 1 ? "-shard" + std::to_string(spec.shard.index) : "");
   // Check every unit's overrides before starting any process.
   const auto units = scenarios::batch::batch_units(spec, out_dir);

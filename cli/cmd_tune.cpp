@@ -106,7 +106,7 @@ int cmd_tune(int argc, char** argv) {
   std::ifstream in(opt.out_dir + "/summary.txt");
   std::printf("%s", std::string(std::istreambuf_iterator<char>(in), {}).c_str());
   std::printf("wall %.1f s; output: %s (best.yaml: shark run %s --params %s/best.yaml)\n", o.wall_s,
-              opt.out_dir.c_str(), spec.scenario_path.c_str(), opt.out_dir.c_str());
+              opt.out_dir.c_str(), spec.scenario_paths.front().c_str(), opt.out_dir.c_str());
   if (!o.complete) {
     std::fprintf(stderr, "shark tune: interrupted; %zu evaluations saved, go on with --resume\n",
                  o.evaluations.size());

@@ -264,8 +264,9 @@ pid_t spawn_unit(const WorkUnit& u, const PoolOptions& o, const std::string& wor
   fs::remove_all(u.run_dir, ec);
   fs::create_directories(u.run_dir, ec);
   if (ec) throw std::runtime_error(u.run_dir + ": cannot create (" + ec.message() + ")");
-  std::vector<std::string> args = {worker,  "run",     o.scenario_path,
-                                   "--out", u.run_dir, "--no-plots"};
+  std::vector<std::string> args = {
+      worker,  "run",     u.scenario.empty() ? o.scenario_path : u.scenario,
+      "--out", u.run_dir, "--no-plots"};
   for (const auto& s : u.sets) {
     args.push_back("--set");
     args.push_back(s);
@@ -601,21 +602,30 @@ std::vector<WorkUnit> batch_units(const BatchSpec& spec, const std::string& out_
   const auto tracks = parse_track_set(spec.tracks, fs::current_path().string());
   std::vector<std::uint64_t> seeds;
   if (!spec.seeds.empty()) seeds = parse_seed_list(spec.seeds);
+  std::set<std::string> stems;
+  for (const auto& p : spec.scenarios)
+    if (!stems.insert(fs::path(p).stem().string()).second)
+      throw std::runtime_error("batch: two scenarios named " + fs::path(p).stem().string());
   std::vector<WorkUnit> units;
-  for (const auto& t : tracks) {
-    const std::size_t n = seeds.empty() ? 1 : seeds.size();
-    for (std::size_t k = 0; k < n; ++k) {
-      WorkUnit u;
-      u.track = t.label;
-      u.sets = spec.sets;
-      u.sets.push_back(t.override);
-      if (!seeds.empty()) {
-        u.seed = seeds[k];
-        u.sets.push_back("seed=" + std::to_string(u.seed));
+  for (const auto& sc : spec.scenarios) {
+    const std::string prefix =
+        spec.scenarios.size() > 1 ? safe_label(fs::path(sc).stem().string()) + "-" : "";
+    for (const auto& t : tracks) {
+      const std::size_t n = seeds.empty() ? 1 : seeds.size();
+      for (std::size_t k = 0; k < n; ++k) {
+        WorkUnit u;
+        u.scenario = sc;
+        u.track = prefix + t.label;
+        u.sets = spec.sets;
+        u.sets.push_back(t.override);
+        if (!seeds.empty()) {
+          u.seed = seeds[k];
+          u.sets.push_back("seed=" + std::to_string(u.seed));
+        }
+        u.run_dir =
+            out_dir + "/runs/" + u.track + (seeds.empty() ? "" : "-s" + std::to_string(u.seed));
+        units.push_back(u);
       }
-      u.run_dir =
-          out_dir + "/runs/" + t.label + (seeds.empty() ? "" : "-s" + std::to_string(u.seed));
-      units.push_back(u);
     }
   }
   return units;
@@ -623,9 +633,12 @@ std::vector<WorkUnit> batch_units(const BatchSpec& spec, const std::string& out_
 
 std::string batch_fingerprint(const BatchSpec& spec) {
   std::ostringstream o;
-  o << "scenario " << fs::path(spec.scenario_path).filename().string() << " " << std::hex
-    << fnv1a(read_file(spec.scenario_path)) << std::dec << "; tracks " << spec.tracks << "; seeds "
-    << (spec.seeds.empty() ? "scenario" : spec.seeds) << "; sets";
+  o << (spec.scenarios.size() == 1 ? "scenario" : "scenarios");
+  for (const auto& p : spec.scenarios)
+    o << " " << fs::path(p).filename().string() << " " << std::hex << fnv1a(read_file(p))
+      << std::dec;
+  o << "; tracks " << spec.tracks << "; seeds " << (spec.seeds.empty() ? "scenario" : spec.seeds)
+    << "; sets";
   for (const auto& s : spec.sets) o << " " << s;
   return o.str();
 }
@@ -661,7 +674,7 @@ BatchOutcome run_batch(const BatchSpec& spec, const std::string& out_dir, const 
   std::size_t done = 0;
   const auto t0 = std::chrono::steady_clock::now();
   PoolOptions po = pool;
-  po.scenario_path = spec.scenario_path;
+  if (spec.scenarios.empty()) throw std::runtime_error("batch: no scenario");
   out.complete = run_units(mine, po, [&](std::size_t i, const RunRecord& r, double wall) {
     recs[i] = r;
     recs[i].objective = run_objective(r, ObjectiveConfig{});

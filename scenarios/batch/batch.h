@@ -51,6 +51,7 @@ Shard parse_shard(const std::string& spec);
 // ---- work units and worker processes ----------------------------------------
 
 struct WorkUnit {
+  std::string scenario;   // the scenario file; "" = PoolOptions::scenario_path
   std::string candidate;  // tuning candidate id ("" in a plain batch)
   std::string track;      // TrackItem::label
   std::uint64_t seed = 0;
@@ -83,7 +84,7 @@ struct RunRecord {
 };
 
 struct PoolOptions {
-  std::string scenario_path;  // the scenario file every unit runs
+  std::string scenario_path;  // the scenario file of units that name none
   std::string worker;         // program run as `worker run SCENARIO ...`; "" = this shark binary
   int jobs = 1;               // processes at once
   double timeout_s = 600.0;   // wall seconds per unit; then SIGKILL, recorded as timeout
@@ -140,19 +141,20 @@ std::string summary_json(const std::string& title, const std::vector<RunRecord>&
 // ---- plain batch --------------------------------------------------------------
 
 struct BatchSpec {
-  std::string scenario_path;
+  std::vector<std::string> scenarios;       // one or more scenario files
   std::string tracks = "stock:test_field";  // track set (parse_track_set)
   std::string seeds;                        // "" = the scenario's own seed
   std::vector<std::string> sets;            // extra overrides for every unit
   Shard shard;
 };
 
-// Every unit of the batch in canonical order (track-major, then seed), shard
-// or not; unit i's run folder is out_dir/runs/<track>-s<seed>.
+// Every unit of the batch in canonical order (scenario, then track, then
+// seed), shard or not; unit i's run folder is out_dir/runs/<track>-s<seed>
+// (with several scenarios: <scenario stem>-<track>-s<seed>).
 std::vector<WorkUnit> batch_units(const BatchSpec& spec, const std::string& out_dir);
 
-// A stable text naming what the batch is (scenario file bytes, tracks, seeds,
-// sets, unit count): shards of one batch share it; merge refuses a mix.
+// A stable text naming what the batch is (scenario files' bytes, tracks,
+// seeds, sets): shards of one batch share it; merge refuses a mix.
 std::string batch_fingerprint(const BatchSpec& spec);
 
 struct BatchProgress {

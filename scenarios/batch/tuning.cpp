@@ -148,8 +148,8 @@ std::optional<double> scenario_value(const Scenario& sc, const std::string& key)
   }
 }
 
-Scenario base_scenario(const TuningSpec& spec) {
-  Scenario sc = load_scenario(spec.scenario_path);
+Scenario base_scenario(const std::string& scenario_path, const TuningSpec& spec) {
+  Scenario sc = load_scenario(scenario_path);
   for (const auto& s : spec.sets) apply_override(sc, s);
   return sc;
 }
@@ -181,11 +181,22 @@ TuningSpec load_tuning(const std::string& path) {
         if (k == "name") {
           spec.name = r.scalar(v, dk);
         } else if (k == "scenario") {
-          fs::path p(r.scalar(v, dk));
-          if (p.is_relative()) p = base / p;
-          std::error_code ec;
-          if (!fs::is_regular_file(p, ec)) r.fail(v, dk, "no such file " + p.string());
-          spec.scenario_path = p.lexically_normal().string();
+          auto add = [&](const YAML::Node& n) {
+            fs::path p(r.scalar(n, dk));
+            if (p.is_relative()) p = base / p;
+            std::error_code ec;
+            if (!fs::is_regular_file(p, ec)) r.fail(n, dk, "no such file " + p.string());
+            for (const auto& q : spec.scenario_paths)
+              if (fs::path(q).stem() == p.stem())
+                r.fail(n, dk, "two scenarios named " + p.stem().string());
+            spec.scenario_paths.push_back(p.lexically_normal().string());
+          };
+          if (v.IsSequence()) {
+            if (v.size() == 0) r.fail(v, dk, "empty list");
+            for (const auto& n : v) add(n);
+          } else {
+            add(v);
+          }
           have_scenario = true;
         } else if (k == "set") {
           r.map(v, dk, {}, [&](const std::string& sk, const YAML::Node& sv, const std::string&) {
@@ -308,22 +319,27 @@ TuningSpec load_tuning(const std::string& path) {
   if (!have_scenario) throw std::runtime_error(path + ": scenario: missing");
   if (!have_tracks) throw std::runtime_error(path + ": tracks: missing");
   if (!have_params) throw std::runtime_error(path + ": parameters: missing");
-  // Every parameter must be a scenario field that takes both ends of its range.
-  Scenario sc;
-  try {
-    sc = base_scenario(spec);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": scenario/set: " + e.what());
-  }
-  for (auto& [node, p] : params) {
-    for (const double v : {p.min, p.max}) {
-      Scenario t = sc;
-      try {
-        apply_override(t, p.key + "=" + format_value(p, v));
-      } catch (const std::exception& e) {
-        r.fail(node, "parameters." + p.key, e.what());
-      }
+  // Every parameter must be a field of every scenario that takes both ends of
+  // its range; the start defaults to the first scenario's value.
+  std::vector<Scenario> scs;
+  for (const auto& sp : spec.scenario_paths) {
+    try {
+      scs.push_back(base_scenario(sp, spec));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(path + ": scenario/set: " + e.what());
     }
+  }
+  const Scenario& sc = scs.front();
+  for (auto& [node, p] : params) {
+    for (const Scenario& each : scs)
+      for (const double v : {p.min, p.max}) {
+        Scenario t = each;
+        try {
+          apply_override(t, p.key + "=" + format_value(p, v));
+        } catch (const std::exception& e) {
+          r.fail(node, "parameters." + p.key, e.what());
+        }
+      }
     if (!p.start) {
       const auto cur = scenario_value(sc, p.key);
       if (!cur) r.fail(node, "parameters." + p.key, "not a numeric scenario field");
@@ -456,7 +472,9 @@ std::string eval_id(int index) {
 
 std::string tuning_fingerprint(const TuningSpec& spec) {
   std::uint64_t h = 1469598103934665603ull;
-  for (const unsigned char c : read_text(spec.source_file) + read_text(spec.scenario_path)) {
+  std::string bytes = read_text(spec.source_file);
+  for (const auto& p : spec.scenario_paths) bytes += read_text(p);
+  for (const unsigned char c : bytes) {
     h ^= c;
     h *= 1099511628211ull;
   }
@@ -554,25 +572,28 @@ struct Tuner {
   std::vector<WorkUnit> units_for(const std::string& id, const Candidate& c,
                                   const std::vector<TrackItem>& set) const {
     std::vector<WorkUnit> us;
-    for (const auto& t : set) {
-      const std::size_t n = seeds.empty() ? 1 : seeds.size();
-      for (std::size_t k = 0; k < n; ++k) {
-        WorkUnit u;
-        u.candidate = id;
-        u.track = t.label;
-        u.sets = spec.sets;
-        u.sets.push_back(t.override);
-        if (!seeds.empty()) {
-          u.seed = seeds[k];
-          u.sets.push_back("seed=" + std::to_string(u.seed));
+    const bool many = spec.scenario_paths.size() > 1;
+    for (const auto& sp : spec.scenario_paths)
+      for (const auto& t : set) {
+        const std::size_t n = seeds.empty() ? 1 : seeds.size();
+        for (std::size_t k = 0; k < n; ++k) {
+          WorkUnit u;
+          u.scenario = sp;
+          u.candidate = id;
+          u.track = (many ? fs::path(sp).stem().string() + "-" : std::string()) + t.label;
+          u.sets = spec.sets;
+          u.sets.push_back(t.override);
+          if (!seeds.empty()) {
+            u.seed = seeds[k];
+            u.sets.push_back("seed=" + std::to_string(u.seed));
+          }
+          for (std::size_t i = 0; i < c.texts.size(); ++i)
+            u.sets.push_back(spec.parameters[i].key + "=" + c.texts[i]);
+          u.run_dir = opt.out_dir + "/runs/" + id + "/" + u.track +
+                      (seeds.empty() ? "" : "-s" + std::to_string(u.seed));
+          us.push_back(u);
         }
-        for (std::size_t i = 0; i < c.texts.size(); ++i)
-          u.sets.push_back(spec.parameters[i].key + "=" + c.texts[i]);
-        u.run_dir = opt.out_dir + "/runs/" + id + "/" + t.label +
-                    (seeds.empty() ? "" : "-s" + std::to_string(u.seed));
-        us.push_back(u);
       }
-    }
     return us;
   }
 
@@ -593,7 +614,6 @@ struct Tuner {
     for (const auto o : owner) ++left[o];
     std::vector<std::optional<std::vector<RunRecord>>> out(group.size());
     PoolOptions po;
-    po.scenario_path = spec.scenario_path;
     po.worker = opt.worker;
     po.jobs = opt.jobs;
     po.timeout_s = spec.run_timeout_s;
@@ -845,7 +865,7 @@ void write_outputs(const TuningSpec& spec, const TuneOptions& opt, const TuneOut
                   "shark tune %s: best of %zu evaluations (eval %d), objective %.6f on %s\n"
                   "apply with: shark run %s --params best.yaml",
                   spec.name.c_str(), o.evaluations.size(), be.index, be.objective,
-                  spec.tracks.c_str(), fs::path(spec.scenario_path).filename().c_str());
+                  spec.tracks.c_str(), fs::path(spec.scenario_paths.front()).filename().c_str());
     write_text(opt.out_dir + "/best.yaml", overlay_yaml(keys, vals, spec.sets, b));
   }
   const std::string summary = summary_of(spec, o);

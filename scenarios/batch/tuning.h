@@ -15,7 +15,7 @@
 //
 // Tuning file (YAML, read strictly; paths relative to the file):
 //   name: mpc_weights
-//   scenario: ../scenarios/mpc_test_field.yaml
+//   scenario: ../scenarios/mpc_test_field.yaml      # or a list: every run on each
 //   set: {autonomy.speed.max_speed_mps: 14}      # fixed overrides (optional)
 //   tracks: stock:test_field,gen:1-3             # the tuning set
 //   holdout: gen:1001-1003                       # optional, never seen by the optimiser
@@ -60,11 +60,11 @@ const char* to_string(Optimizer o);
 struct TuningSpec {
   std::string source_file;
   std::string name = "tuning";
-  std::string scenario_path;      // absolute
-  std::vector<std::string> sets;  // fixed overrides, "key=value"
-  std::string tracks;             // track set, paths resolved against the tuning file
-  std::string holdout;            // "" = none
-  std::string seeds;              // "" = the scenario's seed
+  std::vector<std::string> scenario_paths;  // absolute; `scenario:` one file or a list
+  std::vector<std::string> sets;            // fixed overrides, "key=value"
+  std::string tracks;                       // track set, paths resolved against the tuning file
+  std::string holdout;                      // "" = none
+  std::string seeds;                        // "" = the scenario's seed
   std::vector<TuneParameter> parameters;
   ObjectiveConfig objective;
   int max_evaluations = 30;  // distinct candidates evaluated

@@ -96,6 +96,25 @@ TEST(TrackSet, SeedsAndShards) {
     EXPECT_THROW(parse_shard(bad), std::runtime_error) << bad;
 }
 
+TEST(TrackSet, UnitsOfSeveralScenariosAreTrackMajorPerScenario) {
+  BatchSpec spec;
+  spec.scenarios = {kAccel, kSrc + "/scenarios/fsac_test_field.yaml"};
+  spec.tracks = "gen:1-2";
+  spec.seeds = "4-5";
+  spec.sets = {"time_limit_s=100"};
+  const auto units = batch_units(spec, "out");
+  ASSERT_EQ(units.size(), 8u);
+  EXPECT_EQ(units[0].scenario, kAccel);
+  EXPECT_EQ(units[0].track, "acceleration-gen-1");
+  EXPECT_EQ(units[1].run_dir, "out/runs/acceleration-gen-1-s5");
+  EXPECT_EQ(units[4].track, "fsac_test_field-gen-1");
+  EXPECT_EQ(units[7].sets,
+            (std::vector<std::string>{"time_limit_s=100", "track.generate.seed=2", "seed=5"}));
+  EXPECT_NE(batch_fingerprint(spec).find("scenarios acceleration.yaml"), std::string::npos);
+  spec.scenarios = {kAccel, kAccel};
+  EXPECT_THROW(batch_units(spec, "out"), std::runtime_error);
+}
+
 TEST(Objective, TimePenaltiesDnfAndFailures) {
   ObjectiveConfig c;
   c.lateral_rms_s_per_m = 10.0;
@@ -143,7 +162,7 @@ TEST_F(BatchTest, RunsCsvRoundTripsAndRejectsDamage) {
 
 TEST_F(BatchTest, ShardsMergeToTheSummaryOfOneRun) {
   BatchSpec spec;
-  spec.scenario_path = kAccel;
+  spec.scenarios = {kAccel};
   spec.tracks = "stock:acceleration";
   spec.seeds = "1-3";
   const auto whole = run_batch(spec, path("whole"), pool());
@@ -175,7 +194,7 @@ TEST_F(BatchTest, ShardsMergeToTheSummaryOfOneRun) {
 
 TEST_F(BatchTest, CrashAndTimeoutAreRecordedAndTheBatchGoesOn) {
   BatchSpec spec;
-  spec.scenario_path = kAccel;
+  spec.scenarios = {kAccel};
   spec.tracks = "stock:acceleration";
   spec.seeds = "1-3";
   PoolOptions p = pool();
@@ -239,7 +258,7 @@ TEST_F(BatchTest, ASmallTuningImprovesOnItsStart) {
   EXPECT_LT(best.objective, start.objective - 1.0);  // at least a second faster
   EXPECT_EQ(best.passed, 2);
   // best.yaml applies the best values to the scenario.
-  Scenario sc = load_scenario(spec.scenario_path);
+  Scenario sc = load_scenario(spec.scenario_paths.front());
   for (const auto& a : read_overlay(path("out") + "/best.yaml")) apply_override(sc, a);
   EXPECT_EQ(sc.autonomy.speed.max_speed_mps, best.values[0]);
   EXPECT_EQ(sc.autonomy.speed.max_lat_accel_mps2, best.values[1]);
