@@ -1,8 +1,8 @@
 # The MPC (autonomy/control/mpc.h, paper §II-E) in the closed loop on the
 # paper's test field, FSAC mission, full sensors and EKF, ground-truth cones
 # (as fsac_test_field.yaml), the stack at the MPC's 20 Hz (N = 30 x 50 ms).
-# Same speed profile as the pure-pursuit default. The Table II comparison
-# with pure pursuit is issue 6's and not reproduced yet: see the README.
+# Same speed profile as the pure-pursuit default. The Table II pair is
+# table2_a_mpc.yaml / table2_a_pure_pursuit.yaml (docs/mpc.md).
 name: mpc_test_field
 track: {stock: test_field}
 scheme: fsac

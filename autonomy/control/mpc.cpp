@@ -160,6 +160,8 @@ void validate(const MpcConfig& c) {
        "weights must be >= 0 (weight_slack_quadratic > 0)");
   need(c.curvature_stencil_m > 0.0, "curvature_stencil_m must be > 0");
   need(c.steer_lead_s >= 0.0, "steer_lead_s must be >= 0");
+  need(c.start_arc_offset_m >= 0.0 && c.start_arc_span_m >= 0.0,
+       "start_arc_offset_m and start_arc_span_m must be >= 0");
   need(c.max_iterations >= 1, "max_iterations must be >= 1");
   need(c.max_cpu_time_s > 0.0, "max_cpu_time_s must be > 0");
   need(c.tolerance > 0.0 && c.acceptable_tolerance >= c.tolerance,
@@ -206,6 +208,7 @@ MpcController::MpcController(const MpcConfig& cfg)
   lam_.assign(m, 0.0);
   lam_prev_.assign(m, 0.0);
   plan_.resize(cfg_.problem.horizon_steps + 1);
+  pose_.assign(3 * (cfg_.problem.horizon_steps + 1), 0.0);
   solver_->tnlp = new Adapter(nlp_, w_, zl_, zu_, lam_);
   solver_->app = IpoptApplicationFactory();
   Ipopt::OptionsList& o = *solver_->app->Options();
@@ -219,9 +222,11 @@ MpcController::MpcController(const MpcConfig& cfg)
   o.SetNumericValue("max_cpu_time", cfg_.max_cpu_time_s);
   o.SetStringValue("mu_strategy", cfg_.adaptive_mu ? "adaptive" : "monotone");
   // Measured on the test field (bench_mpc): no iterative refinement unless
-  // the residual asks for it saves ~15 %; MUMPS' scaling and ordering
-  // options made no difference on this small banded KKT system.
+  // the residual asks for it saves ~15 %. Most of a solve is MUMPS' analysis
+  // (redone on every OptimizeTNLP), and in it the ordering: QAMD (6) instead
+  // of the automatic choice (AMF here) saved ~15 % of the solve time.
   o.SetIntegerValue("min_refinement_steps", 0);
+  o.SetIntegerValue("mumps_pivot_order", 6);
   // A warm start is close to the solution: do not push it far into the interior.
   o.SetNumericValue("warm_start_bound_push", 1e-6);
   o.SetNumericValue("warm_start_bound_frac", 1e-6);
@@ -308,7 +313,49 @@ bool MpcController::prepare_path(const std::vector<PathPoint>& path,
     for (std::size_t i = 0; i < first; ++i) pkappa_[i] = pkappa_[first];
     for (std::size_t i = last + 1; i < n; ++i) pkappa_[i] = pkappa_[last];
   }
+  fit_start_arc();
   return true;
+}
+
+void MpcController::fit_start_arc() {
+  // The circle through three path points at s_a, s_a + d, s_a + 2d
+  // (s_a = start_arc_offset_m, d = start_arc_span_m, shortened on a short path).
+  const std::vector<PathPoint>& p = *path_;
+  const std::size_t n = p.size();
+  arc_valid_ = false;
+  const double len = ps_[n - 1];
+  const double s_a = std::min(cfg_.start_arc_offset_m, 0.25 * len);
+  const double span = std::min(cfg_.start_arc_span_m, 0.5 * (len - s_a));
+  if (!(cfg_.start_arc_span_m > 0.0) || span < 0.25) return;
+  auto index_at = [&](double s) {
+    const auto it = std::lower_bound(ps_.begin(), ps_.begin() + static_cast<std::ptrdiff_t>(n), s);
+    return std::min(n - 1, static_cast<std::size_t>(it - ps_.begin()));
+  };
+  const std::size_t ia = index_at(s_a), ib = index_at(ps_[ia] + span),
+                    ic = index_at(ps_[ia] + 2.0 * span);
+  if (!(ia < ib && ib < ic)) return;
+  const double ax = p[ia].x_m, ay = p[ia].y_m;
+  const double bx = p[ib].x_m - ax, by = p[ib].y_m - ay;
+  const double cx = p[ic].x_m - ax, cy = p[ic].y_m - ay;
+  const double kappa = circumcircle_curvature(p[ia], p[ib], p[ic]);
+  double heading;
+  if (std::abs(kappa) < 1e-6) {
+    heading = std::atan2(cy, cx);
+  } else {
+    // Centre of the circle through the origin, b and c, then the tangent at
+    // the origin, turned the way the path turns.
+    const double d = 2.0 * (bx * cy - by * cx);
+    const double b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
+    const double ox = (cy * b2 - by * c2) / d, oy = (bx * c2 - cx * b2) / d;
+    heading = kappa > 0.0 ? std::atan2(-ox, oy) : std::atan2(ox, -oy);
+  }
+  arc_valid_ = std::isfinite(kappa) && std::isfinite(heading);
+  arc_s_ = ps_[ia];
+  arc_x_ = ax, arc_y_ = ay;
+  arc_heading_ = heading;
+  arc_kappa_ = kappa;
+  if (arc_valid_)
+    for (std::size_t i = 0; i <= ia; ++i) pkappa_[i] = kappa;
 }
 
 void MpcController::project(double x, double y, double& s, double& ey, double& heading) const {
@@ -332,8 +379,37 @@ void MpcController::project(double x, double y, double& s, double& ey, double& h
   const double len = norm2d(dx, dy);
   s = ps_[seg] + seg_t * len;
   ey = (dx * (y - p[seg].y_m) - dy * (x - p[seg].x_m)) / std::max(len, 1e-9);
+  if (arc_valid_ && s < arc_s_) {
+    // Along the path's first metres and behind its start (a local path
+    // starts at the first cone pair ahead, up to a pair spacing away, and
+    // its spline's first segment has no tangent to follow): the start arc,
+    // which is also what the prediction assumes there (sample()).
+    project_on_start_arc(x, y, s, ey, heading);
+    return;
+  }
   double k, wl, wr, v, sx, sy;
   sample(s, k, wl, wr, v, sx, sy, heading);
+}
+
+void MpcController::project_on_start_arc(double x, double y, double& s, double& ey,
+                                         double& heading) const {
+  // The car in the frame of the arc's anchor (a along the tangent, b to the left).
+  const double ddx = x - arc_x_, ddy = y - arc_y_;
+  const double ch = std::cos(arc_heading_), sh = std::sin(arc_heading_);
+  const double a = ddx * ch + ddy * sh;
+  double b = -ddx * sh + ddy * ch;
+  if (std::abs(arc_kappa_) < 1e-6) {
+    s = arc_s_ + a, ey = b, heading = arc_heading_;
+    return;
+  }
+  // Mirror a right turn into a left one: the centre is at (0, R), R > 0.
+  const double sign = arc_kappa_ > 0.0 ? 1.0 : -1.0;
+  b *= sign;
+  const double radius = 1.0 / std::abs(arc_kappa_);
+  const double phi = std::atan2(a, radius - b);  // angle along the arc from the anchor
+  s = arc_s_ + radius * phi;
+  ey = sign * (radius - norm2d(a, radius - b));
+  heading = arc_heading_ + arc_kappa_ * (s - arc_s_);
 }
 
 void MpcController::sample(double s, double& kappa, double& wl, double& wr, double& v, double& x,
@@ -341,6 +417,31 @@ void MpcController::sample(double s, double& kappa, double& wl, double& wr, doub
   const std::vector<PathPoint>& p = *path_;
   const std::vector<double>& sp = *speeds_;
   const std::size_t n = p.size();
+  if (arc_valid_ && s < arc_s_) {
+    // The start arc (see project()); widths and speed as below.
+    const double d = s - arc_s_;
+    heading = arc_heading_ + arc_kappa_ * d;
+    if (std::abs(arc_kappa_) < 1e-6) {
+      x = arc_x_ + d * std::cos(arc_heading_);
+      y = arc_y_ + d * std::sin(arc_heading_);
+    } else {
+      x = arc_x_ + (std::sin(heading) - std::sin(arc_heading_)) / arc_kappa_;
+      y = arc_y_ - (std::cos(heading) - std::cos(arc_heading_)) / arc_kappa_;
+    }
+    kappa = arc_kappa_;
+    const double sc = std::max(s, 0.0);
+    const std::size_t j = std::min<std::size_t>(
+        n - 1, static_cast<std::size_t>(
+                   std::upper_bound(ps_.begin(), ps_.begin() + static_cast<std::ptrdiff_t>(n), sc) -
+                   ps_.begin()));
+    const std::size_t i = j - 1;
+    const double seg = ps_[j] - ps_[i];
+    const double t = seg > 1e-12 ? std::clamp((sc - ps_[i]) / seg, 0.0, 1.0) : 0.0;
+    wl = p[i].width_left_m + t * (p[j].width_left_m - p[i].width_left_m);
+    wr = p[i].width_right_m + t * (p[j].width_right_m - p[i].width_right_m);
+    v = sp[i] + t * (sp[j] - sp[i]);
+    return;
+  }
   if (s >= ps_[n - 1] || s <= 0.0) {
     // Off the ends: straight continuation with the end's curvature and widths.
     const std::size_t i = s <= 0.0 ? 0 : n - 1;
@@ -393,7 +494,7 @@ void MpcController::build_guess(const VehicleStateEstimate& st, int shift) {
   nlp_.set_initial_state(xi0);
 
   const bool warm = cfg_.warm_start && have_prev_ && !cold_next_;
-  const int m_def = N * kNx;
+  const int m_def = N * kNs;
   if (warm) {
     for (int k = 0; k <= N; ++k) {
       const int src = std::min(k + shift, N);
@@ -402,20 +503,16 @@ void MpcController::build_guess(const VehicleStateEstimate& st, int shift) {
       std::copy_n(zu_prev_.begin() + src * kNode, kNode, zu_.begin() + k * kNode);
       if (k < N) {
         const int d = std::min(k + shift, N - 1);
-        std::copy_n(lam_prev_.begin() + d * kNx, kNx, lam_.begin() + k * kNx);
+        std::copy_n(lam_prev_.begin() + d * kNs, kNs, lam_.begin() + k * kNs);
       }
       if (k >= 1) {
         const int q = std::min(k + shift, N);
         std::copy_n(lam_prev_.begin() + m_def + (q - 1) * 4, 4, lam_.begin() + m_def + (k - 1) * 4);
       }
     }
-    // Keep the heading continuous with the measured yaw (no 2 pi jumps).
-    const double turn = 2.0 * std::numbers::pi *
-                        std::round((xi0[kPsi] - w_[kNode + kPsi]) / (2.0 * std::numbers::pi));
-    for (int k = 1; k <= N; ++k) w_[k * kNode + kPsi] += turn;
   }
-  std::copy(xi0.begin(), xi0.end(), w_.begin());
-  w_[kSlackCorridor] = w_[kSlackSideslip] = 0.0;
+  for (int j = 0; j < kNs; ++j) w_[j] = xi0[kNlpToModel[j]];
+  w_[nSlackCorridor] = w_[nSlackSideslip] = 0.0;
 
   // Node progress from the guess's speeds (cold: a ramp towards the profile).
   double s = s0;
@@ -425,7 +522,7 @@ void MpcController::build_guess(const VehicleStateEstimate& st, int shift) {
     if (k > 0) {
       double u_k;
       if (warm) {
-        u_k = std::max(0.0, x[kU]);
+        u_k = std::max(0.0, x[nU]);
       } else {
         double kk, wl, wr, v, px, py, hd;
         sample(s, kk, wl, wr, v, px, py, hd);
@@ -437,37 +534,41 @@ void MpcController::build_guess(const VehicleStateEstimate& st, int shift) {
     }
     double kappa, wl, wr, v, px, py, hd;
     sample(s, kappa, wl, wr, v, px, py, hd);
-    // A profile that starts at the current speed (0 at a standstill) would
-    // hold the car there: where it is below preview_below_mps the reference
-    // is taken speed_preview_m further on; before the path's start (the car
-    // behind its first point) from the start on.
-    if (s < 0.0 || v < cfg_.preview_below_mps) {
-      double k2, wl2, wr2, px2, py2, hd2, v2;
-      sample(std::max(s, 0.0) + (v < cfg_.preview_below_mps ? cfg_.speed_preview_m : 0.0), k2, wl2,
-             wr2, v2, px2, py2, hd2);
-      v = std::max(v, v2);
+    // The profile starts at the current speed at the path's first point. A
+    // local path starts up to a cone-pair spacing ahead of the car, and read
+    // along the path the reference would stay at the current speed until the
+    // car reaches that point (which keeps moving on): the car would never
+    // speed up. So behind the first point the profile is read from the car,
+    // at s - s0. Where it is below preview_below_mps (0 at a standstill) the
+    // reference is taken speed_preview_m further on.
+    {
+      const double s_speed = s0 < 0.0 ? s - s0 : s;
+      double k2, wl2, wr2, px2, py2, hd2;
+      if (s_speed != s) sample(s_speed, k2, wl2, wr2, v, px2, py2, hd2);
+      if (v < cfg_.preview_below_mps) {
+        double v2;
+        sample(std::max(s_speed, 0.0) + cfg_.speed_preview_m, k2, wl2, wr2, v2, px2, py2, hd2);
+        v = std::max(v, v2);
+      }
     }
     nlp_.set_node(k, kappa, wl, -wr, v);
     if (warm || k == 0) continue;
     const double frac = 1.0 - static_cast<double>(k) / N;
     const double ey = ey0 * frac;
     for (int j = 0; j < kNode; ++j) x[j] = 0.0;
-    x[kX] = px - ey * std::sin(hd);
-    x[kY] = py + ey * std::cos(hd);
-    x[kPsi] = xi0[kPsi] + wrap(hd - xi0[kPsi]);
-    x[kU] = u_prev;
-    x[kR] = u_prev * kappa;
-    x[kDelta] =
+    x[nU] = u_prev;
+    x[nR] = u_prev * kappa;
+    x[nDelta] =
         std::clamp(std::atan(ps.model.wheelbase_m * kappa), -ps.max_steer_rad, ps.max_steer_rad);
-    x[kEy] = ey;
-    x[kEpsi] = diag_.epsi_rad * frac;
-    x[kSlackCorridor] =
+    x[nEy] = ey;
+    x[nEpsi] = diag_.epsi_rad * frac;
+    x[nSlackCorridor] =
         std::max({0.0, ey - (wl - ps.comfort_distance_m), (-wr + ps.comfort_distance_m) - ey});
   }
   if (!warm) {
     // Cold: accelerations from the ramp, multipliers left to Ipopt.
     for (int k = 1; k < N; ++k)
-      w_[k * kNode + kAx] = std::clamp((w_[(k + 1) * kNode + kU] - w_[k * kNode + kU]) / h,
+      w_[k * kNode + nAx] = std::clamp((w_[(k + 1) * kNode + nU] - w_[k * kNode + nU]) / h,
                                        ps.min_accel_mps2, ps.max_accel_mps2);
   }
 }
@@ -552,16 +653,17 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
     diag_.consecutive_failures = 0;
     ++consecutive_success_;
     cold_next_ = false;
+    nlp_.integrate_pose(w_.data(), pose_.data());
     for (int k = 0; k <= N; ++k) {
       const double* x = w_.data() + k * kNode;
       MpcPlanPoint& p = plan_[k];
       p.t_s = k * h;
-      p.x_m = x[kX], p.y_m = x[kY], p.yaw_rad = x[kPsi];
-      p.vx_mps = x[kU], p.vy_mps = x[kV], p.yaw_rate_radps = x[kR];
-      p.steer_rad = x[kDelta], p.ax_mps2 = x[kAx];
-      p.ey_m = x[kEy], p.epsi_rad = x[kEpsi];
-      p.steer_rate_radps = x[kSteerRate], p.jerk_mps3 = x[kJerk];
-      p.slack_corridor_m = x[kSlackCorridor], p.slack_sideslip_mps = x[kSlackSideslip];
+      p.x_m = pose_[3 * k], p.y_m = pose_[3 * k + 1], p.yaw_rad = pose_[3 * k + 2];
+      p.vx_mps = x[nU], p.vy_mps = x[nV], p.yaw_rate_radps = x[nR];
+      p.steer_rad = x[nDelta], p.ax_mps2 = x[nAx];
+      p.ey_m = x[nEy], p.epsi_rad = x[nEpsi];
+      p.steer_rate_radps = x[nSteerRate], p.jerk_mps3 = x[nJerk];
+      p.slack_corridor_m = x[nSlackCorridor], p.slack_sideslip_mps = x[nSlackSideslip];
       p.kappa_pm = nlp_.kappa(k);
       p.ey_max_m = nlp_.ey_max(k) - ps.comfort_distance_m;
       p.ey_min_m = nlp_.ey_min(k) + ps.comfort_distance_m;

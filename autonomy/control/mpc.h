@@ -47,10 +47,17 @@ struct MpcConfig {
   // Model, bounds (eq. 21-27) and weights (eq. 28): see mpc_transcription.h.
   MpcProblemSettings problem;
   double curvature_stencil_m =
-      1.5;                         // kappa from the circle through points this far either side [m]
-  double steer_lead_s = 0.05;      // steering command taken this far ahead in the plan [s]
-  double speed_preview_m = 1.0;    // where the profile is slow, the reference this far on [m]
-  double preview_below_mps = 1.0;  // ... i.e. below this speed [m/s]
+      1.5;                     // kappa from the circle through points this far either side [m]
+  double steer_lead_s = 0.05;  // steering command taken this far ahead in the plan [s]
+  // The path's first metres and what lies behind it are replaced by the arc
+  // through the path points at offset, offset + span and offset + 2 span:
+  // a local path starts at the first cone pair ahead (the car up to a pair
+  // spacing behind it) and its spline's first segment is the least reliable.
+  // span 0: no arc (straight extension of the first segment).
+  double start_arc_offset_m = 1.5;  // [m]
+  double start_arc_span_m = 2.5;    // [m]
+  double speed_preview_m = 1.0;     // where the profile is slow, the reference this far on [m]
+  double preview_below_mps = 1.0;   // ... i.e. below this speed [m/s]
   // Ipopt
   int max_iterations = 30;  // iteration cap per solve
   // Ipopt's own clock: a safety cap only. Set well above any solve time so
@@ -148,6 +155,8 @@ class MpcController {
   struct Solver;
   bool prepare_path(const std::vector<PathPoint>& path, const std::vector<double>& speeds);
   void project(double x, double y, double& s, double& ey, double& heading) const;
+  void fit_start_arc();
+  void project_on_start_arc(double x, double y, double& s, double& ey, double& heading) const;
   void sample(double s, double& kappa, double& wl, double& wr, double& v, double& x, double& y,
               double& heading) const;
   void build_guess(const VehicleStateEstimate& st, int shift);
@@ -161,12 +170,17 @@ class MpcController {
   const std::vector<PathPoint>* path_ = nullptr;
   const std::vector<double>* speeds_ = nullptr;
   std::vector<double> ps_, pheading_, pkappa_;
+  // The start arc (fit_start_arc): anchor at arc length arc_s_, its position,
+  // heading and curvature.
+  bool arc_valid_ = false;
+  double arc_s_ = 0.0, arc_x_ = 0.0, arc_y_ = 0.0, arc_heading_ = 0.0, arc_kappa_ = 0.0;
   // Warm start (the last iterate) and the last good plan.
   std::vector<double> w_, zl_, zu_, lam_;
   std::vector<double> w_prev_, zl_prev_, zu_prev_, lam_prev_;
   bool have_prev_ = false;
   bool cold_next_ = true;
   std::vector<MpcPlanPoint> plan_;
+  std::vector<double> pose_;  // x, y, psi of the plan's nodes (integrate_pose)
   bool have_plan_ = false;
   int plan_age_ = 0;
   int consecutive_success_ = 0;

@@ -26,6 +26,11 @@
 // The normal loads are static plus aero downforce 0.5 rho ClA U^2 (split by
 // the aero balance); load transfer and the friction ellipse are left out.
 // Eq. 26 as two smooth inequalities: |V - l_r r| <= alpha_r,lim U_eff.
+// x, y and psi appear only in their own rates (x', y' read psi, U, V; psi'
+// reads r): no other rate, no constraint and no cost term reads them. The
+// NLP (mpc_transcription.h) therefore optimises the other seven states
+// (feedback_function) and gets x, y, psi afterwards (pose_rates), which is
+// exact, not an approximation.
 #pragma once
 
 #include <Eigen/Core>
@@ -59,7 +64,8 @@ struct MpcVehicleModel {
 
 namespace mpc {
 
-// Layout of one node of the NLP: the 10 states, the 2 inputs, 2 slacks.
+// The model's states and inputs (w of node_function, kNw entries) and its
+// outputs (state rates, then the two sideslip margins).
 enum : int {
   kX = 0,
   kY,
@@ -73,16 +79,10 @@ enum : int {
   kEpsi,
   kSteerRate,
   kJerk,
-  kSlackCorridor,
-  kSlackSideslip,
 };
-constexpr int kNx = 10;    // states
-constexpr int kNw = 12;    // model inputs: states + controls
-constexpr int kNode = 14;  // NLP variables per node
-constexpr int kNf = 12;    // node function outputs: 10 state rates + 2 sideslip margins
-// Variables that enter the node function nonlinearly (the Hessian block).
-constexpr int kNl = 6;
-constexpr int kNonlinear[kNl] = {kPsi, kU, kV, kR, kDelta, kEpsi};
+constexpr int kNx = 10;  // states
+constexpr int kNw = 12;  // model inputs: states + controls
+constexpr int kNf = 12;  // node function outputs: 10 state rates + 2 sideslip margins
 // deps[i][j]: output i of the node function depends on model input j.
 constexpr bool kDeps[kNf][kNw] = {
     //  x  y  psi U  V  r  del ax ey eps sr jk
@@ -117,23 +117,22 @@ T fiala_force(const T& t, double c, const T& f_max) {
            (c * c * c / 27.0) * t * t * t * inv_f * inv_f);
 }
 
-// out[0..9] = state rates, out[10] = V - l_r r - lim U_eff (<= 0),
-// out[11] = V - l_r r + lim U_eff (>= 0); w has kNw entries.
+// The rates of the states that feed back (U, V, r, delta_f, a_x, e_y, e_psi)
+// and the two sideslip margins: out[kU..kEpsi], out[10], out[11]; w has kNw
+// entries, of which x, y, psi are not read (no other rate depends on them).
 template <class T>
-void node_function(const MpcVehicleModel& p, double alpha_rear_limit_rad, const T* w, double kappa,
-                   T* out) {
+void feedback_function(const MpcVehicleModel& p, double alpha_rear_limit_rad, const T* w,
+                       double kappa, T* out) {
   using std::cos;
   using std::sin;
   using std::sqrt;
   constexpr double g = 9.81;
   const double lf = p.lf(), lr = p.cg_to_rear_m, L = p.wheelbase_m;
-  const T& psi = w[kPsi];
   const T& u = w[kU];
   const T& v = w[kV];
   const T& r = w[kR];
   const T& delta = w[kDelta];
   const T& epsi = w[kEpsi];
-  const T cpsi = cos(psi), spsi = sin(psi);
   const T cd = cos(delta), sd = sin(delta);
   const double u0 = p.slip_speed_floor_mps;
   const T ueff = sqrt(T(u * u + u0 * u0));
@@ -146,9 +145,6 @@ void node_function(const MpcVehicleModel& p, double alpha_rear_limit_rad, const 
   const T fyf = fiala_force(tf, p.cornering_stiffness_front_npr, T(p.mu * fzf));
   const T fyr = fiala_force(tr, p.cornering_stiffness_rear_npr, T(p.mu * fzr));
   const T fyf_body = fyf * cd;
-  out[kX] = u * cpsi - v * spsi;
-  out[kY] = u * spsi + v * cpsi;
-  out[kPsi] = r;
   out[kU] = w[kAx];
   out[kV] = T(fyf_body + fyr) / p.mass_kg - u * r;
   out[kR] = T(lf * fyf_body - lr * fyr) / p.yaw_inertia_kgm2;
@@ -159,6 +155,26 @@ void node_function(const MpcVehicleModel& p, double alpha_rear_limit_rad, const 
   const T rear = v - lr * r;
   out[10] = rear - alpha_rear_limit_rad * ueff;
   out[11] = rear + alpha_rear_limit_rad * ueff;
+}
+
+// The pose rates x', y', psi' (out[kX], out[kY], out[kPsi]).
+template <class T>
+void pose_rates(const T* w, T* out) {
+  using std::cos;
+  using std::sin;
+  const T cpsi = cos(w[kPsi]), spsi = sin(w[kPsi]);
+  out[kX] = w[kU] * cpsi - w[kV] * spsi;
+  out[kY] = w[kU] * spsi + w[kV] * cpsi;
+  out[kPsi] = w[kR];
+}
+
+// The whole of eq. 18: out[0..9] = state rates, out[10] = V - l_r r - lim
+// U_eff (<= 0), out[11] = V - l_r r + lim U_eff (>= 0); w has kNw entries.
+template <class T>
+void node_function(const MpcVehicleModel& p, double alpha_rear_limit_rad, const T* w, double kappa,
+                   T* out) {
+  feedback_function(p, alpha_rear_limit_rad, w, kappa, out);
+  pose_rates(w, out);
 }
 
 }  // namespace mpc

@@ -34,22 +34,22 @@ std::vector<double> random_point(MpcTranscription& nlp, Rng& rng) {
   std::vector<double> w(nlp.num_variables());
   for (int k = 0; k <= N; ++k) {
     double* x = w.data() + k * kNode;
-    x[kX] = rng.uniform(-50, 50);
-    x[kY] = rng.uniform(-50, 50);
-    x[kPsi] = rng.uniform(-3, 3);
-    x[kU] = rng.uniform(0.2, 15.0);
-    x[kV] = rng.uniform(-1.0, 1.0);
-    x[kR] = rng.uniform(-1.0, 1.0);
-    x[kDelta] = rng.uniform(-0.4, 0.4);
-    x[kAx] = rng.uniform(-5, 5);
-    x[kEy] = rng.uniform(-2, 2);
-    x[kEpsi] = rng.uniform(-0.5, 0.5);
-    x[kSteerRate] = rng.uniform(-2, 2);
-    x[kJerk] = rng.uniform(-20, 20);
-    x[kSlackCorridor] = rng.uniform(0, 0.5);
-    x[kSlackSideslip] = rng.uniform(0, 0.5);
+    x[nU] = rng.uniform(0.2, 15.0);
+    x[nV] = rng.uniform(-1.0, 1.0);
+    x[nR] = rng.uniform(-1.0, 1.0);
+    x[nDelta] = rng.uniform(-0.4, 0.4);
+    x[nAx] = rng.uniform(-5, 5);
+    x[nEy] = rng.uniform(-2, 2);
+    x[nEpsi] = rng.uniform(-0.5, 0.5);
+    x[nSteerRate] = rng.uniform(-2, 2);
+    x[nJerk] = rng.uniform(-20, 20);
+    x[nSlackCorridor] = rng.uniform(0, 0.5);
+    x[nSlackSideslip] = rng.uniform(0, 0.5);
   }
-  std::copy_n(w.begin(), kNx, xi0.begin());
+  xi0[kX] = rng.uniform(-50, 50);
+  xi0[kY] = rng.uniform(-50, 50);
+  xi0[kPsi] = rng.uniform(-3, 3);
+  for (int j = 0; j < kNs; ++j) xi0[kNlpToModel[j]] = w[j];
   nlp.set_initial_state(xi0);
   return w;
 }
@@ -195,6 +195,93 @@ TEST(MpcDerivatives, LagrangianHessianMatchesFiniteDifferences) {
         expect_close(H[static_cast<std::size_t>(i) * n + j], (gp[i] - gm[i]) / (2 * hstep), 1e-5,
                      "hess", i, j);
     }
+  }
+}
+
+// The NLP leaves x, y, psi out (mpc_transcription.h): with the pose that
+// integrate_pose() gives, the whole trajectory meets the trapezoidal defects
+// of all 10 states of eq. 18 (node_function), i.e. it is a point of the full
+// NLP with the same cost and constraints.
+TEST(MpcReformulation, PoseFromIntegrationMeetsTheFullModelsDefects) {
+  MpcProblemSettings ps;
+  ps.horizon_steps = 30;
+  MpcTranscription nlp(ps);
+  Rng rng(15);
+  for (int trial = 0; trial < 5; ++trial) {
+    std::vector<double> w = random_point(nlp, rng);
+    std::array<double, kNx> xi0{};
+    xi0[kX] = rng.uniform(-50, 50);
+    xi0[kY] = rng.uniform(-50, 50);
+    xi0[kPsi] = rng.uniform(-3, 3);
+    for (int j = 0; j < kNs; ++j) xi0[kNlpToModel[j]] = w[j];
+    nlp.set_initial_state(xi0);
+    const int N = nlp.horizon();
+    std::vector<double> pose(3 * (N + 1));
+    nlp.integrate_pose(w.data(), pose.data());
+    EXPECT_EQ(pose[0], xi0[kX]);
+    EXPECT_EQ(pose[1], xi0[kY]);
+    EXPECT_EQ(pose[2], xi0[kPsi]);
+    std::vector<double> g(nlp.num_constraints());
+    nlp.constraints(w.data(), g.data());
+    auto full = [&](int k, double* out) {
+      double in[kNw];
+      in[kX] = pose[3 * k], in[kY] = pose[3 * k + 1], in[kPsi] = pose[3 * k + 2];
+      for (int j = 0; j < kNin; ++j) in[kNlpToModel[j]] = w[k * kNode + j];
+      node_function(ps.model, ps.alpha_rear_limit_rad, in, nlp.kappa(k), out);
+      for (int i = 0; i < kNx; ++i) out[kNf + i] = in[i];  // the states themselves
+    };
+    for (int k = 0; k < N; ++k) {
+      double a[kNf + kNx], b[kNf + kNx];
+      full(k, a);
+      full(k + 1, b);
+      for (int i = 0; i < kNx; ++i) {
+        const double defect = b[kNf + i] - a[kNf + i] - 0.5 * ps.step_s * (a[i] + b[i]);
+        bool pose_state = i == kX || i == kY || i == kPsi;
+        if (pose_state) {
+          EXPECT_NEAR(defect, 0.0, 1e-9) << "k " << k << " state " << i;
+        } else {
+          // The same defect as the NLP's row.
+          int row = -1;
+          for (int j = 0; j < kNs; ++j)
+            if (kNlpToModel[j] == i) row = k * kNs + j;
+          EXPECT_NEAR(defect, g[row], 1e-9) << "k " << k << " state " << i;
+        }
+      }
+    }
+  }
+}
+
+// A local path starts at the first cone pair ahead: the car behind its first
+// point is measured against the arc the path starts on, not its tangent.
+TEST(MpcController, CarBehindTheStartOfACurvedPathIsMeasuredOnItsArc) {
+  const double R = 15.0;
+  MpcController mpc{MpcConfig{}};
+  std::vector<PathPoint> path;
+  std::vector<double> speeds;
+  // Counter-clockwise circle about the origin, the path from 0.25 rad (3.75 m
+  // of arc ahead of the car) for 20 m.
+  for (int i = 0; i <= 40; ++i) {
+    const double th = 0.25 + 0.5 * i / R;
+    PathPoint p;
+    p.x_m = R * std::cos(th);
+    p.y_m = R * std::sin(th);
+    p.width_left_m = p.width_right_m = 2.0;
+    path.push_back(p);
+    speeds.push_back(8.0);
+  }
+  for (double offset : {0.0, 0.3, -0.4}) {
+    VehicleStateEstimate st;
+    st.x_m = (R - offset) * 1.0;  // at angle 0, offset to the left (inside)
+    st.y_m = 0.0;
+    st.yaw_rad = std::numbers::pi / 2 + 0.02;
+    st.vx_mps = 8.0;
+    st.yaw_rate_radps = 8.0 / R;
+    mpc.control(st, path, speeds, 0.05);
+    const MpcDiagnostics& d = mpc.diagnostics();
+    EXPECT_NEAR(d.ey_m, offset, 0.01) << offset;
+    EXPECT_NEAR(d.epsi_rad, 0.02, 0.005) << offset;
+    EXPECT_NEAR(d.s_m, -3.75, 0.05) << offset;
+    EXPECT_NEAR(mpc.plan()[0].kappa_pm, 1.0 / R, 1e-3);
   }
 }
 
