@@ -1,14 +1,17 @@
-// shark eval colour|lidar: the figures issue 4 asks for, on held-out
-// generated tracks (scenarios/eval.h).
+// shark eval colour|lidar|detector: the figures issues 4 and 5 ask for, on
+// held-out generated tracks (scenarios/eval.h, scenarios/detector_eval.h).
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <stdexcept>
 #include <string>
 
+#include "autonomy/perception/vision/yolo_detector.h"
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "scenarios/detector_eval.h"
 #include "scenarios/eval.h"
 
 namespace shark::cli {
@@ -18,7 +21,21 @@ namespace {
 const char* kUsage =
     "usage: shark eval <colour|lidar> ...\n"
     "  colour MODEL --tracks N [--seed S] [--scheme fsac|fsg] [--csv FILE]\n"
-    "  lidar --tracks N [--preset vlp16|hdl32|os64] [--seed S] [--csv FILE]\n";
+    "  lidar --tracks N [--preset vlp16|hdl32|os64] [--seed S] [--csv FILE]\n"
+    "  detector MODEL --tracks N [--seed S] [--frames-per-track K] [--csv FILE]\n";
+
+const char* kDetectorHelp =
+    "usage: shark eval detector MODEL --tracks N [options]\n"
+    "Camera cone detector (shark train detector) on fresh frames of held-out generated\n"
+    "tracks, rendered in memory as shark dataset camera makes them: AP@0.5 per class and\n"
+    "mAP@0.5 (VOC all-point; all detections with score >= 0.01), and recall and precision\n"
+    "by range at the operating threshold (class-aware, IoU >= 0.5). Target mAP >= 0.95.\n"
+    "  --tracks N            held-out tracks (required)\n"
+    "  --seed S              first track seed (default 1000000, far from the training seeds)\n"
+    "  --frames-per-track K  frames per track (default 20)\n"
+    "  --score T             operating score threshold of the range table (default 0.3)\n"
+    "  --scheme fsac|fsg     cone colours (default fsac)\n"
+    "  --csv FILE            also write the range table as CSV\n";
 
 const char* kColourHelp =
     "usage: shark eval colour MODEL --tracks N [options]\n"
@@ -205,6 +222,101 @@ int eval_lidar(int argc, char** argv) {
   return 0;
 }
 
+int eval_detector(int argc, char** argv) {
+  Common c;
+  std::string model;
+  scenarios::DetectorEvalConfig cfg;
+  for (int i = 0; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (k == "--help" || k == "-h") {
+      std::printf("%s", kDetectorHelp);
+      return 0;
+    }
+    if (k.rfind("--", 0) != 0) {
+      if (!model.empty()) throw std::runtime_error("eval detector: unexpected '" + k + "'");
+      model = k;
+      continue;
+    }
+    if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
+    const std::string v = argv[++i];
+    if (k == "--scan-every") throw std::runtime_error("eval detector: unknown option --scan-every");
+    if (common_option(c, k, v)) continue;
+    if (k == "--frames-per-track") {
+      const long long f = to_int(k, v);
+      if (f < 1 || f > 100000) throw std::runtime_error(k + " must be in 1..100000");
+      cfg.frames_per_track = static_cast<int>(f);
+    } else if (k == "--score") {
+      cfg.score_threshold = to_double(k, v);
+      if (!(cfg.score_threshold >= 0.01 && cfg.score_threshold <= 1.0))
+        throw std::runtime_error("--score must be in [0.01, 1], got " + v);
+    } else if (k == "--scheme") {
+      if (v == "fsac")
+        cfg.frames.scheme = tracks::ColorScheme::FSAC;
+      else if (v == "fsg")
+        cfg.frames.scheme = tracks::ColorScheme::FSG;
+      else
+        throw std::runtime_error("--scheme must be fsac or fsg, got '" + v + "'");
+    } else {
+      throw std::runtime_error("eval detector: unknown option " + k +
+                               " (see shark eval detector --help)");
+    }
+  }
+  if (model.empty()) throw std::runtime_error("eval detector: MODEL is required");
+  check(c, "eval detector");
+  cfg.tracks = static_cast<int>(c.tracks);
+  cfg.seed = static_cast<std::uint64_t>(c.seed);
+  // Low threshold: the whole precision-recall curve for the AP.
+  autonomy::YoloDetectorConfig dc;
+  dc.score_threshold = 0.01;
+  dc.max_detections = 300;
+  autonomy::YoloConeDetector det(model, dc);
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const scenarios::DetectorEvalResult r =
+      scenarios::eval_detector(det, cfg, [&](std::size_t d, std::size_t n) {
+        if (tty) std::fprintf(stderr, "\rframe %zu/%zu", d, n);
+      });
+  if (tty) std::fprintf(stderr, "\n");
+  std::printf(
+      "camera cone detector %s (input %dx%d), %zu frames of %d held-out tracks (seeds "
+      "%lld..%lld), %zu boxes\n",
+      model.c_str(), det.arch().input_w, det.arch().input_h, r.images, cfg.tracks, c.seed,
+      c.seed + c.tracks - 1, r.boxes);
+  static const char* kNames[] = {"blue", "yellow", "red", "orange", "big_orange"};
+  for (int k = 0; k < autonomy::kConeClasses; ++k)
+    if (r.truth_per_class[static_cast<std::size_t>(k)] > 0)
+      std::printf("  AP@0.5 %-10s %.4f  (%zu boxes)\n", kNames[k],
+                  r.ap[static_cast<std::size_t>(k)],
+                  r.truth_per_class[static_cast<std::size_t>(k)]);
+  std::printf("mAP@0.5 %.4f (target >= 0.95)\n", r.map);
+  std::printf("at score >= %.2f:\n%-10s %8s %8s %9s %10s\n", cfg.score_threshold, "range", "truth",
+              "detected", "recall", "precision");
+  std::ofstream csv;
+  if (!c.csv.empty()) {
+    csv.open(c.csv);
+    if (!csv) throw std::runtime_error("eval detector: cannot write " + c.csv);
+    csv << "range_lo_m,range_hi_m,truth,found,detected,correct,recall,precision\n";
+  }
+  auto row = [&](const std::string& name, const scenarios::DetectorRangeBin& b) {
+    std::printf("%-10s %8zu %8zu %7.2f %% %8.2f %%\n", name.c_str(), b.truth, b.detected,
+                100.0 * b.recall(), 100.0 * b.precision());
+    if (csv)
+      csv << b.lo_m << ',' << b.hi_m << ',' << b.truth << ',' << b.found << ',' << b.detected << ','
+          << b.correct << ',' << b.recall() << ',' << b.precision() << '\n';
+  };
+  for (const auto& b : r.bins) {
+    char name[32];
+    if (std::isfinite(b.hi_m))
+      std::snprintf(name, sizeof name, "%g-%g m", b.lo_m, b.hi_m);
+    else
+      std::snprintf(name, sizeof name, "%g+ m", b.lo_m);
+    row(name, b);
+  }
+  row("all", r.all);
+  std::printf("detect() %.2f ms per frame (wall, this run; see bench_detector)\n",
+              r.mean_detect_ms);
+  return 0;
+}
+
 }  // namespace
 
 int cmd_eval(int argc, char** argv) {
@@ -216,7 +328,8 @@ int cmd_eval(int argc, char** argv) {
     const std::string kind = argv[0];
     if (kind == "colour") return eval_colour(argc - 1, argv + 1);
     if (kind == "lidar") return eval_lidar(argc - 1, argv + 1);
-    throw std::runtime_error("eval: unknown kind '" + kind + "' (colour or lidar)");
+    if (kind == "detector") return eval_detector(argc - 1, argv + 1);
+    throw std::runtime_error("eval: unknown kind '" + kind + "' (colour, lidar or detector)");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "shark eval: %s\n", e.what());
     return 2;

@@ -1,4 +1,5 @@
-// shark train colour: a thin wrapper over autonomy::train_colour_net.
+// shark train colour|detector: thin wrappers over autonomy::train_colour_net
+// and autonomy::train_yolo_detector.
 #include <unistd.h>
 
 #include <cstdio>
@@ -7,6 +8,7 @@
 #include <vector>
 
 #include "autonomy/perception/lidar/colour_net.h"
+#include "autonomy/perception/vision/yolo_detector.h"
 #include "cli/args.h"
 #include "cli/commands.h"
 
@@ -16,6 +18,7 @@ namespace {
 
 const char* kUsage =
     "usage: shark train colour DATA --out MODEL [options]\n"
+    "       shark train detector DATA --out MODEL [options]   (see train detector --help)\n"
     "Trains the colour CNN (paper Fig. 5) on a 'shark dataset colour' file. The samples\n"
     "are split in file order: the first N train, the next N validation, the next N test.\n"
     "  --out MODEL        model file to write (required); MODEL.json gets the config and figures\n"
@@ -103,6 +106,106 @@ int train_colour(int argc, char** argv) {
   return 0;
 }
 
+const char* kDetectorUsage =
+    "usage: shark train detector DATA --out MODEL [options]\n"
+    "Trains the YOLO-style camera cone detector on a 'shark dataset camera' folder\n"
+    "(DATA/train.txt, DATA/val.txt, DATA/labels/*.txt); validation mAP@0.5 on val.txt.\n"
+    "  --out MODEL        model file to write (required); MODEL.json gets the config and figures\n"
+    "  --epochs E         epochs (default 30)\n"
+    "  --batch B          batch size (default 16)\n"
+    "  --lr L             Adam peak learning rate (default 0.002; warm-up, cosine decay)\n"
+    "  --seed S           seed of the initial weights, shuffling and flips (default 1)\n"
+    "  --input WxH        network input size, multiples of 16 (default 320x240)\n"
+    "  --channels C       base channel count of the backbone (default 16)\n"
+    "  --max-images N     use only the first N training images (default all)\n"
+    "  --val-images N     validation images for the mAP (default 300)\n"
+    "  --val-every K      validation mAP every K epochs (default 5, and after the last)\n"
+    "  --flip 0|1         random horizontal flips (default 1)\n"
+    "  --threads T        libtorch threads (default 1)\n"
+    "Prints the loss parts and time per epoch and the validation mAP@0.5.\n";
+
+int train_detector(int argc, char** argv, const std::string& command) {
+  std::string data, out;
+  autonomy::YoloTrainConfig cfg;
+  cfg.command = command;
+  for (int i = 0; i < argc; ++i) {
+    const std::string s = argv[i];
+    if (s == "--help" || s == "-h") {
+      std::printf("%s", kDetectorUsage);
+      return 0;
+    }
+    if (s.rfind("--", 0) == 0) {
+      if (i + 1 >= argc) throw std::runtime_error("option " + s + " needs a value");
+      const std::string v = argv[++i];
+      if (s == "--out") {
+        out = v;
+      } else if (s == "--epochs") {
+        cfg.epochs = positive_int(s, v);
+      } else if (s == "--batch") {
+        cfg.batch = positive_int(s, v);
+      } else if (s == "--threads") {
+        cfg.threads = positive_int(s, v);
+      } else if (s == "--channels") {
+        cfg.base_channels = positive_int(s, v);
+      } else if (s == "--max-images") {
+        cfg.max_images = positive_int(s, v);
+      } else if (s == "--val-images") {
+        const long long d = to_int(s, v);
+        if (d < 0 || d > 1'000'000'000) throw std::runtime_error(s + " must be >= 0, got " + v);
+        cfg.max_val_images = static_cast<int>(d);
+      } else if (s == "--val-every") {
+        cfg.val_every = positive_int(s, v);
+      } else if (s == "--flip") {
+        if (v != "0" && v != "1") throw std::runtime_error("--flip takes 0 or 1, got " + v);
+        cfg.flip = v == "1";
+      } else if (s == "--input") {
+        const auto x = v.find('x');
+        if (x == std::string::npos)
+          throw std::runtime_error("--input must be WxH (e.g. 320x240), got " + v);
+        cfg.input_w = positive_int(s, v.substr(0, x));
+        cfg.input_h = positive_int(s, v.substr(x + 1));
+      } else if (s == "--lr") {
+        cfg.learning_rate = to_double(s, v);
+        if (!(cfg.learning_rate > 0.0)) throw std::runtime_error("--lr must be > 0, got " + v);
+      } else if (s == "--seed") {
+        const long long seed = to_int(s, v);
+        if (seed < 0) throw std::runtime_error("--seed must be >= 0, got " + v);
+        cfg.seed = static_cast<std::uint64_t>(seed);
+      } else {
+        throw std::runtime_error("train detector: unknown option " + s +
+                                 " (see shark train detector --help)");
+      }
+    } else if (data.empty()) {
+      data = s;
+    } else {
+      throw std::runtime_error("train detector: one DATA folder expected, got '" + data +
+                               "' and '" + s + "'");
+    }
+  }
+  if (data.empty()) throw std::runtime_error("train detector: DATA folder missing (see --help)");
+  if (out.empty()) throw std::runtime_error("train detector: --out MODEL missing (see --help)");
+  std::printf("training the cone detector on %s: %d epochs, batch %d, lr %g, seed %llu\n",
+              data.c_str(), cfg.epochs, cfg.batch, cfg.learning_rate,
+              static_cast<unsigned long long>(cfg.seed));
+  std::fflush(stdout);
+  const auto log = [](const std::string& s) {
+    std::printf("%s\n", s.c_str());
+    std::fflush(stdout);
+  };
+  const auto progress = [&](const autonomy::YoloEpochStats& e) {
+    std::printf("epoch %3d/%d  loss %.5f (box %.5f obj %.5f cls %.5f)  %.1f s", e.epoch, cfg.epochs,
+                e.total, e.box, e.obj, e.cls, e.seconds);
+    if (e.val_map >= 0.0) std::printf("  val mAP@0.5 %.4f", e.val_map);
+    std::printf("\n");
+    std::fflush(stdout);
+  };
+  const autonomy::YoloTrainResult r = autonomy::train_yolo_detector(data, cfg, out, progress, log);
+  std::printf("final validation mAP@0.5 %.4f (AP per class:", r.final_val_map);
+  for (double ap : r.final_val_ap) std::printf(" %.4f", ap);
+  std::printf("); %.1f s in all\nwrote %s and %s.json\n", r.wall_s, out.c_str(), out.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int cmd_train(int argc, char** argv) {
@@ -116,7 +219,13 @@ int cmd_train(int argc, char** argv) {
     return 0;
   }
   if (what == "colour" || what == "color") return train_colour(argc - 1, argv + 1);
-  std::fprintf(stderr, "shark train: unknown model '%s' (only 'colour')\n%s", what.c_str(), kUsage);
+  if (what == "detector") {
+    std::string command = "shark train";
+    for (int i = 0; i < argc; ++i) command += std::string(" ") + argv[i];
+    return train_detector(argc - 1, argv + 1, command);
+  }
+  std::fprintf(stderr, "shark train: unknown model '%s' (colour or detector)\n%s", what.c_str(),
+               kUsage);
   return 2;
 }
 

@@ -15,6 +15,8 @@ int cmd_eval(int argc, char** argv);             // cli/cmd_eval.cpp: colour|lid
 int cmd_render_scenario(int argc, char** argv);  // cli/cmd_render.cpp: `shark render`
 // cli/cmd_render.cpp: `shark dataset camera` (the arguments after 'camera')
 int cmd_dataset_camera(int argc, char** argv);
+// cli/cmd_calibrate.cpp: `shark calibrate camera|eval`
+int cmd_calibrate(int argc, char** argv);
 int cmd_batch(int argc, char** argv);  // cli/cmd_batch.cpp
 int cmd_merge(int argc, char** argv);  // cli/cmd_batch.cpp
 int cmd_tune(int argc, char** argv);   // cli/cmd_tune.cpp

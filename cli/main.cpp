@@ -26,6 +26,8 @@ void usage(std::FILE* out) {
       "  eval detector MODEL --tracks N                       detector mAP@0.5, recall vs range\n"
       "  render SCENARIO --at T --out FILE.png [--labels]     one camera frame of a scenario\n"
       "  dataset camera --tracks N --frames-per-track K --out DIR   labelled camera frames\n"
+      "  calibrate camera|eval [SCENARIO] ...                 camera ground homography (eq. "
+      "10-11)\n"
       "  batch SCENARIO --tracks SET [--seeds L] [--jobs N]   run a scenario over a track set\n"
       "  tune TUNING.yaml [--jobs N] [--resume]               tune scenario fields (MPC weights)\n"
       "  merge SHARD_DIR... --out DIR                         merge batch/tune shards\n"
@@ -52,6 +54,7 @@ int main(int argc, char** argv) {
     if (verb == "tune") return shark::cli::cmd_tune(argc - 2, argv + 2);
     if (verb == "merge") return shark::cli::cmd_merge(argc - 2, argv + 2);
     if (verb == "render") return shark::cli::cmd_render_scenario(argc - 2, argv + 2);
+    if (verb == "calibrate") return shark::cli::cmd_calibrate(argc - 2, argv + 2);
     if (verb == "--help" || verb == "-h" || verb == "help") {
       usage(stdout);
       return 0;

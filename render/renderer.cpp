@@ -515,6 +515,29 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     m.draw_ground(f.cam_pos);
   }
 
+  // Ground markers: on the ground plane, pulled towards the camera in depth
+  // (polygon offset) so they win over the coplanar ground but not over cones.
+  if (!scene.markers.empty()) {
+    glUseProgram(m.cone_prog);
+    set_mat4(glGetUniformLocation(m.cone_prog, "u_mvp"), f.mvp);
+    uniform3(m.cone_prog, "u_sun_dir", sun_dir);
+    uniform3(m.cone_prog, "u_sun", sun);
+    uniform3(m.cone_prog, "u_amb", amb);
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(-1.0f, -4.0f);
+    glBegin(GL_TRIANGLES);
+    glNormal3f(0.0f, 0.0f, 1.0f);
+    for (const GroundMarker& g : scene.markers) {
+      glColor3f(g.rgb[0], g.rgb[1], g.rgb[2]);
+      const auto c = marker_corners(g);
+      for (const int i : {0, 1, 2, 0, 2, 3})
+        glVertex3f(static_cast<float>(c[static_cast<std::size_t>(i)][0]),
+                   static_cast<float>(c[static_cast<std::size_t>(i)][1]), 0.0f);
+    }
+    glEnd();
+    glDisable(GL_POLYGON_OFFSET_FILL);
+  }
+
   // Cones.
   m.bind_cones(scene);
   m.cull(camera_, f.w2c);

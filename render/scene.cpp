@@ -68,6 +68,20 @@ double lying_tilt_rad(tracks::ConeColor c) {
   return 0.5 * kPi + std::atan((d.plate_half_m - d.top_radius_m) / (d.height_m - d.plate_height_m));
 }
 
+std::array<std::array<double, 2>, 4> marker_corners(const GroundMarker& m) {
+  const double c = std::cos(m.yaw_rad), s = std::sin(m.yaw_rad);
+  const double l = 0.5 * m.length_m, w = 0.5 * m.width_m;
+  // Local (along, across) offsets, counter-clockwise seen from above.
+  const double diamond[4][2] = {{l, 0.0}, {0.0, w}, {-l, 0.0}, {0.0, -w}};
+  const double rect[4][2] = {{l, -w}, {l, w}, {-l, w}, {-l, -w}};
+  std::array<std::array<double, 2>, 4> out{};
+  for (int i = 0; i < 4; ++i) {
+    const double* o = m.diamond ? diamond[i] : rect[i];
+    out[static_cast<std::size_t>(i)] = {m.x_m + c * o[0] - s * o[1], m.y_m + s * o[0] + c * o[1]};
+  }
+  return out;
+}
+
 void validate(const Appearance& a) {
   auto bad = [](const std::string& what) { throw std::invalid_argument("Appearance: " + what); };
   if (!std::isfinite(a.sun_azimuth_rad)) bad("sun_azimuth_rad must be finite");

@@ -70,10 +70,29 @@ struct Appearance {
   std::uint64_t noise_seed = 1;
 };
 
+// A flat mark painted on the ground (calibration targets, `shark calibrate
+// camera`): a diamond (rhombus) or rectangle centred at (x_m, y_m) in the
+// world, length_m along its yaw direction and width_m across it, lit like
+// the ground (Lambert, same light) in its own reflectance. Drawn on the
+// ground under the cones; not in the id pass (it hides no cone).
+struct GroundMarker {
+  double x_m = 0.0, y_m = 0.0;  // world position of the centre
+  double yaw_rad = 0.0;         // direction of length_m
+  double length_m = 1.0;        // [m] diagonal (diamond) or side (rectangle) along yaw
+  double width_m = 0.4;         // [m] across yaw
+  bool diamond = true;          // false: rectangle
+  Rgb rgb{1.0f, 1.0f, 1.0f};    // reflectance (white paint)
+};
+
 struct Scene {
   std::vector<SceneCone> cones;  // the label pass names cones by index here
   Appearance look;
+  std::vector<GroundMarker> markers;  // usually none
 };
+
+// The four ground corners of a marker (world, counter-clockwise from the
+// front tip / front-left corner).
+std::array<std::array<double, 2>, 4> marker_corners(const GroundMarker& m);
 
 // Throws std::invalid_argument naming the field.
 void validate(const Appearance& a);

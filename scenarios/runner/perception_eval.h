@@ -1,6 +1,6 @@
-// What the stack's LiDAR cone perception made of the run: each new cone
-// frame (body frame at its arrival step) against the true cones from the true
-// pose then, one to one within match_radius_m, nearest pairs first. Colour:
+// What the stack's cone perception (LiDAR or camera) made of the run: each
+// new cone frame (body frame at its arrival step) against the true cones from
+// the true pose then, one to one within match_radius_m, nearest pairs first. Colour:
 // a Left/Right detection is right when the true cone is on that side (orange
 // cones by the side of the centerline they stand on); BigOrange when the true
 // cone is big orange.
@@ -17,8 +17,8 @@
 namespace shark::scenarios {
 
 struct PerceptionSummary {
-  std::string cones = "ground_truth";  // the stack's cone source
-  std::size_t frames = 0;              // LiDAR cone frames the stack made
+  std::string cones = "ground_truth";  // the stack's cone source: ground_truth | lidar | camera
+  std::size_t frames = 0;              // cone frames the stack made (scans or camera frames)
   double mean_detections = 0.0;        // per frame
   std::size_t matched = 0;             // detections within match radius of a true cone
   std::size_t false_positives = 0;     // detections matching none

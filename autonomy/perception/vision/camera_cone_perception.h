@@ -1,0 +1,95 @@
+// The camera cone perception (paper §II-C), the counterpart of
+// LidarConePerception: a ConeDetector (the learned YOLO-style network, or
+// any other) gives boxes with class probabilities; each box's bottom-edge
+// midpoint (the paper's contact point) goes through the ground homography
+// (eq. 10-11) to the flat ground in the body frame; the base correction
+// (ground_homography.h: that pixel shows the plate's front edge, the centre
+// lies half a plate further) gives the cone's position.
+//
+// Position covariance: the contact pixel's uncertainty, sigma_px =
+// pixel_sigma_px + box_sigma_fraction * box height per axis (a box edge is
+// uncertain by a pixel or two and more on big, near boxes), through the
+// homography's Jacobian J = d(x, y)/d(u, v): Sigma = J diag(s_u^2, s_v^2) J^T,
+// plus min_std_m^2 on each axis (base correction and flat-ground error).
+// At range d one pixel in v is ~d^2 / (fy h) on the ground (0.19 m at 10 m
+// with the default camera), so the covariance grows with d^2 along the ray.
+//
+// Colour from the class and the scheme (render/labels.h classes: 0 blue,
+// 1 yellow, 2 red, 3 orange, 4 big_orange): FSAC left red, right blue; FSG
+// left blue, right yellow; p_left/p_right are the class probabilities of the
+// scheme's left and right classes. The colour is Left/Right when that class
+// wins with at least min_colour_probability, SmallOrange/BigOrange for the
+// orange classes, otherwise Unknown (e.g. a yellow box on an FSAC track).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "autonomy/io.h"
+#include "autonomy/perception/vision/cone_detector.h"
+#include "autonomy/perception/vision/ground_homography.h"
+
+namespace shark::autonomy {
+
+enum class ConeColourScheme : std::uint8_t { Fsac, Fsg };
+
+struct CameraPerceptionConfig {
+  // Ground homography file (ground_homography.h); "" = the shipped
+  // autonomy/models/camera_default_calibration.yaml (resolved by the caller).
+  std::string calibration;
+  // Detector weights; "" = the shipped autonomy/models/cone_detector.pt.
+  std::string detector_model;
+  ConeColourScheme scheme = ConeColourScheme::Fsac;  // class -> left/right
+  double min_score = 0.5;                            // detections below are dropped (0..1)
+  double max_range_m = 20.0;                         // [m] from the camera, on the ground
+  double min_forward_m = 0.0;           // [m] body x at least this (behind the camera: never)
+  double pixel_sigma_px = 1.0;          // [px] contact-pixel 1-sigma per axis ...
+  double box_sigma_fraction = 0.02;     // ... plus this fraction of the box height
+  double min_std_m = 0.05;              // [m] position 1-sigma floor per axis
+  double small_base_offset_m = 0.114;   // [m] half the small cone's plate (228 mm)
+  double big_base_offset_m = 0.1425;    // [m] half the big cone's plate (285 mm)
+  double min_colour_probability = 0.5;  // below: colour Unknown
+};
+// Throws std::invalid_argument naming the field.
+void validate(const CameraPerceptionConfig& cfg);
+
+struct CameraPerceptionDebug {
+  std::size_t detections = 0;    // from the detector
+  std::size_t kept = 0;          // reported
+  std::size_t low_score = 0;     // below min_score
+  std::size_t off_ground = 0;    // contact at or above the horizon
+  std::size_t out_of_range = 0;  // beyond max_range_m or behind min_forward_m
+  bool size_mismatch = false;    // the frame's size is not the calibration's: nothing reported
+};
+
+class CameraConePerception {
+ public:
+  // Throws std::invalid_argument on a bad config or a null detector.
+  CameraConePerception(const CameraPerceptionConfig& cfg, GroundHomography homography,
+                       std::unique_ptr<ConeDetector> detector);
+  // A detector owned elsewhere (tests, a shared network).
+  CameraConePerception(const CameraPerceptionConfig& cfg, GroundHomography homography,
+                       ConeDetector& detector);
+  ~CameraConePerception();
+
+  // Cones in the body frame at image.stamp_s. Never throws (a detector that
+  // throws gives an empty frame).
+  ConeObservations process(const CameraImage& image);
+  // One detection -> observation (nullopt if dropped; counts in last_debug()).
+  std::optional<ConeObservation> observe(const ImageDetection& d);
+
+  const CameraPerceptionDebug& last_debug() const { return debug_; }
+  const CameraPerceptionConfig& config() const { return cfg_; }
+  const GroundHomography& homography() const { return homography_; }
+
+ private:
+  CameraPerceptionConfig cfg_;
+  GroundHomography homography_;
+  std::unique_ptr<ConeDetector> owned_;
+  ConeDetector* detector_;
+  CameraPerceptionDebug debug_;
+};
+
+}  // namespace shark::autonomy

@@ -1,0 +1,34 @@
+// Training data of the camera cone detector as `shark dataset camera` writes
+// it (docs/camera.md): DATA/train.txt and DATA/val.txt list image paths
+// relative to DATA, one a line; the labels of DATA/images/<stem>.png are in
+// DATA/labels/<stem>.txt, YOLO format, one "class cx cy w h" line per box,
+// normalised so the image edges are 0 and 1. The readers are strict: a line
+// that is not exactly that (a missing or extra field, a class out of range,
+// a coordinate outside [0, 1], a box reaching past the image) is an error
+// naming the file and line. autonomy cannot use render's writer/reader (it
+// sits below render), hence its own reader of the same format.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace shark::autonomy {
+
+struct YoloLabel {
+  int cls = 0;
+  double cx = 0.0, cy = 0.0, w = 0.0, h = 0.0;  // normalised, image edges at 0 and 1
+};
+
+// Throws std::runtime_error ("<path>:<line>: ...") on a malformed line or an
+// unreadable file. Blank lines are skipped.
+std::vector<YoloLabel> read_yolo_labels(const std::string& path, int classes);
+
+// Image paths of a split list, relative to the list's folder as written, in
+// file order; blank lines are skipped. Throws if the file cannot be read.
+std::vector<std::string> read_image_list(const std::string& path);
+
+// The label file of an image path: images/<stem>.<ext> -> labels/<stem>.txt
+// (the last "images" component replaced); throws if there is none.
+std::string label_path_for(const std::string& image_path);
+
+}  // namespace shark::autonomy

@@ -1,0 +1,700 @@
+// The YOLO-style camera cone detector in libtorch: network, inference,
+// model file and training. The only translation unit of the detector that
+// includes torch (a torch TU costs ~18 s and 1.2 GB to compile).
+#include "autonomy/perception/vision/yolo_detector.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <stdexcept>
+
+#include "autonomy/perception/vision/detector_data.h"
+#include "autonomy/perception/vision/detector_metrics.h"
+#include "autonomy/perception/vision/yolo_decode.h"
+#include "common/rng.h"
+
+namespace shark::autonomy {
+
+namespace {
+
+constexpr std::int64_t kModelVersion = 1;
+constexpr int kDepth = 5 + kConeClasses;  // tx ty tw th obj + class logits
+constexpr double kStrides[kYoloHeads] = {8.0, 16.0};
+constexpr double kAnchorRatioMax = 4.0;  // YOLOv5's anchor_t
+
+struct ConvBnImpl : torch::nn::Module {
+  ConvBnImpl(int in, int out, int k, int stride)
+      : conv(register_module(
+            "conv",
+            torch::nn::Conv2d(
+                torch::nn::Conv2dOptions(in, out, k).stride(stride).padding(k / 2).bias(false)))),
+        bn(register_module("bn", torch::nn::BatchNorm2d(out))) {}
+  torch::Tensor forward(const torch::Tensor& x) {
+    return torch::leaky_relu(bn->forward(conv->forward(x)), 0.1);
+  }
+  torch::nn::Conv2d conv;
+  torch::nn::BatchNorm2d bn;
+};
+TORCH_MODULE(ConvBn);
+
+// See yolo_detector.h for the layer list.
+struct YoloNetImpl : torch::nn::Module {
+  explicit YoloNetImpl(int c)
+      : b1(register_module("b1", ConvBn(3, c, 3, 2))),
+        b2(register_module("b2", ConvBn(c, 2 * c, 3, 2))),
+        b3(register_module("b3", ConvBn(2 * c, 2 * c, 3, 1))),
+        b4(register_module("b4", ConvBn(2 * c, 4 * c, 3, 2))),
+        b5(register_module("b5", ConvBn(4 * c, 4 * c, 3, 1))),
+        b6(register_module("b6", ConvBn(4 * c, 8 * c, 3, 2))),
+        b7(register_module("b7", ConvBn(8 * c, 8 * c, 3, 1))),
+        lat(register_module("lat", ConvBn(8 * c, 4 * c, 1, 1))),
+        fuse(register_module("fuse", ConvBn(8 * c, 4 * c, 3, 1))),
+        head8(register_module("head8", torch::nn::Conv2d(torch::nn::Conv2dOptions(
+                                           4 * c, kYoloAnchorsPerHead * kDepth, 1)))),
+        head16(register_module("head16", torch::nn::Conv2d(torch::nn::Conv2dOptions(
+                                             8 * c, kYoloAnchorsPerHead * kDepth, 1)))) {
+    // Objectness prior ~1 % (YOLOv5's trick, there by image area): without it
+    // every cell starts at 0.5 and the first epochs go into unlearning that.
+    for (torch::nn::Conv2d* h : {&head8, &head16}) {
+      torch::NoGradGuard no_grad;
+      torch::Tensor b = (*h)->bias.view({kYoloAnchorsPerHead, kDepth});
+      b.select(1, 4).fill_(std::log(0.01 / 0.99));
+    }
+  }
+
+  // x: [B, 3, H, W] in [0, 1] -> heads [B, A, gh, gw, 5 + C], stride 8 then 16.
+  std::vector<torch::Tensor> forward(const torch::Tensor& x) {
+    const torch::Tensor p3 = b5->forward(b4->forward(b3->forward(b2->forward(b1->forward(x)))));
+    const torch::Tensor p4 = b7->forward(b6->forward(p3));
+    torch::Tensor up = torch::upsample_nearest2d(lat->forward(p4), {p3.size(2), p3.size(3)});
+    const torch::Tensor f3 = fuse->forward(torch::cat({up, p3}, 1));
+    return {layout(head8->forward(f3)), layout(head16->forward(p4))};
+  }
+
+  static torch::Tensor layout(const torch::Tensor& h) {
+    return h.view({h.size(0), kYoloAnchorsPerHead, kDepth, h.size(2), h.size(3)})
+        .permute({0, 1, 3, 4, 2})
+        .contiguous();
+  }
+
+  ConvBn b1, b2, b3, b4, b5, b6, b7, lat, fuse;
+  torch::nn::Conv2d head8, head16;
+};
+TORCH_MODULE(YoloNet);
+
+void check_arch(const YoloArch& a, const std::string& where) {
+  auto bad = [&](const std::string& what) { throw std::runtime_error(where + ": " + what); };
+  if (a.input_w < 32 || a.input_h < 32 || a.input_w > 4096 || a.input_h > 4096 ||
+      a.input_w % 16 != 0 || a.input_h % 16 != 0)
+    bad("input size " + std::to_string(a.input_w) + "x" + std::to_string(a.input_h) +
+        " must be multiples of 16 in 32..4096");
+  if (a.base_channels < 1 || a.base_channels > 256) bad("base channels must be in 1..256");
+  if (a.classes != kConeClasses) bad("classes must be " + std::to_string(kConeClasses));
+  for (const auto& head : a.anchors)
+    for (const auto& wh : head)
+      if (!(wh[0] > 0.0 && wh[1] > 0.0 && std::isfinite(wh[0]) && std::isfinite(wh[1])))
+        bad("anchors must be positive");
+}
+
+// Area-averaged resize of an RGB8 frame to the network input (the same in
+// training and inference, so the network sees the same pixels).
+void resize_rgb(const std::uint8_t* rgb, int w, int h, int in_w, int in_h, std::uint8_t* out) {
+  const cv::Mat src(h, w, CV_8UC3, const_cast<std::uint8_t*>(rgb));
+  cv::Mat dst(in_h, in_w, CV_8UC3, out);
+  if (w == in_w && h == in_h)
+    src.copyTo(dst);
+  else
+    cv::resize(src, dst, dst.size(), 0.0, 0.0, cv::INTER_AREA);
+}
+
+// [N, H, W, 3] uint8 -> [N, 3, H, W] float in [0, 1].
+torch::Tensor to_float(const torch::Tensor& u8) {
+  return u8.permute({0, 3, 1, 2}).to(torch::kFloat32).div(255.0);
+}
+
+void save_model(YoloNet& net, const YoloArch& a, const std::string& path) {
+  try {
+    torch::serialize::OutputArchive archive;
+    net->save(archive);
+    archive.write("shark_yolo_version", torch::tensor(kModelVersion));
+    archive.write("shark_yolo_arch",
+                  torch::tensor(std::vector<std::int64_t>{a.input_w, a.input_h, a.base_channels,
+                                                          a.classes, kYoloAnchorsPerHead}));
+    std::vector<double> anchors;
+    for (const auto& head : a.anchors)
+      for (const auto& wh : head) anchors.insert(anchors.end(), {wh[0], wh[1]});
+    archive.write(
+        "shark_yolo_anchors",
+        torch::tensor(anchors, torch::kFloat64).view({kYoloHeads, kYoloAnchorsPerHead, 2}));
+    archive.save_to(path);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error("cannot write detector model " + path + ": " +
+                             e.what_without_backtrace());
+  }
+}
+
+std::vector<YoloHead> head_views(const std::vector<torch::Tensor>& heads, const YoloArch& a,
+                                 std::int64_t batch_index) {
+  std::vector<YoloHead> v;
+  for (int l = 0; l < kYoloHeads; ++l) {
+    const torch::Tensor& t = heads[static_cast<std::size_t>(l)];
+    YoloHead h;
+    h.data = t.data_ptr<float>() + batch_index * t.stride(0);
+    h.anchors = kYoloAnchorsPerHead;
+    h.grid_h = static_cast<int>(t.size(2));
+    h.grid_w = static_cast<int>(t.size(3));
+    h.stride = kStrides[l];
+    for (const auto& wh : a.anchors[static_cast<std::size_t>(l)]) h.anchor_wh.push_back(wh);
+    v.push_back(std::move(h));
+  }
+  return v;
+}
+
+}  // namespace
+
+struct YoloConeDetector::Impl {
+  YoloArch arch;
+  YoloDetectorConfig cfg;
+  YoloNet net{nullptr};
+  std::vector<std::uint8_t> resized;
+
+  std::vector<torch::Tensor> run(const CameraImage& image) {
+    resized.resize(static_cast<std::size_t>(arch.input_w) * arch.input_h * 3);
+    resize_rgb(image.rgb.data(), image.width, image.height, arch.input_w, arch.input_h,
+               resized.data());
+    const torch::Tensor u8 =
+        torch::from_blob(resized.data(), {1, arch.input_h, arch.input_w, 3}, torch::kUInt8);
+    return net->forward(to_float(u8));
+  }
+};
+
+YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDetectorConfig& cfg)
+    : impl_(std::make_unique<Impl>()) {
+  if (!(cfg.score_threshold >= 0.0 && cfg.score_threshold <= 1.0))
+    throw std::runtime_error("detector: score_threshold must be in [0, 1]");
+  if (!(cfg.nms_iou > 0.0 && cfg.nms_iou <= 1.0))
+    throw std::runtime_error("detector: nms_iou must be in (0, 1]");
+  if (cfg.max_detections < 1) throw std::runtime_error("detector: max_detections must be >= 1");
+  impl_->cfg = cfg;
+  const std::string what = "detector model " + model_path;
+  if (!std::filesystem::is_regular_file(model_path)) throw std::runtime_error(what + " not found");
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(model_path);
+    torch::Tensor version, arch_t, anchors_t;
+    if (!archive.try_read("shark_yolo_version", version) || version.numel() != 1 ||
+        version.item<std::int64_t>() != kModelVersion)
+      throw std::runtime_error(what + ": not a shark YOLO cone detector v" +
+                               std::to_string(kModelVersion));
+    if (!archive.try_read("shark_yolo_arch", arch_t) || arch_t.numel() != 5 ||
+        !archive.try_read("shark_yolo_anchors", anchors_t) ||
+        anchors_t.numel() != kYoloHeads * kYoloAnchorsPerHead * 2)
+      throw std::runtime_error(what + ": architecture record missing or malformed");
+    arch_t = arch_t.to(torch::kInt64).contiguous();
+    const auto* ap = arch_t.data_ptr<std::int64_t>();
+    if (ap[4] != kYoloAnchorsPerHead)
+      throw std::runtime_error(what + ": " + std::to_string(ap[4]) +
+                               " anchors per head, expected " +
+                               std::to_string(kYoloAnchorsPerHead));
+    YoloArch& a = impl_->arch;
+    a.input_w = static_cast<int>(ap[0]);
+    a.input_h = static_cast<int>(ap[1]);
+    a.base_channels = static_cast<int>(ap[2]);
+    a.classes = static_cast<int>(ap[3]);
+    anchors_t = anchors_t.to(torch::kFloat64).contiguous();
+    const double* an = anchors_t.data_ptr<double>();
+    for (int l = 0; l < kYoloHeads; ++l)
+      for (int k = 0; k < kYoloAnchorsPerHead; ++k)
+        for (int j = 0; j < 2; ++j)
+          a.anchors[static_cast<std::size_t>(l)][static_cast<std::size_t>(k)]
+                   [static_cast<std::size_t>(j)] = an[(l * kYoloAnchorsPerHead + k) * 2 + j];
+    check_arch(a, what);
+    impl_->net = YoloNet(a.base_channels);
+    impl_->net->load(archive);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(what + " unreadable: " + e.what_without_backtrace());
+  }
+  impl_->net->eval();
+  // One intra-op thread: the detector's budget is one core, and results do
+  // not depend on the machine's core count.
+  torch::set_num_threads(1);
+}
+
+YoloConeDetector::~YoloConeDetector() = default;
+
+const YoloArch& YoloConeDetector::arch() const { return impl_->arch; }
+const YoloDetectorConfig& YoloConeDetector::config() const { return impl_->cfg; }
+
+std::vector<ImageDetection> YoloConeDetector::detect(const CameraImage& image) {
+  if (image.width <= 0 || image.height <= 0 ||
+      image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
+    return {};
+  const c10::InferenceMode inference;
+  const std::vector<torch::Tensor> heads = impl_->run(image);
+  std::vector<ImageDetection> dets =
+      decode_yolo(head_views(heads, impl_->arch, 0), impl_->arch.classes, impl_->arch.input_w,
+                  impl_->arch.input_h, image.width, image.height, impl_->cfg.score_threshold);
+  return nms_per_class(std::move(dets), impl_->cfg.nms_iou, impl_->cfg.max_detections);
+}
+
+std::vector<float> YoloConeDetector::raw_output(const CameraImage& image) {
+  std::vector<float> out;
+  if (image.width <= 0 || image.height <= 0 ||
+      image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
+    return out;
+  const c10::InferenceMode inference;
+  for (const torch::Tensor& h : impl_->run(image)) {
+    const float* p = h.data_ptr<float>();
+    out.insert(out.end(), p, p + h.numel());
+  }
+  return out;
+}
+
+void YoloConeDetector::save(const std::string& path) const {
+  save_model(impl_->net, impl_->arch, path);
+}
+
+// ---------------------------------------------------------------- training
+
+namespace {
+
+struct Split {
+  torch::Tensor images;  // [N, in_h, in_w, 3] uint8
+  std::vector<std::vector<YoloLabel>> labels;
+  int image_w = 0, image_h = 0;  // original frame size
+  std::size_t boxes = 0;
+};
+
+Split load_split(const std::string& data_dir, const std::string& list_name, int max_images,
+                 int in_w, int in_h) {
+  namespace fs = std::filesystem;
+  const fs::path root(data_dir);
+  std::vector<std::string> list = read_image_list((root / list_name).string());
+  if (max_images > 0 && list.size() > static_cast<std::size_t>(max_images))
+    list.resize(static_cast<std::size_t>(max_images));
+  Split s;
+  const auto n = static_cast<std::int64_t>(list.size());
+  s.images = torch::empty({n, in_h, in_w, 3}, torch::kUInt8);
+  const std::size_t frame = static_cast<std::size_t>(in_w) * in_h * 3;
+  for (std::int64_t i = 0; i < n; ++i) {
+    const std::string img_path = (root / list[static_cast<std::size_t>(i)]).string();
+    s.labels.push_back(read_yolo_labels(
+        (root / label_path_for(list[static_cast<std::size_t>(i)])).string(), kConeClasses));
+    s.boxes += s.labels.back().size();
+    cv::Mat bgr = cv::imread(img_path, cv::IMREAD_COLOR);
+    if (bgr.empty()) throw std::runtime_error("cannot read image " + img_path);
+    if (s.image_w == 0) {
+      s.image_w = bgr.cols;
+      s.image_h = bgr.rows;
+    } else if (bgr.cols != s.image_w || bgr.rows != s.image_h) {
+      throw std::runtime_error(img_path + ": " + std::to_string(bgr.cols) + "x" +
+                               std::to_string(bgr.rows) + " differs from the split's " +
+                               std::to_string(s.image_w) + "x" + std::to_string(s.image_h));
+    }
+    cv::Mat rgb;
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    resize_rgb(rgb.ptr<std::uint8_t>(), rgb.cols, rgb.rows, in_w, in_h,
+               s.images.data_ptr<std::uint8_t>() + static_cast<std::size_t>(i) * frame);
+  }
+  return s;
+}
+
+double wh_iou(const std::array<double, 2>& a, const std::array<double, 2>& b) {
+  const double inter = std::min(a[0], b[0]) * std::min(a[1], b[1]);
+  return inter / (a[0] * a[1] + b[0] * b[1] - inter);
+}
+
+// k-means of the training boxes' (w, h) in input pixels with 1 - IoU as the
+// distance (YOLOv2, Redmon & Farhadi 2017); deterministic: the initial
+// centres are the boxes at evenly spaced area quantiles.
+void kmeans_anchors(const Split& s, YoloArch& a) {
+  std::vector<std::array<double, 2>> wh;
+  for (const auto& img : s.labels)
+    for (const YoloLabel& l : img)
+      wh.push_back({std::max(1.0, l.w * a.input_w), std::max(1.0, l.h * a.input_h)});
+  constexpr int k = kYoloHeads * kYoloAnchorsPerHead;
+  std::array<std::array<double, 2>, k> c{};
+  if (wh.size() < static_cast<std::size_t>(k)) {
+    // Too few boxes for statistics: a geometric ladder of cone-shaped boxes.
+    for (int i = 0; i < k; ++i)
+      c[static_cast<std::size_t>(i)] = {3.0 * std::pow(2.0, i * 0.8), 5.0 * std::pow(2.0, i * 0.8)};
+  } else {
+    std::sort(wh.begin(), wh.end(),
+              [](const auto& x, const auto& y) { return x[0] * x[1] < y[0] * y[1]; });
+    for (int i = 0; i < k; ++i)
+      c[static_cast<std::size_t>(i)] = wh[static_cast<std::size_t>((i + 0.5) / k * wh.size())];
+    for (int it = 0; it < 50; ++it) {
+      std::array<std::array<double, 3>, k> sum{};
+      for (const auto& b : wh) {
+        std::size_t best = 0;
+        for (std::size_t j = 1; j < k; ++j)
+          if (wh_iou(b, c[j]) > wh_iou(b, c[best])) best = j;
+        sum[best][0] += b[0];
+        sum[best][1] += b[1];
+        sum[best][2] += 1.0;
+      }
+      for (std::size_t j = 0; j < k; ++j)
+        if (sum[j][2] > 0.0) c[j] = {sum[j][0] / sum[j][2], sum[j][1] / sum[j][2]};
+    }
+  }
+  std::sort(c.begin(), c.end(),
+            [](const auto& x, const auto& y) { return x[0] * x[1] < y[0] * y[1]; });
+  for (int i = 0; i < k; ++i)
+    a.anchors[static_cast<std::size_t>(i / kYoloAnchorsPerHead)]
+             [static_cast<std::size_t>(i % kYoloAnchorsPerHead)] = c[static_cast<std::size_t>(i)];
+}
+
+// Assigned anchors of one head in a batch.
+struct HeadTargets {
+  std::vector<std::int64_t> b, a, gy, gx, cls;
+  std::vector<float> box;  // cx, cy, w, h in input px, 4 per target
+};
+
+void assign(const std::vector<const std::vector<YoloLabel>*>& labels,
+            const std::vector<bool>& flipped, const YoloArch& arch,
+            std::array<HeadTargets, kYoloHeads>& out) {
+  int grid_w[kYoloHeads], grid_h[kYoloHeads];
+  for (int l = 0; l < kYoloHeads; ++l) {
+    grid_w[l] = arch.input_w / static_cast<int>(kStrides[l]);
+    grid_h[l] = arch.input_h / static_cast<int>(kStrides[l]);
+  }
+  auto add = [&](int l, int b, int a, int gx, int gy, double cx, double cy, double w, double h,
+                 int cls) {
+    HeadTargets& t = out[static_cast<std::size_t>(l)];
+    t.b.push_back(b);
+    t.a.push_back(a);
+    t.gx.push_back(gx);
+    t.gy.push_back(gy);
+    t.cls.push_back(cls);
+    t.box.insert(t.box.end(), {static_cast<float>(cx), static_cast<float>(cy),
+                               static_cast<float>(w), static_cast<float>(h)});
+  };
+  auto add_cells = [&](int l, int b, int a, double cx, double cy, double w, double h, int cls) {
+    const double s = kStrides[l];
+    const int gx = std::clamp(static_cast<int>(cx / s), 0, grid_w[l] - 1);
+    const int gy = std::clamp(static_cast<int>(cy / s), 0, grid_h[l] - 1);
+    const double fx = cx / s - gx, fy = cy / s - gy;
+    add(l, b, a, gx, gy, cx, cy, w, h, cls);
+    if (fx < 0.5 && gx > 0) add(l, b, a, gx - 1, gy, cx, cy, w, h, cls);
+    if (fx > 0.5 && gx < grid_w[l] - 1) add(l, b, a, gx + 1, gy, cx, cy, w, h, cls);
+    if (fy < 0.5 && gy > 0) add(l, b, a, gx, gy - 1, cx, cy, w, h, cls);
+    if (fy > 0.5 && gy < grid_h[l] - 1) add(l, b, a, gx, gy + 1, cx, cy, w, h, cls);
+  };
+  for (std::size_t b = 0; b < labels.size(); ++b) {
+    for (const YoloLabel& lab : *labels[b]) {
+      const double cx = (flipped[b] ? 1.0 - lab.cx : lab.cx) * arch.input_w;
+      const double cy = lab.cy * arch.input_h;
+      const double w = std::max(lab.w * arch.input_w, 0.5);
+      const double h = std::max(lab.h * arch.input_h, 0.5);
+      bool any = false;
+      double best_r = 1e300;
+      int best_l = 0, best_a = 0;
+      for (int l = 0; l < kYoloHeads; ++l)
+        for (int a = 0; a < kYoloAnchorsPerHead; ++a) {
+          const auto& an = arch.anchors[static_cast<std::size_t>(l)][static_cast<std::size_t>(a)];
+          const double r = std::max({w / an[0], an[0] / w, h / an[1], an[1] / h});
+          if (r < best_r) {
+            best_r = r;
+            best_l = l;
+            best_a = a;
+          }
+          if (r < kAnchorRatioMax) {
+            add_cells(l, static_cast<int>(b), a, cx, cy, w, h, lab.cls);
+            any = true;
+          }
+        }
+      if (!any) add_cells(best_l, static_cast<int>(b), best_a, cx, cy, w, h, lab.cls);
+    }
+  }
+}
+
+torch::Tensor long_tensor(const std::vector<std::int64_t>& v) {
+  return torch::tensor(v, torch::kInt64);
+}
+
+struct LossParts {
+  torch::Tensor box, obj, cls;
+};
+
+// DIoU of predicted and target boxes, both [M, 4] (cx, cy, w, h).
+torch::Tensor diou(const torch::Tensor& p, const torch::Tensor& t) {
+  const torch::Tensor p1 = p.slice(1, 0, 2) - 0.5 * p.slice(1, 2, 4);
+  const torch::Tensor p2 = p.slice(1, 0, 2) + 0.5 * p.slice(1, 2, 4);
+  const torch::Tensor t1 = t.slice(1, 0, 2) - 0.5 * t.slice(1, 2, 4);
+  const torch::Tensor t2 = t.slice(1, 0, 2) + 0.5 * t.slice(1, 2, 4);
+  const torch::Tensor wh = (torch::min(p2, t2) - torch::max(p1, t1)).clamp_min(0.0);
+  const torch::Tensor inter = wh.select(1, 0) * wh.select(1, 1);
+  const torch::Tensor uni =
+      p.select(1, 2) * p.select(1, 3) + t.select(1, 2) * t.select(1, 3) - inter + 1e-9;
+  const torch::Tensor iou = inter / uni;
+  const torch::Tensor cwh = torch::max(p2, t2) - torch::min(p1, t1);
+  const torch::Tensor c2 = (cwh * cwh).sum(1) + 1e-9;
+  const torch::Tensor d = p.slice(1, 0, 2) - t.slice(1, 0, 2);
+  return iou - (d * d).sum(1) / c2;
+}
+
+LossParts yolo_loss(const std::vector<torch::Tensor>& heads,
+                    const std::array<HeadTargets, kYoloHeads>& targets, const YoloArch& arch,
+                    const YoloTrainConfig& cfg) {
+  LossParts lp{torch::zeros({}), torch::zeros({}), torch::zeros({})};
+  for (int l = 0; l < kYoloHeads; ++l) {
+    const torch::Tensor& h = heads[static_cast<std::size_t>(l)];
+    const HeadTargets& t = targets[static_cast<std::size_t>(l)];
+    torch::Tensor tobj = torch::zeros({h.size(0), h.size(1), h.size(2), h.size(3)});
+    if (!t.b.empty()) {
+      const auto m = static_cast<std::int64_t>(t.b.size());
+      const torch::Tensor bi = long_tensor(t.b), ai = long_tensor(t.a), yi = long_tensor(t.gy),
+                          xi = long_tensor(t.gx);
+      const torch::Tensor sel = h.index({bi, ai, yi, xi});  // [M, depth]
+      std::vector<float> anc, cell;
+      for (std::int64_t k = 0; k < m; ++k) {
+        const auto& an = arch.anchors[static_cast<std::size_t>(l)]
+                                     [static_cast<std::size_t>(t.a[static_cast<std::size_t>(k)])];
+        anc.insert(anc.end(), {static_cast<float>(an[0]), static_cast<float>(an[1])});
+        cell.insert(cell.end(), {static_cast<float>(t.gx[static_cast<std::size_t>(k)]),
+                                 static_cast<float>(t.gy[static_cast<std::size_t>(k)])});
+      }
+      const torch::Tensor anchor_t = torch::tensor(anc).view({m, 2});
+      const torch::Tensor cell_t = torch::tensor(cell).view({m, 2});
+      const double s = kStrides[l];
+      const torch::Tensor pxy = (torch::sigmoid(sel.slice(1, 0, 2)) * 2.0 - 0.5 + cell_t) * s;
+      const torch::Tensor pwh = (torch::sigmoid(sel.slice(1, 2, 4)) * 2.0).pow(2) * anchor_t;
+      const torch::Tensor tbox = torch::tensor(t.box).view({m, 4});
+      const torch::Tensor d = diou(torch::cat({pxy, pwh}, 1), tbox);
+      lp.box = lp.box + (1.0 - d).mean();
+      tobj.index_put_({bi, ai, yi, xi}, d.detach().clamp_min(0.0));
+      lp.cls = lp.cls +
+               torch::nn::functional::cross_entropy(sel.slice(1, 5, kDepth), long_tensor(t.cls));
+    }
+    const double balance = l == 0 ? cfg.obj_balance_p3 : 1.0;
+    lp.obj = lp.obj + balance * torch::nn::functional::binary_cross_entropy_with_logits(
+                                    h.select(4, 4), tobj);
+  }
+  lp.box = lp.box * cfg.box_gain;
+  lp.obj = lp.obj * cfg.obj_gain;
+  lp.cls = lp.cls * cfg.cls_gain;
+  return lp;
+}
+
+struct ValScore {
+  double map = 0.0;
+  std::array<double, kConeClasses> ap{};
+};
+
+ValScore validate_map(YoloNet& net, const Split& val, const YoloArch& arch) {
+  ValScore out;
+  if (val.labels.empty()) return out;
+  torch::NoGradGuard no_grad;
+  net->eval();
+  ApAccumulator acc(0.5);
+  const std::int64_t n = val.images.size(0);
+  constexpr std::int64_t kBatch = 16;
+  for (std::int64_t b0 = 0; b0 < n; b0 += kBatch) {
+    const std::int64_t len = std::min(kBatch, n - b0);
+    const std::vector<torch::Tensor> heads = net->forward(to_float(val.images.narrow(0, b0, len)));
+    for (std::int64_t i = 0; i < len; ++i) {
+      std::vector<ImageDetection> dets =
+          nms_per_class(decode_yolo(head_views(heads, arch, i), arch.classes, arch.input_w,
+                                    arch.input_h, val.image_w, val.image_h, 0.01),
+                        0.45, 300);
+      std::vector<TruthBox> truth;
+      for (const YoloLabel& l : val.labels[static_cast<std::size_t>(b0 + i)])
+        truth.push_back({(l.cx - 0.5 * l.w) * val.image_w - 0.5,
+                         (l.cy - 0.5 * l.h) * val.image_h - 0.5,
+                         (l.cx + 0.5 * l.w) * val.image_w - 0.5,
+                         (l.cy + 0.5 * l.h) * val.image_h - 0.5, l.cls});
+      acc.add_image(dets, truth);
+    }
+  }
+  out.map = acc.map();
+  for (int c = 0; c < kConeClasses; ++c) out.ap[static_cast<std::size_t>(c)] = acc.ap(c);
+  return out;
+}
+
+std::string json_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o.push_back('\\');
+    if (static_cast<unsigned char>(c) < 0x20) continue;
+    o.push_back(c);
+  }
+  return o;
+}
+
+void write_sidecar(const std::string& path, const std::string& data_dir, const YoloTrainConfig& cfg,
+                   const YoloTrainResult& r) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error("cannot write " + path);
+  f.precision(8);
+  f << "{\n  \"model\": \"shark YOLO cone detector v" << kModelVersion
+    << " (2 heads, strides 8 and 16, 3 anchors each)\",\n"
+    << "  \"command\": \"" << json_escape(cfg.command) << "\",\n"
+    << "  \"data\": \"" << json_escape(data_dir) << "\",\n"
+    << "  \"input_w\": " << r.arch.input_w << ",\n  \"input_h\": " << r.arch.input_h << ",\n"
+    << "  \"base_channels\": " << r.arch.base_channels << ",\n  \"anchors_px\": [";
+  for (int l = 0; l < kYoloHeads; ++l)
+    for (int a = 0; a < kYoloAnchorsPerHead; ++a) {
+      const auto& an = r.arch.anchors[static_cast<std::size_t>(l)][static_cast<std::size_t>(a)];
+      f << (l + a > 0 ? ", " : "") << "[" << an[0] << ", " << an[1] << "]";
+    }
+  f << "],\n"
+    << "  \"train_images\": " << r.train_images << ",\n  \"train_boxes\": " << r.train_boxes
+    << ",\n  \"val_images\": " << r.val_images << ",\n"
+    << "  \"epochs\": " << cfg.epochs << ",\n  \"batch\": " << cfg.batch << ",\n"
+    << "  \"learning_rate\": " << cfg.learning_rate << ",\n  \"seed\": " << cfg.seed << ",\n"
+    << "  \"flip\": " << (cfg.flip ? "true" : "false") << ",\n"
+    << "  \"threads\": " << cfg.threads << ",\n"
+    << "  \"train_wall_s\": " << r.wall_s << ",\n"
+    << "  \"final_loss\": " << (r.epochs.empty() ? 0.0 : r.epochs.back().total) << ",\n"
+    << "  \"final_val_map50\": " << r.final_val_map << ",\n  \"final_val_ap50\": [";
+  for (int c = 0; c < kConeClasses; ++c)
+    f << (c ? ", " : "") << r.final_val_ap[static_cast<std::size_t>(c)];
+  f << "],\n  \"epoch_log\": [\n";
+  for (std::size_t i = 0; i < r.epochs.size(); ++i) {
+    const YoloEpochStats& e = r.epochs[i];
+    f << "    {\"epoch\": " << e.epoch << ", \"loss\": " << e.total << ", \"box\": " << e.box
+      << ", \"obj\": " << e.obj << ", \"cls\": " << e.cls << ", \"seconds\": " << e.seconds
+      << ", \"val_map50\": " << e.val_map << "}" << (i + 1 < r.epochs.size() ? "," : "") << "\n";
+  }
+  f << "  ]\n}\n";
+  if (!f) throw std::runtime_error("cannot write " + path);
+}
+
+}  // namespace
+
+YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrainConfig& cfg,
+                                    const std::string& out_path,
+                                    const std::function<void(const YoloEpochStats&)>& progress,
+                                    const std::function<void(const std::string&)>& log) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  auto bad = [](const std::string& what) {
+    throw std::runtime_error("detector training: " + what);
+  };
+  if (cfg.epochs < 1) bad("epochs must be >= 1");
+  if (cfg.batch < 1) bad("batch must be >= 1");
+  if (!(cfg.learning_rate > 0.0) || !std::isfinite(cfg.learning_rate))
+    bad("learning rate must be > 0");
+  if (!(cfg.final_lr_fraction > 0.0 && cfg.final_lr_fraction <= 1.0))
+    bad("final_lr_fraction must be in (0, 1]");
+  if (cfg.warmup_iterations < 0) bad("warmup_iterations must be >= 0");
+  if (cfg.max_images < 0 || cfg.max_val_images < 0) bad("image limits must be >= 0");
+  if (cfg.val_every < 1) bad("val_every must be >= 1");
+  if (cfg.threads < 1) bad("threads must be >= 1");
+  if (out_path.empty()) bad("no output path");
+  YoloTrainResult r;
+  r.arch.input_w = cfg.input_w;
+  r.arch.input_h = cfg.input_h;
+  r.arch.base_channels = cfg.base_channels;
+  r.arch.anchors[0][0] = {1.0, 1.0};  // placeholder until k-means; check_arch needs > 0
+  for (auto& head : r.arch.anchors)
+    for (auto& wh : head) wh = {1.0, 1.0};
+  check_arch(r.arch, "detector training");
+
+  torch::set_num_threads(cfg.threads);
+  torch::manual_seed(cfg.seed);
+  const Split train = load_split(data_dir, "train.txt", cfg.max_images, cfg.input_w, cfg.input_h);
+  if (train.labels.empty()) bad(data_dir + "/train.txt lists no images");
+  const std::string val_list = (std::filesystem::path(data_dir) / "val.txt").string();
+  Split val;
+  if (std::filesystem::exists(val_list))
+    val = load_split(data_dir, "val.txt", cfg.max_val_images, cfg.input_w, cfg.input_h);
+  r.train_images = train.labels.size();
+  r.val_images = val.labels.size();
+  r.train_boxes = train.boxes;
+  kmeans_anchors(train, r.arch);
+  if (log) {
+    std::ostringstream s;
+    s.precision(3);
+    s << r.train_images << " training images (" << r.train_boxes << " boxes), " << r.val_images
+      << " validation images, input " << cfg.input_w << "x" << cfg.input_h << "; anchors (px):";
+    for (const auto& head : r.arch.anchors)
+      for (const auto& wh : head) s << " " << wh[0] << "x" << wh[1];
+    log(s.str());
+  }
+
+  YoloNet net(cfg.base_channels);
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.learning_rate));
+  Rng rng(cfg.seed);
+  const std::size_t n = train.labels.size();
+  const std::size_t per_epoch = (n + static_cast<std::size_t>(cfg.batch) - 1) / cfg.batch;
+  const double total_iters = static_cast<double>(per_epoch) * cfg.epochs;
+  const double warm = std::min<double>(cfg.warmup_iterations, 0.5 * total_iters);
+  std::vector<std::int64_t> order(n);
+  for (std::size_t i = 0; i < n; ++i) order[i] = static_cast<std::int64_t>(i);
+  std::size_t iter = 0;
+  for (int epoch = 1; epoch <= cfg.epochs; ++epoch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    // Fisher-Yates with the run's generator: the same seed, the same batches.
+    for (std::size_t i = n - 1; i > 0; --i) {
+      const auto j = static_cast<std::size_t>(rng.uniform_int(0, static_cast<std::int64_t>(i)));
+      std::swap(order[i], order[j]);
+    }
+    net->train();
+    YoloEpochStats st;
+    st.epoch = epoch;
+    for (std::size_t b0 = 0; b0 < n; b0 += static_cast<std::size_t>(cfg.batch), ++iter) {
+      const std::size_t len = std::min(static_cast<std::size_t>(cfg.batch), n - b0);
+      const double it = static_cast<double>(iter);
+      double lr = cfg.learning_rate;
+      if (it < warm) {
+        lr = cfg.learning_rate * (it + 1.0) / (warm + 1.0);
+      } else {
+        const double f = (it - warm) / std::max(1.0, total_iters - warm);
+        const double lo = cfg.learning_rate * cfg.final_lr_fraction;
+        lr = lo + (cfg.learning_rate - lo) * 0.5 * (1.0 + std::cos(M_PI * f));
+      }
+      for (auto& g : opt.param_groups())
+        static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+
+      std::vector<std::int64_t> idx(order.begin() + static_cast<std::ptrdiff_t>(b0),
+                                    order.begin() + static_cast<std::ptrdiff_t>(b0 + len));
+      torch::Tensor x = to_float(train.images.index_select(0, long_tensor(idx)));
+      std::vector<bool> flipped(len, false);
+      std::vector<const std::vector<YoloLabel>*> labs;
+      for (std::size_t i = 0; i < len; ++i) {
+        labs.push_back(&train.labels[static_cast<std::size_t>(idx[i])]);
+        if (cfg.flip && rng.uniform(0.0, 1.0) < 0.5) {
+          flipped[i] = true;
+          x[static_cast<std::int64_t>(i)] = x[static_cast<std::int64_t>(i)].flip({2});
+        }
+      }
+      std::array<HeadTargets, kYoloHeads> targets;
+      assign(labs, flipped, r.arch, targets);
+      opt.zero_grad();
+      const LossParts lp = yolo_loss(net->forward(x), targets, r.arch, cfg);
+      const torch::Tensor loss = lp.box + lp.obj + lp.cls;
+      loss.backward();
+      opt.step();
+      const double w = static_cast<double>(len) / static_cast<double>(n);
+      st.box += lp.box.item<double>() * w;
+      st.obj += lp.obj.item<double>() * w;
+      st.cls += lp.cls.item<double>() * w;
+    }
+    st.total = st.box + st.obj + st.cls;
+    if (!std::isfinite(st.total)) bad("loss is not finite at epoch " + std::to_string(epoch));
+    if (!val.labels.empty() && (epoch % cfg.val_every == 0 || epoch == cfg.epochs)) {
+      const ValScore v = validate_map(net, val, r.arch);
+      st.val_map = v.map;
+      r.final_val_map = v.map;
+      r.final_val_ap = v.ap;
+    }
+    st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    r.epochs.push_back(st);
+    if (progress) progress(st);
+  }
+  net->eval();
+  save_model(net, r.arch, out_path);
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  write_sidecar(out_path + ".json", data_dir, cfg, r);
+  return r;
+}
+
+}  // namespace shark::autonomy

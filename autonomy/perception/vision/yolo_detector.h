@@ -1,0 +1,134 @@
+// The learned camera cone detector: a small single-stage network of the
+// YOLO family (the paper used YOLOv3, §II-C) that runs on one CPU core,
+// implemented with libtorch. Training: `shark train detector`.
+//
+// Network (yolo_detector.cpp, the only libtorch translation unit here): the
+// 640 x 480 frame is resized (area averaging) to the model's input, e.g.
+// 320 x 240, RGB scaled to [0, 1]. Backbone of 3 x 3 convolutions, each
+// with batch norm and leaky ReLU (0.1), with c = base_channels:
+//     3 -> c s2, c -> 2c s2, 2c -> 2c, 2c -> 4c s2, 4c -> 4c   (P3, stride 8)
+//     4c -> 8c s2, 8c -> 8c                                    (P4, stride 16)
+// Two heads, YOLOv3's feature-pyramid shape cut down: P4 -> 1 x 1 conv to
+// the stride-16 head; P4 -> 1 x 1 to 4c, nearest 2x up, concatenated with P3,
+// 3 x 3 to 4c -> 1 x 1 conv to the stride-8 head (the small, far cones: a
+// cone at 20 m is ~4 x 7 px in the frame). Each head has 3 anchors a cell
+// (k-means of the training boxes, IoU distance; the 3 smallest at stride 8),
+// and per anchor tx, ty, tw, th, objectness and 5 class logits, decoded as
+// in yolo_decode.h. Then score threshold and per-class NMS.
+//
+// Training (YOLOv5-like targets, Jocher et al. 2020): a truth box is assigned
+// to every anchor whose width and height ratios are within 4x, in its cell and
+// the two neighbouring cells nearest its centre; box loss 1 - DIoU (Zheng et
+// al., AAAI 2020) over assigned anchors, objectness BCE over all anchors with
+// the target the assigned box's IoU (detached), class cross-entropy (softmax,
+// as the detector reports class probabilities) over assigned anchors. Adam,
+// linear warm-up then cosine decay, optional horizontal flips. One thread,
+// torch::manual_seed and shark::Rng: the same seed, the same weights.
+//
+// Model file: libtorch archive of the weights plus "shark_yolo_version",
+// "shark_yolo_arch" (input w, h, base channels, classes, anchors per head)
+// and "shark_yolo_anchors" ([2, 3, 2] input px), so a loader rebuilds the
+// network from the file alone.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "autonomy/perception/vision/cone_detector.h"
+
+namespace shark::autonomy {
+
+struct YoloDetectorConfig {
+  double score_threshold = 0.3;  // objectness x class probability
+  double nms_iou = 0.45;         // boxes of one class overlapping more than this are merged
+  int max_detections = 100;
+};
+
+inline constexpr int kYoloHeads = 2;  // strides 8 and 16
+inline constexpr int kYoloAnchorsPerHead = 3;
+
+struct YoloArch {
+  int input_w = 320;       // [px] network input (the frame is resized to it)
+  int input_h = 240;       // [px]
+  int base_channels = 16;  // c of the backbone
+  int classes = kConeClasses;
+  // [head][anchor] (w, h) in input pixels; head 0 is stride 8, head 1 stride 16.
+  std::array<std::array<std::array<double, 2>, kYoloAnchorsPerHead>, kYoloHeads> anchors{};
+};
+
+class YoloConeDetector final : public ConeDetector {
+ public:
+  // Loads weights written by the trainer; throws std::runtime_error naming
+  // the file when it is missing or not a detector model.
+  explicit YoloConeDetector(const std::string& model_path, const YoloDetectorConfig& cfg = {});
+  ~YoloConeDetector() override;
+  YoloConeDetector(const YoloConeDetector&) = delete;
+  YoloConeDetector& operator=(const YoloConeDetector&) = delete;
+
+  // libtorch inference without autograd on one intra-op thread (set
+  // process-wide when the model loads). An empty image gives no boxes.
+  std::vector<ImageDetection> detect(const CameraImage& image) override;
+
+  const YoloArch& arch() const;
+  const YoloDetectorConfig& config() const;
+  // The heads' raw outputs for `image`, head 0 then head 1, each laid out as
+  // yolo_decode.h describes (for tests: a saved and reloaded model gives the
+  // same numbers).
+  std::vector<float> raw_output(const CameraImage& image);
+  // Writes the model (same format as the trainer); throws on failure.
+  void save(const std::string& path) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+struct YoloTrainConfig {
+  int epochs = 30;
+  int batch = 16;
+  double learning_rate = 0.002;     // Adam, peak (after warm-up)
+  double final_lr_fraction = 0.05;  // cosine decay to this fraction of the peak
+  int warmup_iterations = 200;
+  std::uint64_t seed = 1;            // initial weights, shuffling, flips
+  int input_w = 320, input_h = 240;  // [px]
+  int base_channels = 16;
+  int max_images = 0;        // 0: all of train.txt, else the first N
+  int max_val_images = 300;  // validation mAP on at most this many of val.txt
+  int val_every = 5;         // validation mAP every N epochs (and after the last)
+  bool flip = true;          // horizontal flips with probability 0.5
+  double box_gain = 0.05, obj_gain = 0.5, cls_gain = 0.05;  // loss weights
+  double obj_balance_p3 = 4.0;  // stride-8 objectness weight (stride 16: 1), YOLOv5's
+  int threads = 1;              // libtorch intra-op threads
+  std::string command;          // recorded in MODEL.json
+};
+
+struct YoloEpochStats {
+  int epoch = 0;
+  double box = 0.0, obj = 0.0, cls = 0.0, total = 0.0;  // mean weighted loss parts
+  double seconds = 0.0;                                 // wall time of the epoch
+  double val_map = -1.0;  // mAP@0.5 on the validation images, -1 when not evaluated
+};
+
+struct YoloTrainResult {
+  std::vector<YoloEpochStats> epochs;
+  double final_val_map = -1.0;
+  std::array<double, kConeClasses> final_val_ap{};
+  std::size_t train_images = 0, val_images = 0, train_boxes = 0;
+  YoloArch arch;
+  double wall_s = 0.0;  // wall time of the whole run (loading included)
+};
+
+// Trains on a `shark dataset camera` folder (DATA/train.txt, DATA/val.txt,
+// DATA/labels/*.txt) and writes out_path and out_path.json. Throws
+// std::runtime_error on bad data (naming the file and line) or config.
+// progress(stats) after each epoch; log(text) for other messages.
+YoloTrainResult train_yolo_detector(
+    const std::string& data_dir, const YoloTrainConfig& cfg, const std::string& out_path,
+    const std::function<void(const YoloEpochStats&)>& progress = nullptr,
+    const std::function<void(const std::string&)>& log = nullptr);
+
+}  // namespace shark::autonomy

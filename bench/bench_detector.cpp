@@ -1,0 +1,61 @@
+// Camera cone detector inference per 640 x 480 frame on one thread (issue 5
+// target <= 15 ms per frame on one core): YoloConeDetector::detect (resize to
+// the network input, forward pass, decode, per-class NMS) on a rendered frame
+// of a held-out generated track, and the forward pass alone (raw_output).
+// The model: $SHARK_DETECTOR_MODEL, else autonomy/models/cone_detector.pt.
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <string>
+
+#include "autonomy/perception/vision/yolo_detector.h"
+#include "render/renderer.h"
+#include "scenarios/camera_dataset.h"
+
+namespace {
+
+std::string model_path() {
+  const char* env = std::getenv("SHARK_DETECTOR_MODEL");
+  return env != nullptr ? env : SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
+}
+
+shark::autonomy::CameraImage frame() {
+  shark::scenarios::CameraDatasetConfig cfg;
+  const shark::tracks::Track track = shark::tracks::generate_track(1000000, cfg.generator);
+  shark::Rng rng(7);
+  const shark::scenarios::DatasetPose pose = shark::scenarios::draw_pose(track, cfg, rng);
+  shark::render::Scene scene;
+  scene.look = shark::render::draw_appearance(cfg.appearance, rng);
+  scene.cones = shark::render::cones_from_track(track);
+  shark::render::OsMesaRenderer renderer(cfg.camera);
+  return renderer.render(scene, pose.car, 0.0);
+}
+
+void BM_DetectorFrame(benchmark::State& state) {
+  const shark::autonomy::CameraImage img = frame();
+  shark::autonomy::YoloConeDetector det(model_path());
+  std::size_t boxes = 0;
+  for (auto _ : state) {
+    const auto d = det.detect(img);
+    boxes = d.size();
+    benchmark::DoNotOptimize(d.data());
+  }
+  state.counters["boxes"] = static_cast<double>(boxes);
+  state.counters["input_w"] = det.arch().input_w;
+  state.counters["input_h"] = det.arch().input_h;
+}
+
+void BM_DetectorForwardOnly(benchmark::State& state) {
+  const shark::autonomy::CameraImage img = frame();
+  shark::autonomy::YoloConeDetector det(model_path());
+  for (auto _ : state) {
+    const auto raw = det.raw_output(img);
+    benchmark::DoNotOptimize(raw.data());
+  }
+}
+
+}  // namespace
+
+BENCHMARK(BM_DetectorFrame)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_DetectorForwardOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_MAIN();

@@ -1,0 +1,35 @@
+# Issue 5's closed loop: the paper's test field and the FSAC mission (two
+# laps of an unseen track) with no ground-truth cones and no LiDAR cones. The
+# stack drives on what its monocular camera sees: each 640 x 480 frame
+# (OSMesa, 10 Hz, rendered from the running simulation) goes through the
+# YOLO-style detector (the shipped autonomy/models/cone_detector.pt), every
+# box's bottom-edge midpoint through the ground homography of the shipped
+# calibration (autonomy/models/camera_default_calibration.yaml, paper eq.
+# 10-11) to the ground; the class gives the side (FSAC: left red, right blue).
+# Localized by the EKF on IMU, RTK GNSS, wheel speeds and LiDAR odometry (the
+# LiDAR is on for odometry only). Passes with both laps, no cone hit, no
+# off-course, and a stop.
+name: camera_cones_test_field
+track: {stock: test_field}
+scheme: fsac
+mission: fsac
+seed: 1
+time_limit_s: 90.0
+res_go_time_s: 5.5
+sensors:
+  camera: {enabled: true}
+  lidar: {enabled: true, preset: vlp16}
+  gnss: {enabled: true, preset: rtk}
+  imu: {enabled: true}
+  wheels: {enabled: true}
+  steering: {enabled: true}
+autonomy:
+  localization:
+    mode: ekf
+    lidar_odometry: {method: icp}
+  perception:
+    cones: camera
+criteria:
+  must_finish: true
+  max_doo: 0
+  max_oc: 0

@@ -1,0 +1,129 @@
+#include "scenarios/detector_eval.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "autonomy/perception/vision/detector_metrics.h"
+#include "render/renderer.h"
+
+namespace shark::scenarios {
+
+namespace {
+
+// Per-track frame stream, salted apart from the dataset's (the seeds differ
+// anyway: held-out tracks).
+constexpr std::uint64_t kEvalRngSalt = 0xDE7EC7E5A1ull;
+
+std::size_t bin_of(const std::vector<DetectorRangeBin>& bins, double range_m) {
+  for (std::size_t i = 0; i < bins.size(); ++i)
+    if (range_m >= bins[i].lo_m && range_m < bins[i].hi_m) return i;
+  return bins.size() - 1;
+}
+
+}  // namespace
+
+DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const DetectorEvalConfig& cfg,
+                                 const std::function<void(std::size_t, std::size_t)>& progress) {
+  if (cfg.tracks < 1) throw std::invalid_argument("eval detector: tracks must be >= 1");
+  if (cfg.frames_per_track < 1)
+    throw std::invalid_argument("eval detector: frames_per_track must be >= 1");
+  if (!(cfg.iou_threshold > 0.0 && cfg.iou_threshold <= 1.0))
+    throw std::invalid_argument("eval detector: iou_threshold must be in (0, 1]");
+  if (!(cfg.score_threshold >= 0.0 && cfg.score_threshold <= 1.0))
+    throw std::invalid_argument("eval detector: score_threshold must be in [0, 1]");
+  validate(cfg.frames);
+
+  DetectorEvalResult r;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const auto& [lo, hi] :
+       {std::pair{0.0, 5.0}, {5.0, 10.0}, {10.0, 15.0}, {15.0, 20.0}, {20.0, inf}}) {
+    DetectorRangeBin b;
+    b.lo_m = lo;
+    b.hi_m = hi;
+    r.bins.push_back(b);
+  }
+  r.all.lo_m = 0.0;
+  r.all.hi_m = inf;
+  autonomy::ApAccumulator acc(cfg.iou_threshold);
+  render::OsMesaRenderer renderer(cfg.frames.camera);
+  const render::CameraModel& cam = renderer.camera();
+  const std::size_t total =
+      static_cast<std::size_t>(cfg.tracks) * static_cast<std::size_t>(cfg.frames_per_track);
+  double detect_s = 0.0;
+  for (int ti = 0; ti < cfg.tracks; ++ti) {
+    const std::uint64_t tseed = cfg.seed + static_cast<std::uint64_t>(ti);
+    tracks::GeneratorConfig g = cfg.frames.generator;
+    g.scheme = cfg.frames.scheme;
+    const tracks::Track track = tracks::generate_track(tseed, g);
+    const std::vector<render::SceneCone> base = render::cones_from_track(track);
+    Rng trng(tseed ^ kEvalRngSalt);
+    for (int fi = 0; fi < cfg.frames_per_track; ++fi) {
+      // The same draws, in the same order, as write_camera_dataset.
+      Rng rng = trng.fork();
+      const DatasetPose pose = draw_pose(track, cfg.frames, rng);
+      render::Scene scene;
+      scene.look = render::draw_appearance(cfg.frames.appearance, rng);
+      scene.cones = base;
+      render::vary_cones(scene.cones, cfg.frames.appearance, rng);
+      const autonomy::CameraImage img =
+          renderer.render(scene, pose.car, 0.1 * static_cast<double>(fi));
+      render::IdImage ids;
+      renderer.render_ids(scene, pose.car, ids);
+      const std::vector<render::ConeLabel> labels =
+          render::label_cones(scene, cam, pose.car, ids, cfg.frames.labels);
+
+      const auto t0 = std::chrono::steady_clock::now();
+      const std::vector<autonomy::ImageDetection> dets = detector.detect(img);
+      detect_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+      std::vector<autonomy::TruthBox> truth;
+      for (const render::ConeLabel& l : labels)
+        truth.push_back({l.box.left, l.box.top, l.box.right, l.box.bottom, l.cls});
+      acc.add_image(dets, truth);
+      ++r.images;
+      r.boxes += labels.size();
+
+      std::vector<autonomy::ImageDetection> op;
+      for (const autonomy::ImageDetection& d : dets)
+        if (d.score >= cfg.score_threshold) op.push_back(d);
+      const std::vector<int> match = autonomy::match_detections(op, truth, cfg.iou_threshold);
+      std::vector<bool> found(labels.size(), false);
+      for (std::size_t i = 0; i < op.size(); ++i) {
+        std::size_t b = 0;
+        if (match[i] >= 0) {
+          found[static_cast<std::size_t>(match[i])] = true;
+          b = bin_of(r.bins, labels[static_cast<std::size_t>(match[i])].range_m);
+        } else {
+          const auto g0 = cam.pixel_to_ground(op[i].contact_u_px(), op[i].contact_v_px(), pose.car);
+          if (g0) {
+            const Eigen::Vector3d c = cam.world_to_camera(pose.car).inverse().translation();
+            b = bin_of(r.bins, std::hypot((*g0)(0) - c(0), (*g0)(1) - c(1)));
+          } else {
+            b = r.bins.size() - 1;
+          }
+        }
+        for (DetectorRangeBin* x : {&r.bins[b], &r.all}) {
+          ++x->detected;
+          x->correct += match[i] >= 0 ? 1 : 0;
+        }
+      }
+      for (std::size_t j = 0; j < labels.size(); ++j)
+        for (DetectorRangeBin* x : {&r.bins[bin_of(r.bins, labels[j].range_m)], &r.all}) {
+          ++x->truth;
+          x->found += found[j] ? 1 : 0;
+        }
+      if (progress) progress(r.images, total);
+    }
+  }
+  r.map = acc.map();
+  for (int c = 0; c < autonomy::kConeClasses; ++c) {
+    r.ap[static_cast<std::size_t>(c)] = acc.ap(c);
+    r.truth_per_class[static_cast<std::size_t>(c)] = acc.truth_count(c);
+  }
+  r.mean_detect_ms = r.images > 0 ? 1000.0 * detect_s / static_cast<double>(r.images) : 0.0;
+  return r;
+}
+
+}  // namespace shark::scenarios

@@ -1,0 +1,65 @@
+// Held-out evaluation of a camera cone detector (issue 5): fresh frames of
+// generated tracks the detector was not trained on (seeds from
+// kHeldOutSeed), rendered in memory exactly as `shark dataset camera` makes
+// them (scenarios/camera_dataset.h: draw_pose, a fresh appearance and cone
+// variation per frame, ground-truth labels from the id pass), run through the
+// detector. Figures:
+//   - AP@0.5 per class and mAP (mean over the classes with truth boxes),
+//     VOC all-point interpolation (autonomy/perception/vision/detector_metrics.h),
+//     from every detection the detector returns: give it a low score
+//     threshold (e.g. 0.01) for a full precision-recall curve;
+//   - at the operating threshold (score_threshold), recall and precision by
+//     range bin, class-aware one-to-one matching at IoU >= iou_threshold. A
+//     truth box's range is its label's (camera to the cone's base centre on
+//     the ground); a matched detection falls in its truth box's bin, an
+//     unmatched one in the bin of the range where its contact point (bottom-
+//     edge midpoint) meets the flat ground (20+ m when above the horizon).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "autonomy/perception/vision/cone_detector.h"
+#include "scenarios/camera_dataset.h"
+#include "scenarios/eval.h"
+
+namespace shark::scenarios {
+
+struct DetectorEvalConfig {
+  int tracks = 10;
+  int frames_per_track = 20;
+  std::uint64_t seed = kHeldOutSeed;  // first track seed
+  CameraDatasetConfig frames;         // camera, appearance, labels, poses (tracks/seed unused)
+  double iou_threshold = 0.5;         // a detection matches a truth box at this IoU
+  double score_threshold = 0.3;       // operating point of the recall/precision table
+};
+
+struct DetectorRangeBin {
+  double lo_m = 0.0, hi_m = 0.0;  // [lo, hi) [m]
+  std::size_t truth = 0;          // truth boxes
+  std::size_t found = 0;          // truth boxes matched
+  std::size_t detected = 0;       // detections (score >= threshold)
+  std::size_t correct = 0;        // detections matched
+  double recall() const { return truth > 0 ? static_cast<double>(found) / truth : 0.0; }
+  double precision() const { return detected > 0 ? static_cast<double>(correct) / detected : 0.0; }
+};
+
+struct DetectorEvalResult {
+  std::size_t images = 0, boxes = 0;
+  double map = 0.0;
+  std::array<double, autonomy::kConeClasses> ap{};
+  std::array<std::size_t, autonomy::kConeClasses> truth_per_class{};
+  std::vector<DetectorRangeBin> bins;  // 0-5, 5-10, 10-15, 15-20, 20+ m
+  DetectorRangeBin all;
+  double mean_detect_ms = 0.0;  // wall time of detect() per frame (load-dependent)
+};
+
+// progress(frames done, frames in all); may be empty. Throws
+// std::invalid_argument on a bad config.
+DetectorEvalResult eval_detector(
+    autonomy::ConeDetector& detector, const DetectorEvalConfig& cfg,
+    const std::function<void(std::size_t, std::size_t)>& progress = {});
+
+}  // namespace shark::scenarios

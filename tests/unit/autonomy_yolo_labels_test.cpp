@@ -1,0 +1,72 @@
+// The strict YOLO label reader of the detector's training data.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+
+#include "autonomy/perception/vision/detector_data.h"
+
+namespace shark::autonomy {
+namespace {
+
+std::string write(const std::string& name, const std::string& text) {
+  const auto dir = std::filesystem::temp_directory_path() / "shark_yolo_labels_test";
+  std::filesystem::create_directories(dir);
+  const std::string p = (dir / name).string();
+  std::ofstream(p) << text;
+  return p;
+}
+
+TEST(YoloLabels, ReadsValidFile) {
+  const std::string p =
+      write("ok.txt", "0 0.5 0.5 0.1 0.2\n\n4 0.950000 0.100000 0.100000 0.2\r\n");
+  const auto l = read_yolo_labels(p, 5);
+  ASSERT_EQ(l.size(), 2u);
+  EXPECT_EQ(l[0].cls, 0);
+  EXPECT_DOUBLE_EQ(l[0].h, 0.2);
+  EXPECT_EQ(l[1].cls, 4);
+  EXPECT_DOUBLE_EQ(l[1].cx, 0.95);
+  EXPECT_TRUE(read_yolo_labels(write("empty.txt", ""), 5).empty());
+}
+
+// The error names the file and the line.
+void expect_bad(const std::string& text, int line, const std::string& what) {
+  const std::string p = write("bad.txt", text);
+  try {
+    read_yolo_labels(p, 5);
+    FAIL() << "accepted: " << text;
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(p + ":" + std::to_string(line) + ":"), std::string::npos) << m;
+    EXPECT_NE(m.find(what), std::string::npos) << m;
+  }
+}
+
+TEST(YoloLabels, RejectsBadLines) {
+  const std::string ok = "1 0.5 0.5 0.1 0.1\n";
+  expect_bad(ok + "1 0.5 0.5 0.1\n", 2, "5 fields");
+  expect_bad(ok + ok + "1 0.5 0.5 0.1 0.1 7\n", 3, "5 fields");
+  expect_bad("5 0.5 0.5 0.1 0.1\n", 1, "out of range");
+  expect_bad("-1 0.5 0.5 0.1 0.1\n", 1, "class");
+  expect_bad("1.0 0.5 0.5 0.1 0.1\n", 1, "class");
+  expect_bad("1 0.5x 0.5 0.1 0.1\n", 1, "not a number");
+  expect_bad("1 nan 0.5 0.1 0.1\n", 1, "not a number");
+  expect_bad("1 0.5 1.5 0.1 0.1\n", 1, "outside [0, 1]");
+  expect_bad("1 0.5 0.5 0 0.1\n", 1, "empty box");
+  expect_bad("1 0.98 0.5 0.1 0.1\n", 1, "past the image edge");
+}
+
+TEST(YoloLabels, MissingFileAndPaths) {
+  EXPECT_THROW(read_yolo_labels("/nonexistent/x.txt", 5), std::runtime_error);
+  EXPECT_EQ(label_path_for("images/t000001_f0000.png"), "labels/t000001_f0000.txt");
+  EXPECT_EQ(label_path_for("/d/images/a.b.png"), "/d/labels/a.b.txt");
+  EXPECT_THROW(label_path_for("pictures/a.png"), std::runtime_error);
+  const auto list = read_image_list(write("list.txt", "images/a.png\n\n  images/b.png \n"));
+  ASSERT_EQ(list.size(), 2u);
+  EXPECT_EQ(list[1], "images/b.png");
+}
+
+}  // namespace
+}  // namespace shark::autonomy

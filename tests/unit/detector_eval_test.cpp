@@ -1,0 +1,123 @@
+// The camera cone detector end to end: a short training run on a tiny
+// freshly rendered dataset learns (loss falls) and is deterministic; the
+// SHIPPED model beats a threshold on fresh frames of held-out tracks; the
+// evaluation's bookkeeping (bins, counts) is consistent.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "autonomy/perception/vision/yolo_detector.h"
+#include "scenarios/camera_dataset.h"
+#include "scenarios/detector_eval.h"
+
+namespace shark::scenarios {
+namespace {
+
+const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
+// Thresholds of the shipped-model check, well below what the shipped weights
+// give: on these 10 frames mAP@0.5 0.875, recall < 10 m 100 % (34 boxes),
+// precision 89 % at score 0.3; on the README's 200 frames of 10 held-out
+// tracks mAP@0.5 0.749, recall < 10 m 99.6 %, precision 88 %.
+constexpr double kMinMap = 0.6;
+constexpr double kMinNearRecall = 0.9;
+constexpr double kMinPrecision = 0.75;
+
+std::string tiny_dataset() {
+  const auto dir = std::filesystem::temp_directory_path() / "shark_detector_eval_test_data";
+  std::filesystem::remove_all(dir);
+  CameraDatasetConfig cfg;
+  cfg.tracks = 2;
+  cfg.frames_per_track = 4;
+  cfg.val_tracks = 1;
+  cfg.seed = 4242;
+  write_camera_dataset(cfg, dir.string());
+  return dir.string();
+}
+
+TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
+  const std::string data = tiny_dataset();
+  autonomy::YoloTrainConfig cfg;
+  cfg.epochs = 20;
+  cfg.batch = 4;
+  cfg.warmup_iterations = 2;
+  cfg.val_every = 100;  // once, after the last epoch
+  const auto tmp = std::filesystem::temp_directory_path();
+  const std::string a = (tmp / "shark_detector_eval_test_a.pt").string();
+  const std::string b = (tmp / "shark_detector_eval_test_b.pt").string();
+  const autonomy::YoloTrainResult r = autonomy::train_yolo_detector(data, cfg, a);
+  ASSERT_EQ(r.epochs.size(), 20u);
+  EXPECT_EQ(r.train_images, 4u);
+  EXPECT_EQ(r.val_images, 4u);
+  EXPECT_GT(r.train_boxes, 10u);
+  const double first = r.epochs.front().total, last = r.epochs.back().total;
+  EXPECT_LT(last, 0.5 * first) << first << " -> " << last;
+  EXPECT_LT(r.epochs.back().box, r.epochs.front().box);
+  EXPECT_GE(r.final_val_map, 0.0);
+  EXPECT_TRUE(std::filesystem::exists(a + ".json"));
+
+  // The same seed, the same run.
+  const autonomy::YoloTrainResult r2 = autonomy::train_yolo_detector(data, cfg, b);
+  for (std::size_t i = 0; i < r.epochs.size(); ++i)
+    EXPECT_EQ(r.epochs[i].total, r2.epochs[i].total) << i;
+  autonomy::CameraImage img;
+  img.width = 640;
+  img.height = 480;
+  img.rgb.assign(640 * 480 * 3, 90);
+  autonomy::YoloConeDetector da(a), db(b);
+  EXPECT_EQ(da.raw_output(img), db.raw_output(img));
+}
+
+// Finds nothing: recall 0, every truth box counted once, mAP 0.
+class NoDetector final : public autonomy::ConeDetector {
+ public:
+  std::vector<autonomy::ImageDetection> detect(const autonomy::CameraImage&) override { return {}; }
+};
+
+TEST(DetectorEval, BookkeepingWithoutDetections) {
+  NoDetector none;
+  DetectorEvalConfig cfg;
+  cfg.tracks = 1;
+  cfg.frames_per_track = 3;
+  const DetectorEvalResult r = eval_detector(none, cfg);
+  EXPECT_EQ(r.images, 3u);
+  EXPECT_GT(r.boxes, 0u);
+  EXPECT_EQ(r.all.truth, r.boxes);
+  std::size_t sum = 0;
+  for (const auto& b : r.bins) {
+    sum += b.truth;
+    EXPECT_EQ(b.found, 0u);
+  }
+  EXPECT_EQ(sum, r.boxes);
+  EXPECT_EQ(r.map, 0.0);
+  EXPECT_EQ(r.bins.size(), 5u);
+  cfg.tracks = 0;
+  EXPECT_THROW(eval_detector(none, cfg), std::invalid_argument);
+}
+
+// The shipped weights on 10 fresh frames of 2 held-out tracks (seeds
+// 2,000,000-2,000,001, never used for training or the README's eval).
+// Thresholds well below the README's full evaluation (see
+// autonomy/models/README.md).
+TEST(DetectorEval, ShippedModelOnHeldOutFrames) {
+  autonomy::YoloDetectorConfig dc;
+  dc.score_threshold = 0.01;
+  dc.max_detections = 300;
+  autonomy::YoloConeDetector det(kModel, dc);
+  DetectorEvalConfig cfg;
+  cfg.tracks = 2;
+  cfg.frames_per_track = 5;
+  cfg.seed = 2000000;
+  const DetectorEvalResult r = eval_detector(det, cfg);
+  EXPECT_GT(r.boxes, 50u);
+  EXPECT_GE(r.map, kMinMap) << "mAP@0.5 " << r.map;
+  // Near cones (< 10 m) are what the car steers by: found almost always.
+  const std::size_t near_truth = r.bins[0].truth + r.bins[1].truth;
+  const std::size_t near_found = r.bins[0].found + r.bins[1].found;
+  ASSERT_GT(near_truth, 10u);
+  EXPECT_GE(static_cast<double>(near_found) / near_truth, kMinNearRecall);
+  EXPECT_GE(r.all.precision(), kMinPrecision);
+}
+
+}  // namespace
+}  // namespace shark::scenarios
