@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "autonomy/motion.h"
+#include "autonomy/perception/vision/yolo_detector.h"
 #include "common/math.h"
 
 namespace shark::autonomy {
@@ -50,6 +52,48 @@ std::string localization_status(LocalizationMode mode, const LocalizationHealth&
   return (h.ok ? "degraded: " : "lost: ") + s;
 }
 
+// Cones seen in the body frame at some stamp, moved into the body frame dt_s
+// later: the car's motion meanwhile at velocity (vx, vy, r) (the planner maps
+// a frame with the pose of the step it arrives in). Returns how many cones
+// have a colour.
+std::size_t move_frame(ConeObservations& frame, const Eigen::Vector3d& vel, double dt_s) {
+  const Eigen::Vector3d d = integrate_body_motion(vel.x(), vel.y(), vel.z(), std::max(0.0, dt_s));
+  const double c = std::cos(d.z()), s = std::sin(d.z());
+  std::size_t coloured = 0;
+  for (ConeObservation& o : frame.cones) {
+    const double x = o.x_m - d.x(), y = o.y_m - d.y();
+    o.x_m = c * x + s * y;
+    o.y_m = -s * x + c * y;
+    // The covariance turns with the frame.
+    const double vxx = o.var_x_m2, vyy = o.var_y_m2, vxy = o.cov_xy_m2;
+    o.var_x_m2 = c * c * vxx + 2.0 * c * s * vxy + s * s * vyy;
+    o.var_y_m2 = s * s * vxx - 2.0 * c * s * vxy + c * c * vyy;
+    o.cov_xy_m2 = (c * c - s * s) * vxy + c * s * (vyy - vxx);
+    coloured += o.color != ObservedColor::Unknown;
+  }
+  return coloured;
+}
+
+// The camera pipeline: the calibration file's ground homography and the
+// YOLO-style detector's weights (paths resolved by the caller), or the given
+// detector instead of the weights.
+std::unique_ptr<CameraConePerception> make_camera_perception(
+    const CameraPerceptionConfig& c, std::unique_ptr<ConeDetector> detector) {
+  if (c.calibration.empty())
+    throw std::runtime_error(
+        "camera perception: no calibration file given (autonomy.perception.camera.calibration)");
+  if (!detector && c.detector_model.empty())
+    throw std::runtime_error(
+        "camera perception: no detector model given (autonomy.perception.camera.detector_model)");
+  GroundHomography h = GroundHomography::load(c.calibration);
+  if (!detector) detector = std::make_unique<YoloConeDetector>(c.detector_model);
+  try {
+    return std::make_unique<CameraConePerception>(c, std::move(h), std::move(detector));
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(std::string("camera perception: ") + e.what());
+  }
+}
+
 }  // namespace
 
 struct Stack::Impl {
@@ -64,9 +108,13 @@ struct Stack::Impl {
   std::vector<double> speeds;
   StackDiagnostics diag;
   Localizer loc;
-  std::unique_ptr<LidarConePerception> lidar_perception;  // cones == Lidar
-  std::unique_ptr<MpcController> mpc;                     // controller == Mpc
-  ConeObservations lidar_frame;                           // in the body frame at its stamp
+  std::unique_ptr<LidarConePerception> lidar_perception;    // cones == Lidar
+  std::unique_ptr<CameraConePerception> camera_perception;  // cones == Camera
+  std::unique_ptr<MpcController> mpc;                       // controller == Mpc
+  std::unique_ptr<ConeMapper> mapper;                       // mapping.enabled
+  bool on_map_route = false;                                // following the map's centerline
+  ConeObservations lidar_frame;                             // in the body frame at its arrival step
+  ConeObservations camera_frame;                            // likewise
   VehicleStateEstimate est;
   double loc_bad_since = std::numeric_limits<double>::quiet_NaN();
   bool loc_fault_seen = false;  // the emergency came from localization
@@ -82,13 +130,21 @@ struct Stack::Impl {
   double done_t = std::numeric_limits<double>::quiet_NaN();  // when the mission was done
   double done_v = 0.0;                                       // speed then
 
-  Impl(const StackConfig& c, std::vector<PathPoint> route)
+  Impl(const StackConfig& c, std::vector<PathPoint> route,
+       std::unique_ptr<ConeDetector> camera_detector)
       : cfg(c), planner(c.planner), pp(c.pure_pursuit), as(c.mission), loc(c.localization) {
     est.x_m = c.localization.initial_x_m;
     est.y_m = c.localization.initial_y_m;
     est.yaw_rad = c.localization.initial_yaw_rad;
-    if (c.perception.cones == ConeSource::Lidar)
+    const ConeSource src = c.perception.cones;
+    if (src == ConeSource::Lidar || src == ConeSource::LidarCamera)
       lidar_perception = std::make_unique<LidarConePerception>(c.perception.lidar);
+    if (src == ConeSource::Camera || src == ConeSource::LidarCamera)
+      camera_perception = make_camera_perception(c.perception.camera, std::move(camera_detector));
+    if (src == ConeSource::LidarCamera && !c.mapping.enabled)
+      throw std::runtime_error(
+          "perception.cones lidar_camera needs mapping.enabled (the map fuses them)");
+    if (c.mapping.enabled) mapper = std::make_unique<ConeMapper>(c.mapping);
     if (c.controller == ControllerKind::Mpc) {
       MpcConfig mc = c.mpc;
       mc.fallback = c.pure_pursuit;
@@ -217,36 +273,66 @@ struct Stack::Impl {
   ControlCommand step(double t_s, const VehicleStateEstimate& state, const ConeObservations* cones,
                       const AsSignals& signals, bool loc_fault);
 
+  // After the first lap: the map's centerline, through latitude/longitude and
+  // back as the paper does, becomes the known route, laid out from the point
+  // nearest the car for the laps left plus one so its end is never near.
+  void follow_map_route(const VehicleStateEstimate& st) {
+    const MapCenterline& c = *mapper->centerline();
+    const double lat0 = cfg.localization.datum_lat_deg, lon0 = cfg.localization.datum_lon_deg;
+    const std::vector<PathPoint> loop =
+        from_geodetic(to_geodetic(c.points, lat0, lon0), c.points, lat0, lon0);
+    std::size_t near = 0;
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < loop.size(); ++i) {
+      const double d = norm2d(loop[i].x_m - st.x_m, loop[i].y_m - st.y_m);
+      if (d < best) best = d, near = i;
+    }
+    const int copies = std::max(1, mission_laps(cfg.mission.kind) - laps + 1);
+    std::vector<PathPoint> route;
+    route.reserve(loop.size() * static_cast<std::size_t>(copies) + 1);
+    for (int k = 0; k < copies; ++k)
+      for (std::size_t i = 0; i < loop.size(); ++i) route.push_back(loop[(near + i) % loop.size()]);
+    route.push_back(loop[near]);
+    known = resample(route, std::max(0.05, cfg.planner.path_spacing_m));
+    known_s.assign(known.size(), 0.0);
+    for (std::size_t i = 1; i < known.size(); ++i)
+      known_s[i] =
+          known_s[i - 1] + norm2d(known[i].x_m - known[i - 1].x_m, known[i].y_m - known[i - 1].y_m);
+    known_idx = 0;
+    on_map_route = true;
+  }
+
   // LiDAR cones of a scan in the body frame at t (the planner maps a frame
   // with the pose of the step it arrives in): detected at the scan's stamp,
   // then moved by the car's motion since, at the estimate's velocity.
   void perceive(double t, const LidarScan& scan, const VehicleStateEstimate& st) {
     const Eigen::Vector3d vel(st.vx_mps, st.vy_mps, st.yaw_rate_radps);
     lidar_frame = lidar_perception->process(scan, vel);
-    const Eigen::Vector3d d =
-        integrate_body_motion(vel.x(), vel.y(), vel.z(), std::max(0.0, t - scan.stamp_s));
-    const double c = std::cos(d.z()), s = std::sin(d.z());
-    std::size_t coloured = 0;
-    for (ConeObservation& o : lidar_frame.cones) {
-      const double x = o.x_m - d.x(), y = o.y_m - d.y();
-      o.x_m = c * x + s * y;
-      o.y_m = -s * x + c * y;
-      // The covariance turns with the frame.
-      const double vxx = o.var_x_m2, vyy = o.var_y_m2, vxy = o.cov_xy_m2;
-      o.var_x_m2 = c * c * vxx + 2.0 * c * s * vxy + s * s * vyy;
-      o.var_y_m2 = s * s * vxx - 2.0 * c * s * vxy + c * c * vyy;
-      o.cov_xy_m2 = (c * c - s * s) * vxy + c * s * (vyy - vxx);
-      coloured += o.color != ObservedColor::Unknown;
-    }
+    const std::size_t coloured = move_frame(lidar_frame, vel, t - scan.stamp_s);
     lidar_frame.stamp_s = t;
     diag.lidar_cones = lidar_frame.cones.size();
     diag.lidar_coloured = coloured;
     ++diag.lidar_scans;
   }
+
+  // Camera cones of a frame in the body frame at t: detected and placed on
+  // the ground at the image's stamp (a frame is one instant, no deskew), then
+  // moved by the car's motion since, at the estimate's velocity.
+  void perceive(double t, const CameraImage& image, const VehicleStateEstimate& st) {
+    const Eigen::Vector3d vel(st.vx_mps, st.vy_mps, st.yaw_rate_radps);
+    camera_frame = camera_perception->process(image);
+    const std::size_t coloured = move_frame(camera_frame, vel, t - image.stamp_s);
+    camera_frame.stamp_s = t;
+    diag.camera_cones = camera_frame.cones.size();
+    diag.camera_coloured = coloured;
+    diag.camera_detections = camera_perception->last_debug().detections;
+    ++diag.camera_frames;
+  }
 };
 
-Stack::Stack(const StackConfig& cfg, std::vector<PathPoint> known_path)
-    : impl_(std::make_unique<Impl>(cfg, std::move(known_path))) {}
+Stack::Stack(const StackConfig& cfg, std::vector<PathPoint> known_path,
+             std::unique_ptr<ConeDetector> camera_detector)
+    : impl_(std::make_unique<Impl>(cfg, std::move(known_path), std::move(camera_detector))) {}
 Stack::~Stack() = default;
 
 ControlCommand Stack::step(double t_s, const SensorInputs& in, const AsSignals& signals) {
@@ -261,11 +347,44 @@ ControlCommand Stack::step(double t_s, const SensorInputs& in, const AsSignals& 
   const bool loc_fault =
       !std::isnan(m.loc_bad_since) && t_s - m.loc_bad_since > m.cfg.localization_fault_s;
   const ConeObservations* cones = in.cones;
-  if (m.lidar_perception) {
+  if (m.mapper) {
+    // Every sensor's frame goes into the map; the planner plans on the map
+    // whenever new evidence arrived.
+    const VehicleStateEstimate& est = m.loc.estimate();
+    bool fresh = false;
+    if (m.lidar_perception && in.lidar != nullptr) {
+      m.perceive(t_s, *in.lidar, est);
+      m.mapper->add(m.lidar_frame, est, MapSensor::Lidar);
+      fresh = true;
+    }
+    if (m.camera_perception && in.camera != nullptr) {
+      m.perceive(t_s, *in.camera, est);
+      m.mapper->add(m.camera_frame, est, MapSensor::Camera);
+      fresh = true;
+    }
+    if (!m.lidar_perception && !m.camera_perception && in.cones != nullptr) {
+      m.mapper->add(*in.cones, est, MapSensor::Lidar);
+      fresh = true;
+    }
+    if (m.as.state() == AsState::Driving) m.mapper->update(est);
+    cones = fresh ? &m.mapper->planner_cones(est) : nullptr;
+    m.diag.map_frames = m.mapper->frames();
+    m.diag.map_cones = fresh ? cones->cones.size() : m.diag.map_cones;
+    m.diag.map_lap_closed = m.mapper->lap_closed();
+    if (m.mapper->lap_closed()) m.diag.map_centerline_m = m.mapper->centerline()->length_m;
+    if (m.mapper->lap_closed() && m.cfg.use_map_centerline && !m.on_map_route)
+      m.follow_map_route(est);
+  } else if (m.lidar_perception) {
     cones = nullptr;
     if (in.lidar != nullptr) {
       m.perceive(t_s, *in.lidar, m.loc.estimate());
       cones = &m.lidar_frame;
+    }
+  } else if (m.camera_perception) {
+    cones = nullptr;
+    if (in.camera != nullptr) {
+      m.perceive(t_s, *in.camera, m.loc.estimate());
+      cones = &m.camera_frame;
     }
   }
   const ControlCommand cmd = m.step(t_s, m.loc.estimate(), cones, signals, loc_fault);
@@ -342,5 +461,7 @@ AsState Stack::state() const { return impl_->as.state(); }
 const StackDiagnostics& Stack::diagnostics() const { return impl_->diag; }
 const std::vector<PathPoint>& Stack::local_path() const { return impl_->path; }
 const ConeObservations& Stack::lidar_cones() const { return impl_->lidar_frame; }
+const ConeObservations& Stack::camera_cones() const { return impl_->camera_frame; }
+const ConeMapper* Stack::mapper() const { return impl_->mapper.get(); }
 
 }  // namespace shark::autonomy

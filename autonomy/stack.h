@@ -23,8 +23,10 @@
 #include "autonomy/control/pure_pursuit.h"
 #include "autonomy/io.h"
 #include "autonomy/localization/localizer.h"
+#include "autonomy/mapping/cone_mapper.h"
 #include "autonomy/mission/mission.h"
 #include "autonomy/perception/lidar/lidar_cone_perception.h"
+#include "autonomy/perception/vision/camera_cone_perception.h"
 #include "autonomy/planning/local_planner.h"
 #include "autonomy/planning/speed_profile.h"
 
@@ -34,11 +36,15 @@ namespace shark::autonomy {
 enum class ConeSource : std::uint8_t {
   GroundTruth,  // the simulator's cone frame (SensorInputs::cones)
   Lidar,        // LiDAR cone detection + colour CNN on each scan; SensorInputs::cones ignored
+  Camera,       // camera detector + ground homography on each frame; SensorInputs::cones ignored
+  LidarCamera,  // both pipelines, fused in the cone map (needs mapping.enabled)
 };
 
 struct PerceptionConfig {
   ConeSource cones = ConeSource::GroundTruth;
-  LidarPerceptionConfig lidar;  // used when cones == Lidar
+  LidarPerceptionConfig lidar;    // used when cones == Lidar
+  CameraPerceptionConfig camera;  // used when cones == Camera (detector + ground homography);
+                                  // its calibration and detector_model paths must be set
 };
 
 // Which controller follows the path (with the speed profile on it).
@@ -57,7 +63,13 @@ struct StackConfig {
   MissionConfig mission;
   LocalizationConfig localization;  // EKF (default) or ground truth
   PerceptionConfig perception;      // ground-truth cones (default) or LiDAR cones
-  double no_path_fault_s = 2.0;     // Driving without a valid path this long -> fault (EBS) [s]
+  // The cone map (paper §II-D): when enabled every cone frame goes into the
+  // log-odds grid and the planner plans on the mapped cones; after the first
+  // lap closes the map's centerline (through lat/lon and back, as the paper)
+  // is followed as a known route when use_map_centerline.
+  MappingConfig mapping;
+  bool use_map_centerline = true;
+  double no_path_fault_s = 2.0;  // Driving without a valid path this long -> fault (EBS) [s]
   double known_path_window_m =
       50.0;  // known route: length of the window ahead that is followed [m]
   double localization_fault_s = 0.5;  // Driving with localization not ok this long -> fault [s]
@@ -80,6 +92,19 @@ struct StackDiagnostics {
   std::size_t lidar_cones = 0;
   std::size_t lidar_coloured = 0;
   std::size_t lidar_scans = 0;  // scans processed so far
+  // Camera perception (cones == Camera): the last frame's cones, how many of
+  // them have a colour, the detector's boxes before the score/range cuts,
+  // and the frames processed so far.
+  std::size_t camera_cones = 0;
+  std::size_t camera_coloured = 0;
+  std::size_t camera_detections = 0;
+  std::size_t camera_frames = 0;
+  // Mapping (mapping.enabled): cones in the map, frames integrated, and
+  // whether the lap closed (the map's centerline is followed from then on).
+  std::size_t map_cones = 0;
+  std::size_t map_frames = 0;
+  bool map_lap_closed = false;
+  double map_centerline_m = 0.0;
   // MPC (controller == Mpc): the controller's own counters and last solve.
   const MpcDiagnostics* mpc = nullptr;
 };
@@ -88,16 +113,22 @@ class Stack {
  public:
   // known_path: for skidpad/acceleration the rules fix the layout, so the
   // mission follows it (in world frame); empty for unknown tracks.
-  // Throws std::runtime_error when LiDAR perception's colour model cannot be
-  // loaded.
-  Stack(const StackConfig& cfg, std::vector<PathPoint> known_path = {});
+  // Throws std::runtime_error when LiDAR perception's colour model, or the
+  // camera perception's calibration file or detector weights, cannot be
+  // loaded (camera paths "" are an error here: the caller resolves defaults).
+  // camera_detector: with cones == Camera, the detector to use instead of
+  // loading perception.camera.detector_model (e.g. a test oracle).
+  Stack(const StackConfig& cfg, std::vector<PathPoint> known_path = {},
+        std::unique_ptr<ConeDetector> camera_detector = nullptr);
   ~Stack();
 
   // One control step: localization consumes the sensor inputs (or takes
   // in.ground_truth in GroundTruth mode); with LiDAR perception a new scan
   // goes through the cone detector and colour CNN (deskewed with the
   // estimate's velocity, then moved from the scan's stamp to t_s with the
-  // same motion); then planning and control.
+  // same motion); with camera perception a new frame goes through the
+  // detector and the ground homography (moved from the image's stamp to t_s
+  // likewise); then planning and control.
   ControlCommand step(double t_s, const SensorInputs& in, const AsSignals& signals);
   // Shortcut with a given state (ground truth) and cone frame, for tests and
   // experiments that bypass localization.
@@ -113,6 +144,11 @@ class Stack {
   // The last LiDAR cone frame (body frame at its arrival step; empty with
   // ground-truth cones), for plots and tests.
   const ConeObservations& lidar_cones() const;
+  // The last camera cone frame (body frame at its arrival step; empty unless
+  // cones == Camera), for plots and tests.
+  const ConeObservations& camera_cones() const;
+  // The cone map (nullptr unless mapping.enabled).
+  const ConeMapper* mapper() const;
   // The stack's current local path in world frame (for plots).
   const std::vector<PathPoint>& local_path() const;
 

@@ -766,6 +766,56 @@ const Table<sim::SteeringSensorConfig>& steering_table() {
   return t;
 }
 
+const Table<render::CameraConfig>& camera_table() {
+  using C = render::CameraConfig;
+  static const Table<C> t = {
+      integer("width_px", &C::width_px, 16, 8192),
+      integer("height_px", &C::height_px, 16, 8192),
+      real("hfov_rad", &C::hfov_rad, 0.01, 3.1, "rad",
+           "horizontal field of view; used when fx_px = 0"),
+      real("fx_px", &C::fx_px, 0.0, 1e5, "px", "focal length; 0 = from hfov_rad"),
+      real("fy_px", &C::fy_px, 0.0, 1e5, "px", "0 = fx (square pixels)"),
+      real("cx_px", &C::cx_px, -1.0, 1e5, "px", "principal point; < 0 = (width - 1) / 2"),
+      real("cy_px", &C::cy_px, -1.0, 1e5, "px", "< 0 = (height - 1) / 2"),
+      real("k1", &C::k1, -10.0, 10.0, "", "radial distortion (OpenCV)"),
+      real("k2", &C::k2, -10.0, 10.0, "", "radial distortion (OpenCV)"),
+      real("p1", &C::p1, -1.0, 1.0, "", "tangential distortion (OpenCV)"),
+      real("p2", &C::p2, -1.0, 1.0, "", "tangential distortion (OpenCV)"),
+      nested("mount", &C::mount, &mount_table),
+      real("rate_hz", &C::rate_hz, 0.1, 1000.0, "Hz", "frames per second"),
+      real("near_m", &C::near_m, 0.001, 10.0, "m", "closest rendered depth"),
+      real("far_m", &C::far_m, 1.0, 1e6, "m", "farthest rendered depth"),
+      real("gain", &C::gain, 0.0, 10.0, "", "sensor exposure gain"),
+      real("noise_sigma_dn", &C::noise_sigma_dn, 0.0, 100.0, "DN",
+           "read noise 1-sigma per channel"),
+  };
+  return t;
+}
+
+// `camera:` = enabled and the camera's fields, side by side.
+void load_camera(const YAML::Node& n, CameraSetup& cs, const Ctx& c, const std::string& k) {
+  if (n.IsNull()) return;
+  if (!n.IsMap()) fail(c, n, k, "wrong type: expected a mapping of keys");
+  YAML::Node rest(YAML::NodeType::Map);
+  for (const auto& kv : n) {
+    if (kv.first.IsScalar() && kv.first.Scalar() == "enabled")
+      cs.enabled = read_bool(kv.second, c, join(k, "enabled"));
+    else if (kv.first.IsScalar() && kv.first.Scalar() == "label_boxes")
+      cs.label_boxes = read_bool(kv.second, c, join(k, "label_boxes"));
+    else
+      rest[kv.first] = kv.second;
+  }
+  load_table(rest, cs.config, camera_table(), c, k);
+}
+
+void write_camera(YAML::Emitter& e, const CameraSetup& cs) {
+  e << YAML::BeginMap;
+  e << YAML::Key << "enabled" << YAML::Value << (cs.enabled ? "true" : "false");
+  e << YAML::Key << "label_boxes" << YAML::Value << (cs.label_boxes ? "true" : "false");
+  write_fields_inline(e, cs.config, camera_table());
+  e << YAML::EndMap;
+}
+
 const Table<SensorsSetup>& sensors_table() {
   using S = SensorsSetup;
   static const Table<S> t = [] {
@@ -778,6 +828,14 @@ const Table<SensorsSetup>& sensors_table() {
     };
     lidar.write = [](YAML::Emitter& e, const S& s) { write_lidar(e, s.lidar); };
     t.push_back(lidar);
+    Field<S> camera;
+    camera.key = "camera";
+    camera.nested = true;
+    camera.load = [](const YAML::Node& n, S& s, const Ctx& c, const std::string& k) {
+      load_camera(n, s.camera, c, k);
+    };
+    camera.write = [](YAML::Emitter& e, const S& s) { write_camera(e, s.camera); };
+    t.push_back(camera);
     Field<S> gnss;
     gnss.key = "gnss";
     gnss.nested = true;
@@ -1089,16 +1147,104 @@ const Table<autonomy::LidarPerceptionConfig>& lidar_perception_table() {
 }
 
 const Names<autonomy::ConeSource>& cone_source_names() {
-  static const Names<autonomy::ConeSource> n = {{"ground_truth", autonomy::ConeSource::GroundTruth},
-                                                {"lidar", autonomy::ConeSource::Lidar}};
+  static const Names<autonomy::ConeSource> n = {
+      {"ground_truth", autonomy::ConeSource::GroundTruth},
+      {"lidar", autonomy::ConeSource::Lidar},
+      {"camera", autonomy::ConeSource::Camera},
+      {"lidar_camera", autonomy::ConeSource::LidarCamera}};
   return n;
+}
+
+const Table<autonomy::ConeMapConfig>& cone_grid_table() {
+  using G = autonomy::ConeMapConfig;
+  static const Table<G> t = {
+      real("cell_m", &G::cell_m, 0.01, 2.0, "m", "the paper: 0.1 m"),
+      integer("tile_cells", &G::tile_cells, 4, 1024, "cells per tile side"),
+      real("hit_log_odds", &G::hit_log_odds, 0.01, 100.0, "", "lomeas of a detection (eq. 17)"),
+      real("miss_log_odds", &G::miss_log_odds, -100.0, 0.0, "", "lomeas of a miss in view"),
+      real("min_log_odds", &G::min_log_odds, -1000.0, 0.0, ""),
+      real("max_log_odds", &G::max_log_odds, 0.0, 1000.0, ""),
+      real("occupied_log_odds", &G::occupied_log_odds, 0.0, 1000.0, ""),
+      real("min_blob_log_odds", &G::min_blob_log_odds, 0.0, 1e6, ""),
+      real("footprint_sigma_min_m", &G::footprint_sigma_min_m, 0.001, 10.0, "m"),
+      real("footprint_sigma_max_m", &G::footprint_sigma_max_m, 0.001, 10.0, "m"),
+      real("footprint_cutoff_sigma", &G::footprint_cutoff_sigma, 0.5, 10.0, ""),
+      real("miss_clear_radius_m", &G::miss_clear_radius_m, 0.0, 10.0, "m"),
+  };
+  return t;
+}
+
+const Table<autonomy::MapCenterlineConfig>& map_centerline_table() {
+  using C = autonomy::MapCenterlineConfig;
+  static const Table<C> t = {
+      real("min_pair_distance_m", &C::min_pair_distance_m, 0.1, 100.0, "m"),
+      real("max_pair_distance_m", &C::max_pair_distance_m, 0.1, 100.0, "m"),
+      real("max_step_m", &C::max_step_m, 0.1, 100.0, "m"),
+      real("first_step_max_m", &C::first_step_max_m, 0.1, 1000.0, "m"),
+      real("max_turn_rad", &C::max_turn_rad, 0.01, 3.2, "rad"),
+      real("pair_max_skew_rad", &C::pair_max_skew_rad, 0.01, 1.6, "rad"),
+      real("closure_distance_m", &C::closure_distance_m, 0.1, 100.0, "m"),
+      real("min_lap_m", &C::min_lap_m, 1.0, 1e5, "m"),
+      real("spacing_m", &C::spacing_m, 0.05, 10.0, "m"),
+      real("smooth_m", &C::smooth_m, 0.0, 50.0, "m", "Savitzky-Golay half window"),
+  };
+  return t;
+}
+
+const Table<autonomy::MappingConfig>& mapping_table() {
+  using M = autonomy::MappingConfig;
+  static const Table<M> t = {
+      flag("enabled", &M::enabled),
+      nested("grid", &M::grid, &cone_grid_table),
+      real("lidar_min_range_m", &M::lidar_min_range_m, 0.0, 1000.0, "m"),
+      real("lidar_max_range_m", &M::lidar_max_range_m, 0.0, 1000.0, "m"),
+      real("camera_min_range_m", &M::camera_min_range_m, 0.0, 1000.0, "m"),
+      real("camera_max_range_m", &M::camera_max_range_m, 0.0, 1000.0, "m"),
+      real("camera_half_fov_rad", &M::camera_half_fov_rad, 0.0, 3.2, "rad"),
+      real("planner_range_m", &M::planner_range_m, 1.0, 1000.0, "m"),
+      nested("centerline", &M::centerline, &map_centerline_table),
+      real("closure_every_m", &M::closure_every_m, 0.1, 1000.0, "m"),
+  };
+  return t;
+}
+
+const Names<autonomy::ConeColourScheme>& colour_scheme_names() {
+  static const Names<autonomy::ConeColourScheme> n = {{"fsac", autonomy::ConeColourScheme::Fsac},
+                                                      {"fsg", autonomy::ConeColourScheme::Fsg}};
+  return n;
+}
+
+const Table<autonomy::CameraPerceptionConfig>& camera_perception_table() {
+  using C = autonomy::CameraPerceptionConfig;
+  static const Table<C> t = {
+      path("calibration", &C::calibration,
+           "ground homography file; \"\" = autonomy/models/camera_default_calibration.yaml"),
+      path("detector_model", &C::detector_model,
+           "cone detector weights; \"\" = autonomy/models/cone_detector.pt"),
+      enumeration("scheme", &C::scheme, colour_scheme_names(),
+                  "class -> side: fsac (left red, right blue) | fsg (left blue, right yellow)"),
+      real("min_score", &C::min_score, 0.0, 1.0, "", "detections below are dropped"),
+      real("max_range_m", &C::max_range_m, 0.1, 1000.0, "m", "from the camera"),
+      real("min_forward_m", &C::min_forward_m, -100.0, 100.0, "m", "body x at least this"),
+      real("pixel_sigma_px", &C::pixel_sigma_px, 0.0, 100.0, "px", "contact pixel 1-sigma"),
+      real("box_sigma_fraction", &C::box_sigma_fraction, 0.0, 1.0, "",
+           "plus this fraction of the box height"),
+      real("min_std_m", &C::min_std_m, 1e-4, 10.0, "m", "position 1-sigma floor per axis"),
+      real("small_base_offset_m", &C::small_base_offset_m, 0.0, 0.99, "m",
+           "contact point -> base centre, small cones"),
+      real("big_base_offset_m", &C::big_base_offset_m, 0.0, 0.99, "m", "big cones"),
+      real("min_colour_probability", &C::min_colour_probability, 0.0, 1.0, ""),
+  };
+  return t;
 }
 
 const Table<autonomy::PerceptionConfig>& perception_table() {
   using P = autonomy::PerceptionConfig;
   static const Table<P> t = {
-      enumeration("cones", &P::cones, cone_source_names(), "ground_truth | lidar"),
+      enumeration("cones", &P::cones, cone_source_names(),
+                  "ground_truth | lidar | camera | lidar_camera (fused in the map)"),
       nested("lidar", &P::lidar, &lidar_perception_table),
+      nested("camera", &P::camera, &camera_perception_table),
   };
   return t;
 }
@@ -1160,6 +1306,9 @@ const Table<autonomy::MpcConfig>& mpc_table() {
       nested("problem", &M::problem, &mpc_problem_table),
       real("curvature_stencil_m", &M::curvature_stencil_m, 0.05, 50.0, "m"),
       real("steer_lead_s", &M::steer_lead_s, 0.0, 1.0, "s"),
+      real("start_arc_offset_m", &M::start_arc_offset_m, 0.0, 50.0, "m",
+           "behind this arc length the path is the circle through its points ahead"),
+      real("start_arc_span_m", &M::start_arc_span_m, 0.0, 50.0, "m", "0: no start arc"),
       real("speed_preview_m", &M::speed_preview_m, 0.0, 100.0, "m"),
       real("preview_below_mps", &M::preview_below_mps, 0.0, 100.0, "m/s"),
       integer("max_iterations", &M::max_iterations, 1, 10000, "Ipopt iteration cap per solve"),
@@ -1201,6 +1350,9 @@ const Table<autonomy::StackConfig>& stack_table() {
       nested("mission", &S::mission, &mission_table),
       nested("localization", &S::localization, &localization_table),
       nested("perception", &S::perception, &perception_table),
+      nested("mapping", &S::mapping, &mapping_table),
+      flag("use_map_centerline", &S::use_map_centerline,
+           "after the first lap follow the map's centerline"),
   };
   return t;
 }
@@ -1591,8 +1743,27 @@ void validate(const Scenario& s) {
   const auto& lo = s.autonomy.localization.lidar_odometry;
   if (lo.min_range_m >= lo.max_range_m)
     bad("autonomy.localization.lidar_odometry.min_range_m", "must be less than max_range_m");
+  try {
+    render::validate(s.sensors.camera.config);
+  } catch (const std::invalid_argument& e) {
+    bad("sensors.camera", e.what());
+  }
+  if (s.sensors.camera.config.rate_hz > physics_hz + 1e-9)
+    bad("sensors.camera.rate_hz", "must not exceed the physics rate 1/world.dt_s");
   if (s.autonomy.perception.cones == autonomy::ConeSource::Lidar && !s.sensors.lidar.enabled)
     bad("autonomy.perception.cones", "'lidar' needs sensors.lidar.enabled: true");
+  if (s.autonomy.perception.cones == autonomy::ConeSource::Camera && !s.sensors.camera.enabled)
+    bad("autonomy.perception.cones", "'camera' needs sensors.camera.enabled: true");
+  if (s.autonomy.perception.cones == autonomy::ConeSource::LidarCamera) {
+    if (!s.sensors.lidar.enabled || !s.sensors.camera.enabled)
+      bad("autonomy.perception.cones",
+          "'lidar_camera' needs sensors.lidar.enabled and sensors.camera.enabled: true");
+    if (!s.autonomy.mapping.enabled)
+      bad("autonomy.perception.cones", "'lidar_camera' needs autonomy.mapping.enabled: true");
+  }
+  if (s.sensors.camera.label_boxes && s.autonomy.perception.cones != autonomy::ConeSource::Camera &&
+      s.autonomy.perception.cones != autonomy::ConeSource::LidarCamera)
+    bad("sensors.camera.label_boxes", "needs autonomy.perception.cones: camera or lidar_camera");
   if (s.expect.gnss_gate_rejections_max >= 0 &&
       s.expect.gnss_gate_rejections_max < s.expect.gnss_gate_rejections_min)
     bad("expect.gnss_gate_rejections_max", "must not be below gnss_gate_rejections_min");

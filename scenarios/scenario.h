@@ -10,6 +10,7 @@
 
 #include "autonomy/mission/mission.h"
 #include "autonomy/stack.h"
+#include "render/camera.h"
 #include "sim/cone_sensor.h"
 #include "sim/lidar.h"
 #include "sim/sensors.h"
@@ -106,8 +107,21 @@ struct LidarSetup {
   sim::LidarConfig config;
 };
 
+// The car's monocular camera (render/camera.h: intrinsics, distortion,
+// mount, rate, sensor noise); off by default.
+struct CameraSetup {
+  bool enabled = false;
+  render::CameraConfig config;
+  // true: with autonomy.perception.cones = camera the stack's detector is
+  // replaced by each frame's ground-truth label boxes (render/labels.h, id
+  // pass): the camera pipeline (homography, planner) without the learned
+  // detector's error, for experiments and tests.
+  bool label_boxes = false;
+};
+
 struct SensorsSetup {
   LidarSetup lidar;
+  CameraSetup camera;
   std::string gnss_preset = "rtk";  // "rtk" | "standard", applied before the gnss fields
   sim::SensorsConfig suite;         // gnss, imu, wheels, steering
 };

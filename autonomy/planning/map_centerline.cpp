@@ -90,7 +90,8 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
       if (mids[i].used) continue;
       const double dx = mids[i].x - px, dy = mids[i].y - py;
       const double d = std::hypot(dx, dy);
-      if (d < 1e-6 || d > cfg.max_step_m) continue;
+      // The start line's orange cones make no gates: the first step may reach further.
+      if (d < 1e-6 || d > (walk.empty() ? cfg.first_step_max_m : cfg.max_step_m)) continue;
       const double dir = std::atan2(dy, dx);
       if (std::abs(wrap(dir - heading)) > cfg.max_turn_rad) continue;
       // The gate must cross the way ahead, left cone on the left: its
@@ -102,11 +103,16 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
         best = static_cast<int>(i);
       }
     }
-    if (!walk.empty() && length >= cfg.min_lap_m &&
-        std::hypot(walk.front().x - px, walk.front().y - py) <= cfg.closure_distance_m &&
-        (best < 0 || std::hypot(walk.front().x - px, walk.front().y - py) <= best_d)) {
-      closed = true;
-      break;
+    if (!walk.empty() && length >= cfg.min_lap_m) {
+      // Back at the first gate, heading towards it, with nothing nearer ahead.
+      const double fx = walk.front().x - px, fy = walk.front().y - py;
+      const double fd = std::hypot(fx, fy);
+      if (fd <= cfg.closure_distance_m &&
+          std::abs(wrap(std::atan2(fy, fx) - heading)) <= cfg.max_turn_rad &&
+          (best < 0 || fd <= best_d)) {
+        closed = true;
+        break;
+      }
     }
     if (best < 0) break;
     Mid& m = mids[static_cast<std::size_t>(best)];
@@ -120,27 +126,44 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
     py = m.y;
   }
   if (!closed || walk.size() < 4) return std::nullopt;
-  // Periodic moving average, then resampling along the closed polyline.
-  const int n = static_cast<int>(walk.size()), w = std::max(0, cfg.smooth_window);
-  std::vector<PathPoint> smooth(n);
+  // A closed centripetal Catmull-Rom spline through the walk (interpolating:
+  // unlike an average it does not pull the line inwards in a bend), then
+  // resampling along it.
+  const int n = static_cast<int>(walk.size());
+  constexpr int kSub = 8;
+  std::vector<PathPoint> smooth;
+  smooth.reserve(static_cast<std::size_t>(n) * kSub);
+  auto at = [&](int i) -> const Mid& { return walk[static_cast<std::size_t>(((i % n) + n) % n)]; };
   for (int i = 0; i < n; ++i) {
-    double x = 0.0, y = 0.0, wl = 0.0, wr = 0.0;
-    for (int k = -w; k <= w; ++k) {
-      const Mid& m = walk[static_cast<std::size_t>(((i + k) % n + n) % n)];
-      x += m.x;
-      y += m.y;
-      wl += m.wl;
-      wr += m.wr;
+    const Mid &p0 = at(i - 1), &p1 = at(i), &p2 = at(i + 1), &p3 = at(i + 2);
+    auto knot = [](const Mid& a, const Mid& b) {
+      return std::max(1e-6, std::sqrt(std::hypot(b.x - a.x, b.y - a.y)));
+    };
+    const double t0 = 0.0, t1 = t0 + knot(p0, p1), t2 = t1 + knot(p1, p2), t3 = t2 + knot(p2, p3);
+    for (int k = 0; k < kSub; ++k) {
+      const double t = t1 + (t2 - t1) * k / kSub;
+      auto lerp = [](double a, double b, double ta, double tb, double tt) {
+        return (tb - tt) / (tb - ta) * a + (tt - ta) / (tb - ta) * b;
+      };
+      // Barry-Goldman pyramid.
+      auto eval = [&](double v0, double v1, double v2, double v3) {
+        const double a1 = lerp(v0, v1, t0, t1, t), a2 = lerp(v1, v2, t1, t2, t),
+                     a3 = lerp(v2, v3, t2, t3, t);
+        const double b1 = lerp(a1, a2, t0, t2, t), b2 = lerp(a2, a3, t1, t3, t);
+        return lerp(b1, b2, t1, t2, t);
+      };
+      const double u = static_cast<double>(k) / kSub;
+      smooth.push_back({eval(p0.x, p1.x, p2.x, p3.x), eval(p0.y, p1.y, p2.y, p3.y),
+                        p1.wl + u * (p2.wl - p1.wl), p1.wr + u * (p2.wr - p1.wr)});
     }
-    const double c = 2.0 * w + 1.0;
-    smooth[i] = {x / c, y / c, wl / c, wr / c};
   }
   MapCenterline out;
   out.gates = walk.size();
+  const int ns = static_cast<int>(smooth.size());
   double total = 0.0;
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < ns; ++i) {
     const auto& a = smooth[i];
-    const auto& b = smooth[(i + 1) % n];
+    const auto& b = smooth[(i + 1) % ns];
     total += std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
   }
   out.length_m = total;
@@ -153,14 +176,14 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
     double seg_len = 0.0;
     for (;;) {
       const auto& a = smooth[seg];
-      const auto& b = smooth[(seg + 1) % n];
+      const auto& b = smooth[(seg + 1) % ns];
       seg_len = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
-      if (s <= seg_start + seg_len || seg == n - 1) break;
+      if (s <= seg_start + seg_len || seg == ns - 1) break;
       seg_start += seg_len;
       ++seg;
     }
     const auto& a = smooth[seg];
-    const auto& b = smooth[(seg + 1) % n];
+    const auto& b = smooth[(seg + 1) % ns];
     const double t = seg_len > 1e-9 ? std::clamp((s - seg_start) / seg_len, 0.0, 1.0) : 0.0;
     out.points.push_back({a.x_m + t * (b.x_m - a.x_m), a.y_m + t * (b.y_m - a.y_m),
                           a.width_left_m + t * (b.width_left_m - a.width_left_m),
@@ -168,12 +191,19 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
   }
   // Widths: to each side's boundary, the segment between the two nearest
   // mapped cones of that side (the gates' half lengths overstate them on the
-  // diagonal edges of the triangulation).
-  auto side_width = [&](const PathPoint& p, ObservedColor side) {
+  // diagonal edges of the triangulation) that lie on that side of the line
+  // (direction tx, ty): a miscoloured cone across the track does not count;
+  // an orange cone counts for the side it is on.
+  auto side_width = [&](const PathPoint& p, double tx, double ty, ObservedColor side) {
     int i1 = -1, i2 = -1;
     double d1 = 1e18, d2 = 1e18;
+    const double sign = side == ObservedColor::Left ? 1.0 : -1.0;
     for (std::size_t i = 0; i < cones.size(); ++i) {
-      if (cones[i].color != side) continue;
+      // Orange cones (the start line's) bound the side they stand on.
+      const bool orange = cones[i].color == ObservedColor::SmallOrange ||
+                          cones[i].color == ObservedColor::BigOrange;
+      if (cones[i].color != side && !orange) continue;
+      if (sign * (tx * (cones[i].y_m - p.y_m) - ty * (cones[i].x_m - p.x_m)) <= 0.0) continue;
       const double d = std::hypot(cones[i].x_m - p.x_m, cones[i].y_m - p.y_m);
       if (d < d1) {
         i2 = i1;
@@ -190,15 +220,65 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
     const auto& a = cones[static_cast<std::size_t>(i1)];
     const auto& b = cones[static_cast<std::size_t>(i2)];
     const double ex = b.x_m - a.x_m, ey = b.y_m - a.y_m, len2 = ex * ex + ey * ey;
-    if (len2 > cfg.max_step_m * cfg.max_step_m || len2 < 1e-12)
+    // Two neighbours of one boundary, or neighbours across one missed cone.
+    if (len2 > 4.0 * cfg.max_step_m * cfg.max_step_m || len2 < 1e-12)
       return std::min(d1, cfg.max_pair_distance_m);
     const double t = std::clamp(((p.x_m - a.x_m) * ex + (p.y_m - a.y_m) * ey) / len2, 0.0, 1.0);
     return std::min(std::hypot(a.x_m + t * ex - p.x_m, a.y_m + t * ey - p.y_m),
                     cfg.max_pair_distance_m);
   };
-  for (auto& p : out.points) {
-    p.width_left_m = side_width(p, ObservedColor::Left);
-    p.width_right_m = side_width(p, ObservedColor::Right);
+  // Re-centre each point between the two boundaries (the midpoint of a
+  // diagonal gate lies a chord's sagitta inside the bend: a zig-zag that
+  // reads as curvature), then smooth, then the final widths.
+  const int np = static_cast<int>(out.points.size());
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<PathPoint> moved = out.points;
+    for (int i = 0; i < np; ++i) {
+      const PathPoint& prev = out.points[static_cast<std::size_t>((i + np - 1) % np)];
+      const PathPoint& next = out.points[static_cast<std::size_t>((i + 1) % np)];
+      const double tx = next.x_m - prev.x_m, ty = next.y_m - prev.y_m;
+      const double tn = std::hypot(tx, ty);
+      if (tn < 1e-9) continue;
+      const PathPoint& p = out.points[static_cast<std::size_t>(i)];
+      const double shift = 0.5 * (side_width(p, tx, ty, ObservedColor::Left) -
+                                  side_width(p, tx, ty, ObservedColor::Right));
+      moved[i].x_m = p.x_m - ty / tn * shift;  // left normal (-ty, tx)
+      moved[i].y_m = p.y_m + tx / tn * shift;
+    }
+    out.points.swap(moved);
+  }
+  // What is left is the boundary polygons' own ripple (a chord of a bend
+  // lies a sagitta inside it), a few cm at the cone spacing, which would read
+  // as curvature. A Savitzky-Golay filter (local quadratic least squares,
+  // Savitzky & Golay 1964) over +-smooth_m of arc removes it and, unlike a
+  // plain average, keeps a bend's radius to second order.
+  const int m = static_cast<int>(std::round(cfg.smooth_m / cfg.spacing_m));
+  if (m > 0 && np > 2 * m + 1) {
+    const double den = (2.0 * m + 1.0) * (4.0 * m * m + 4.0 * m - 3.0);
+    std::vector<double> w(static_cast<std::size_t>(2 * m + 1));
+    for (int k = -m; k <= m; ++k)
+      w[static_cast<std::size_t>(k + m)] =
+          (3.0 * (3.0 * m * m + 3.0 * m - 1.0) - 15.0 * k * k) / den;
+    std::vector<PathPoint> sm = out.points;
+    for (int i = 0; i < np; ++i) {
+      double x = 0.0, y = 0.0;
+      for (int k = -m; k <= m; ++k) {
+        const PathPoint& q = out.points[static_cast<std::size_t>(((i + k) % np + np) % np)];
+        x += w[static_cast<std::size_t>(k + m)] * q.x_m;
+        y += w[static_cast<std::size_t>(k + m)] * q.y_m;
+      }
+      sm[i].x_m = x;
+      sm[i].y_m = y;
+    }
+    out.points.swap(sm);
+  }
+  for (int i = 0; i < np; ++i) {
+    const PathPoint& prev = out.points[static_cast<std::size_t>((i + np - 1) % np)];
+    const PathPoint& next = out.points[static_cast<std::size_t>((i + 1) % np)];
+    PathPoint& p = out.points[static_cast<std::size_t>(i)];
+    const double tx = next.x_m - prev.x_m, ty = next.y_m - prev.y_m;
+    p.width_left_m = side_width(p, tx, ty, ObservedColor::Left);
+    p.width_right_m = side_width(p, tx, ty, ObservedColor::Right);
   }
   return out;
 }

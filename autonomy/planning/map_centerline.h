@@ -11,10 +11,14 @@
 //      gate crosses the way ahead with its left cone on the left (within
 //      pair_max_skew_rad of the walk heading's normal: a gate made of two cones of
 //      one side, one of them miscoloured, runs along the way and is skipped).
-//   3. Lap closure: the walk is a lap when it comes back within
-//      closure_distance_m of its first point after at least min_lap_m.
-//   4. Smoothing by a periodic moving average (smooth_window points) and
-//      resampling every spacing_m.
+//   3. Lap closure: the walk is a lap when, after at least min_lap_m, its
+//      first point lies within closure_distance_m, within max_turn_rad of
+//      its heading and nearer than any unused midpoint ahead (the gap over
+//      the start line's orange cones is bridged so).
+//   4. A closed centripetal Catmull-Rom spline through the walk, resampled
+//      every spacing_m, each point re-centred between the two boundaries,
+//      then a Savitzky-Golay filter (+-smooth_m) against the boundary
+//      polygons' ripple; widths to the boundary segment of each side.
 // And the paper's round trip of the map through geodetic coordinates
 // (GeographicLib's local tangent plane at the track origin).
 #pragma once
@@ -31,13 +35,17 @@ struct MapCenterlineConfig {
   double min_pair_distance_m = 2.0;  // [m] left-right edge length accepted as a gate
   double max_pair_distance_m = 6.5;  // [m]
   double max_step_m = 6.0;           // [m] largest gap between midpoints along the walk
+  double first_step_max_m = 15.0;    // [m] from the start pose (the start line's orange
+                                     // cones make no gates)
   double max_turn_rad = 1.0;         // [rad] largest heading change from one step to the next
   double pair_max_skew_rad = 0.9;    // [rad] largest angle of a gate from the heading's normal
                                      // (diagonal gates of the triangulation reach ~0.8)
-  double closure_distance_m = 4.0;   // [m] back this close to the first midpoint: a lap
+  double closure_distance_m = 12.0;  // [m] back this close to the first midpoint, heading
+                                     // to it, nothing nearer ahead: a lap (bridges the
+                                     // start line's orange cones)
   double min_lap_m = 40.0;           // [m] shortest lap accepted
-  int smooth_window = 2;             // moving average over 2w+1 points
   double spacing_m = 0.5;            // [m] resampled spacing
+  double smooth_m = 4.0;             // [m] Savitzky-Golay half window along the line
 };
 
 struct MapCenterline {

@@ -82,7 +82,8 @@ MapScore score_map(const std::vector<autonomy::MappedCone>& mapped, const tracks
 }
 
 tracks::Track map_as_track(const std::vector<autonomy::MappedCone>& mapped,
-                           const tracks::Track& truth, const std::string& name) {
+                           const tracks::Track& truth, const std::string& name,
+                           const std::vector<autonomy::PathPoint>& centerline) {
   tracks::Track t;
   t.name = name;
   t.kind = truth.kind;
@@ -91,6 +92,24 @@ tracks::Track map_as_track(const std::vector<autonomy::MappedCone>& mapped,
   t.start_finish = truth.start_finish;
   t.sectors = truth.sectors;
   t.centerline = truth.centerline;
+  if (!centerline.empty()) {
+    t.centerline.clear();
+    double s = 0.0;
+    for (std::size_t i = 0; i < centerline.size(); ++i) {
+      const auto& p = centerline[i];
+      const auto& q = centerline[(i + 1) % centerline.size()];
+      tracks::CenterlinePoint c;
+      c.s_m = s;
+      c.x_m = p.x_m;
+      c.y_m = p.y_m;
+      c.heading_rad = std::atan2(q.y_m - p.y_m, q.x_m - p.x_m);
+      c.width_left_m = p.width_left_m;
+      c.width_right_m = p.width_right_m;
+      t.centerline.push_back(c);
+      s += std::hypot(q.x_m - p.x_m, q.y_m - p.y_m);
+    }
+    t.centerline_closed = true;
+  }
   t.centerline_closed = truth.centerline_closed;
   t.stop_zone_m = truth.stop_zone_m;
   t.origin = truth.origin;

@@ -33,9 +33,11 @@ MapScore score_map(const std::vector<autonomy::MappedCone>& mapped, const tracks
                    double match_radius_m = 0.5, const std::vector<bool>* in_view = nullptr);
 
 // The mapped cones as a track (cones with colour Unknown left out; the
-// truth's start, gates and origin copied so the file loads as a track).
+// truth's start, gates and origin copied so the file loads as a track) with
+// the map's centerline when given (else the truth's).
 tracks::Track map_as_track(const std::vector<autonomy::MappedCone>& mapped,
-                           const tracks::Track& truth, const std::string& name);
+                           const tracks::Track& truth, const std::string& name,
+                           const std::vector<autonomy::PathPoint>& centerline = {});
 
 // The grid as a PNG like the paper's Fig. 9: white background; occupied
 // cells red (left, FSAC) / black (right) as the paper, blue/yellow for FSG,

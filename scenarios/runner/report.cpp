@@ -177,6 +177,20 @@ std::string report_json(const RunOutcome& o) {
     << ", \"colour_accuracy\": " << fixed(P.colour_accuracy())
     << ", \"coloured_within_10m\": " << P.coloured_10m
     << ", \"colour_accuracy_within_10m\": " << fixed(P.colour_accuracy_10m()) << "},\n";
+  if (o.map.enabled) {
+    const auto& M = o.map;
+    j << "  \"map\": {\"frames\": " << M.frames << ", \"cones\": " << M.cones.size()
+      << ", \"judged_true_cones\": " << M.score.true_cones << ", \"matched\": " << M.score.matched
+      << ", \"missed\": " << M.score.missed << ", \"ghosts\": " << M.score.ghosts
+      << ",\n          \"position_rmse_m\": " << fixed(M.score.position_rmse_m)
+      << ", \"missed_fraction\": " << fixed(M.score.missed_fraction())
+      << ", \"ghost_fraction\": " << fixed(M.score.ghost_fraction())
+      << ", \"colour_accuracy\": " << fixed(M.score.colour_accuracy())
+      << ",\n          \"lap_closed\": " << (M.lap_closed ? "true" : "false")
+      << ", \"lap_closed_at_s\": " << fixed(M.lap_closed_at_s)
+      << ", \"centerline_m\": " << fixed(M.centerline_m) << ", \"tiles\": " << M.tiles
+      << ", \"memory_bytes\": " << M.memory_bytes << "},\n";
+  }
   j << "  \"lap_total_s\": " << fixed(o.lap_total_s) << ",\n";
   j << "  \"penalty_s\": " << fixed(o.penalty_s) << ",\n";
   j << "  \"total_time_s\": " << fixed(o.total_time_s) << ",\n";
@@ -267,6 +281,14 @@ RunOutcome run_scenario(const Scenario& scenario, const RunOptions& opt) {
   write_file(dir / "report.json", report_json(out));
   if (out.result != "error") {
     write_file(dir / "telemetry.csv", telemetry_csv(out.telemetry));
+    // The map: its cones as a track file and the grid as the paper's Fig. 9.
+    if (out.map.enabled && out.map.grid) {
+      const tracks::Track truth = make_track(scenario);
+      tracks::save_track(
+          map_as_track(out.map.cones, truth, out.track_name + "_map", out.map.centerline),
+          (dir / "map.yaml").string(), tracks::TrackFormat::Shark);
+      write_map_png(*out.map.grid, truth.scheme, (dir / "map.png").string());
+    }
     if (opt.plots && scenario.output.plots) make_run_plots(dir.string());
   }
   return out;

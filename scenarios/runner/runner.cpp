@@ -5,14 +5,19 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <stdexcept>
 
+#include "autonomy/perception/vision/ground_homography.h"
 #include "autonomy/stack.h"
 #include "common/math.h"
 #include "common/rng.h"
+#include "render/labels.h"
+#include "render/renderer.h"
 #include "scenarios/config_io.h"
+#include "scenarios/render_frame.h"
 #include "sim/cone_sensor.h"
 #include "sim/lidar.h"
 #include "sim/sensors.h"
@@ -61,6 +66,46 @@ void calibrate_from_truth(autonomy::LocalizationConfig& l, const Scenario& sc,
   l.gnss_antenna_y_m = sc.sensors.suite.gnss.antenna_y_m;
 }
 
+// sensors.camera.label_boxes: the camera frame's ground-truth label boxes as
+// the stack's detections (class probability 1, score 1), so a run shows the
+// camera pipeline without the learned detector's error. The runner labels
+// each frame it renders (id pass) and hands the boxes over here; the stack
+// asks with the frame, matched by its stamp.
+struct LabelBoxes {
+  double stamp_s = -1.0;
+  std::vector<autonomy::ImageDetection> boxes;
+};
+
+class LabelBoxDetector final : public autonomy::ConeDetector {
+ public:
+  explicit LabelBoxDetector(std::shared_ptr<const LabelBoxes> frame) : frame_(std::move(frame)) {}
+  std::vector<autonomy::ImageDetection> detect(const autonomy::CameraImage& image) override {
+    if (image.stamp_s != frame_->stamp_s) return {};
+    return frame_->boxes;
+  }
+
+ private:
+  std::shared_ptr<const LabelBoxes> frame_;
+};
+
+void label_frame(render::OsMesaRenderer& camera, const render::Scene& scene,
+                 const tracks::Pose2& car, double stamp_s, render::IdImage& ids, LabelBoxes& out) {
+  out.stamp_s = stamp_s;
+  out.boxes.clear();
+  camera.render_ids(scene, car, ids);
+  for (const render::ConeLabel& l : render::label_cones(scene, camera.camera(), car, ids)) {
+    autonomy::ImageDetection d;
+    d.left_px = l.box.left;
+    d.top_px = l.box.top;
+    d.right_px = l.box.right;
+    d.bottom_px = l.box.bottom;
+    d.cls = l.cls;
+    d.score = 1.0;
+    d.class_prob[static_cast<std::size_t>(l.cls)] = 1.0;
+    out.boxes.push_back(d);
+  }
+}
+
 double wheel_reach(const sim::VehicleParams& p) {
   const double lon = std::max(p.cg_to_front_m, p.lr());
   return norm2d(lon, 0.5 * p.track_width_m);
@@ -69,6 +114,12 @@ double wheel_reach(const sim::VehicleParams& p) {
 }  // namespace
 
 std::string default_colour_model() { return SHARK_SOURCE_DIR "/autonomy/models/colour_fsac.pt"; }
+std::string default_camera_calibration() {
+  return SHARK_SOURCE_DIR "/autonomy/models/camera_default_calibration.yaml";
+}
+std::string default_detector_model() {
+  return SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
+}
 
 tracks::Track make_track(const Scenario& s) {
   tracks::Track t;
@@ -225,15 +276,43 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
     calibrate_from_truth(stack_cfg.localization, sc, track, world);
     stack_cfg.perception.lidar.detector.mount = sc.sensors.lidar.config.mount;
   }
-  const bool lidar_cones = stack_cfg.perception.cones == autonomy::ConeSource::Lidar;
+  const autonomy::ConeSource cone_source = stack_cfg.perception.cones;
+  const bool lidar_cones = cone_source == autonomy::ConeSource::Lidar ||
+                           cone_source == autonomy::ConeSource::LidarCamera;
   if (lidar_cones && stack_cfg.perception.lidar.colour_model.empty())
     stack_cfg.perception.lidar.colour_model = default_colour_model();
+  const bool camera_cones = cone_source == autonomy::ConeSource::Camera ||
+                            cone_source == autonomy::ConeSource::LidarCamera;
+  if (camera_cones) {
+    autonomy::CameraPerceptionConfig& cc = stack_cfg.perception.camera;
+    if (cc.calibration.empty()) cc.calibration = default_camera_calibration();
+    if (cc.detector_model.empty()) cc.detector_model = default_detector_model();
+    // The class -> side map follows the track's colours.
+    cc.scheme = sc.scheme == tracks::ColorScheme::FSG ? autonomy::ConeColourScheme::Fsg
+                                                      : autonomy::ConeColourScheme::Fsac;
+    // A homography made for another image size would silently see nothing.
+    const autonomy::GroundHomography h = autonomy::GroundHomography::load(cc.calibration);
+    const render::CameraConfig& cam = sc.sensors.camera.config;
+    if (h.camera().width_px != cam.width_px || h.camera().height_px != cam.height_px)
+      throw std::runtime_error("scenario '" + sc.name + "': calibration '" + cc.calibration +
+                               "' is for " + std::to_string(h.camera().width_px) + " x " +
+                               std::to_string(h.camera().height_px) +
+                               " px frames, sensors.camera gives " + std::to_string(cam.width_px) +
+                               " x " + std::to_string(cam.height_px));
+  }
   const autonomy::LocalizationConfig& loc_cfg = stack_cfg.localization;
   const bool use_sensors = loc_cfg.mode == autonomy::LocalizationMode::Ekf;
   const bool use_lidar =
       sc.sensors.lidar.enabled && ((use_sensors && loc_cfg.use_lidar_odometry) || lidar_cones);
+  std::shared_ptr<LabelBoxes> label_boxes;
+  std::unique_ptr<autonomy::ConeDetector> camera_detector;
+  if (camera_cones && sc.sensors.camera.label_boxes) {
+    label_boxes = std::make_shared<LabelBoxes>();
+    camera_detector = std::make_unique<LabelBoxDetector>(label_boxes);
+  }
   autonomy::Stack stack(stack_cfg,
-                        route_known ? known_route(track) : std::vector<autonomy::PathPoint>{});
+                        route_known ? known_route(track) : std::vector<autonomy::PathPoint>{},
+                        std::move(camera_detector));
   Rng rng(sc.seed);
   Rng sensor_rng = rng.fork();
   Rng suite_rng = rng.fork();
@@ -242,6 +321,16 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   std::optional<sim::LidarSim> lidar;
   if (use_sensors) suite.emplace(sc.sensors.suite, track.origin, suite_rng);
   if (use_lidar) lidar.emplace(sc.sensors.lidar.config, sc.scene);
+  // The camera: an OSMesa renderer only when it is on (runs without it pay
+  // nothing). Same seed, same pixels: the noise is seeded from the scenario's
+  // seed as `shark render` does (render_frame.cpp), so its frame at T is the
+  // one the stack saw.
+  std::unique_ptr<render::OsMesaRenderer> camera;
+  render::Appearance camera_look;
+  if (sc.sensors.camera.enabled) {
+    camera = std::make_unique<render::OsMesaRenderer>(sc.sensors.camera.config);
+    camera_look.noise_seed = sc.seed ^ 0xCA3E7A5EEDull;
+  }
   const int laps = autonomy::mission_laps(sc.mission);
   Scorer scorer(track, sc.scoring, laps, wheel_reach(sc.vehicle));
   out.laps_required =
@@ -252,6 +341,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
 
   const double dt = sc.world.dt_s;
   const std::uint64_t sensor_every = every(sc.sensor.rate_hz, dt);
+  const std::uint64_t camera_every = every(sc.sensors.camera.config.rate_hz, dt);
   const std::uint64_t stack_every = every(sc.autonomy.rate_hz, dt);
   const std::uint64_t sample_every = every(sc.scoring.sample_rate_hz, dt);
   const std::uint64_t log_every = every(sc.output.telemetry_rate_hz, dt);
@@ -267,13 +357,18 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   autonomy::SensorInputs inputs;
   autonomy::LidarScan scan;
   bool fresh_scan = false;
+  autonomy::CameraImage image;
+  bool fresh_image = false;
+  render::IdImage ids;  // label_boxes only
   autonomy::ControlCommand cmd;
   std::size_t next_event = 0;
   bool driving_started = false;
   std::string dnf;
   LocalizationProbe probe(use_sensors);
   PerceptionProbe perception(track);
+  std::vector<bool> map_in_view(track.cones.size(), false);
   std::size_t lidar_frames = 0;
+  std::size_t camera_frames = 0;
 
   const double standstill2 = sc.scoring.standstill_speed_mps * sc.scoring.standstill_speed_mps;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -292,7 +387,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       ++next_event;
     }
     // sense -> autonomy -> step -> score/log
-    if (k % sensor_every == 0 && !lidar_cones) {
+    if (k % sensor_every == 0 && !lidar_cones && !camera_cones) {
       frame = sim::sense_cones(world, sc.sensor, sensor_rng);
       fresh_frame = true;
     }
@@ -306,10 +401,12 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       inputs.ground_truth = &truth;
       inputs.cones = fresh_frame ? &frame : nullptr;
       inputs.lidar = fresh_scan ? &scan : nullptr;
+      inputs.camera = fresh_image ? &image : nullptr;
       cmd = stack.step(t, inputs, signals);
       inputs.ground_truth = nullptr;
       fresh_frame = false;
       fresh_scan = false;
+      fresh_image = false;
       world.command(cmd);
       const autonomy::AsState as_now = stack.state();
       if (!driving_started && as_now == autonomy::AsState::Driving) {
@@ -320,6 +417,23 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
         lidar_frames = stack.diagnostics().lidar_scans;
         perception.on_frame(stack.lidar_cones(), truth.x_m, truth.y_m, truth.yaw_rad,
                             world.cones());
+      }
+      if (stack.diagnostics().camera_frames != camera_frames) {
+        camera_frames = stack.diagnostics().camera_frames;
+        perception.on_frame(stack.camera_cones(), truth.x_m, truth.y_m, truth.yaw_rad,
+                            world.cones());
+      }
+      // The cones the map is judged on: those the car came within the sensors' range of.
+      if (stack.mapper()) {
+        const double r = std::max(stack_cfg.mapping.lidar_max_range_m,
+                                  camera_cones ? stack_cfg.mapping.camera_max_range_m : 0.0);
+        const double r2 = r * r;
+        for (std::size_t i = 0; i < track.cones.size(); ++i) {
+          const double dx = track.cones[i].x_m - truth.x_m, dy = track.cones[i].y_m - truth.y_m;
+          if (dx * dx + dy * dy <= r2) map_in_view[i] = true;
+        }
+        if (out.map.lap_closed_at_s < 0.0 && stack.diagnostics().map_lap_closed)
+          out.map.lap_closed_at_s = t;
       }
       // Localization against the truth at this step's time.
       out.loc_samples.push_back(probe.sample(
@@ -332,6 +446,15 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
         scan = std::move(*s);
         fresh_scan = true;
       }
+    }
+    // A camera frame of the world after this step, at its rate (like a scan,
+    // it reaches the stack at its next step).
+    if (camera && (k + 1) % camera_every == 0) {
+      const render::Scene scene = scene_from_world(world, track.scheme, camera_look);
+      const tracks::Pose2 car = car_pose(world);
+      image = camera->render(scene, car, world.time_s());
+      if (label_boxes) label_frame(*camera, scene, car, world.time_s(), ids, *label_boxes);
+      fresh_image = true;
     }
     const double t1 = world.time_s();
     const sim::VehicleState& v = world.vehicle();
@@ -374,7 +497,22 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   // Localization: summary, health, checks; failures join the verdict.
   summarize(out.loc_samples, sc, out.localization);
   out.localization.channels = probe.channels(stack.localizer().health());
-  out.perception = perception.summary(lidar_cones ? "lidar" : "ground_truth");
+  out.perception = perception.summary(
+      lidar_cones && camera_cones
+          ? "lidar_camera"
+          : (lidar_cones ? "lidar" : (camera_cones ? "camera" : "ground_truth")));
+  if (const autonomy::ConeMapper* mp = stack.mapper()) {
+    out.map.enabled = true;
+    out.map.cones = mp->grid().cones();
+    out.map.score = score_map(out.map.cones, track, 0.5, &map_in_view);
+    out.map.frames = mp->frames();
+    out.map.lap_closed = mp->lap_closed();
+    out.map.centerline_m = mp->lap_closed() ? mp->centerline()->length_m : 0.0;
+    if (mp->lap_closed()) out.map.centerline = mp->centerline()->points;
+    out.map.tiles = mp->grid().tiles();
+    out.map.memory_bytes = mp->grid().memory_bytes();
+    out.map.grid = mp->grid();
+  }
   Verdict verdict = judge(scorer, sc.criteria, dnf);
   const std::vector<std::string> loc_why = localization_failures(out.localization, sc);
   if (!loc_why.empty()) {

@@ -13,10 +13,12 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "scenarios/runner/localization_eval.h"
+#include "scenarios/runner/map_eval.h"
 #include "scenarios/runner/perception_eval.h"
 #include "scenarios/runner/scoring.h"
 #include "scenarios/scenario.h"
@@ -68,6 +70,21 @@ struct RunOutcome {
   std::string final_as_state;
   LocalizationSummary localization;
   PerceptionSummary perception;
+  // The cone map (autonomy.mapping.enabled): its score against the true
+  // cones the car had within the sensors' range, and the map itself.
+  struct MapOutcome {
+    bool enabled = false;
+    MapScore score;
+    std::size_t frames = 0;
+    bool lap_closed = false;
+    double lap_closed_at_s = -1.0;  // simulation time the stack closed the lap
+    double centerline_m = 0.0;
+    std::size_t tiles = 0;
+    std::size_t memory_bytes = 0;
+    std::vector<autonomy::MappedCone> cones;
+    std::vector<autonomy::PathPoint> centerline;  // the map's, once the lap closed
+    std::optional<autonomy::ConeGridMap> grid;
+  } map;
   std::vector<LocSample> loc_samples;  // every stack step
   std::vector<TelemetryRow> telemetry;
 };
@@ -75,6 +92,11 @@ struct RunOutcome {
 // The colour CNN the stack loads when autonomy.perception.lidar.colour_model
 // is "": the shipped weights in autonomy/models/.
 std::string default_colour_model();
+// The camera perception's ground homography and detector weights when
+// autonomy.perception.camera.calibration / detector_model are "": the shipped
+// files in autonomy/models/ (the default camera's calibration).
+std::string default_camera_calibration();
+std::string default_detector_model();
 
 // The track a scenario names (stock, file or generated), in its colour scheme.
 tracks::Track make_track(const Scenario& scenario);

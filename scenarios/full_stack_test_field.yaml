@@ -1,0 +1,36 @@
+# The mission's closed loop (issue 7): the paper's test field, FSAC (two
+# laps of an unknown track), every sensor simulated — VLP-16 LiDAR at 10 Hz,
+# the 640 x 480 camera at 10 Hz, RTK GNSS, IMU, wheel speeds, steering — and
+# the whole stack on them: EKF + LiDAR odometry, LiDAR cones + colour CNN,
+# camera detector + ground homography, both fused in the log-odds cone map,
+# planning on the map (the map's closed centerline after the first lap) and
+# the MPC. Nothing from the simulator's ground truth reaches the stack; the
+# truth only scores.
+name: full_stack_test_field
+track: {stock: test_field}
+scheme: fsac
+mission: fsac
+seed: 1
+time_limit_s: 90.0
+res_go_time_s: 5.5
+sensors:
+  camera: {enabled: true}
+  lidar: {enabled: true, preset: vlp16}
+  gnss: {enabled: true, preset: rtk}
+  imu: {enabled: true}
+  wheels: {enabled: true}
+  steering: {enabled: true}
+autonomy:
+  rate_hz: 20.0
+  controller: mpc
+  localization:
+    mode: ekf
+    lidar_odometry: {method: icp}
+  perception:
+    cones: lidar_camera
+  mapping:
+    enabled: true
+criteria:
+  must_finish: true
+  max_doo: 0
+  max_oc: 0
