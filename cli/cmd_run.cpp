@@ -67,12 +67,22 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
     for (const auto& c : L.checks)
       std::printf("    check %s: %s\n", c.check.name.c_str(), c.passed ? "ok" : c.why.c_str());
     const auto& P = o.perception;
-    if (P.cones == "lidar")
+    if (P.cones != "ground_truth")
       std::printf(
-          "  perception lidar: %zu frames, %.1f cones/frame, %zu false positives, position rmse "
+          "  perception %s: %zu frames, %.1f cones/frame, %zu false positives, position rmse "
           "%.3f m, colour %.2f %% (%.2f %% within 10 m)\n",
-          P.frames, P.mean_detections, P.false_positives, P.position_rmse_m,
+          P.cones.c_str(), P.frames, P.mean_detections, P.false_positives, P.position_rmse_m,
           100.0 * P.colour_accuracy(), 100.0 * P.colour_accuracy_10m());
+    if (o.map.enabled) {
+      const auto& M = o.map.score;
+      std::printf(
+          "  map: %zu cones, rmse %.3f m, missed %.1f %%, ghosts %.1f %%, colour %.1f %%; lap "
+          "%s%s\n",
+          o.map.cones.size(), M.position_rmse_m, 100.0 * M.missed_fraction(),
+          100.0 * M.ghost_fraction(), 100.0 * M.colour_accuracy(),
+          o.map.lap_closed ? "closed, centerline " : "not closed",
+          o.map.lap_closed ? (std::to_string(o.map.centerline_m).substr(0, 5) + " m").c_str() : "");
+    }
     std::printf("  sim %.2f s in %.3f s wall (%.0fx real time), state hash %s\n", o.sim_time_s,
                 o.wall_time_s, o.realtime_factor, scenarios::hash_hex(o.state_hash).c_str());
   }
