@@ -75,13 +75,14 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
           100.0 * P.colour_accuracy(), 100.0 * P.colour_accuracy_10m());
     if (o.map.enabled) {
       const auto& M = o.map.score;
-      std::printf(
-          "  map: %zu cones, rmse %.3f m, missed %.1f %%, ghosts %.1f %%, colour %.1f %%; lap "
-          "%s%s\n",
-          o.map.cones.size(), M.position_rmse_m, 100.0 * M.missed_fraction(),
-          100.0 * M.ghost_fraction(), 100.0 * M.colour_accuracy(),
-          o.map.lap_closed ? "closed, centerline " : "not closed",
-          o.map.lap_closed ? (std::to_string(o.map.centerline_m).substr(0, 5) + " m").c_str() : "");
+      std::printf("  map: %zu cones, rmse %.3f m, missed %.1f %%, ghosts %.1f %%, colour %.1f %%; ",
+                  o.map.cones.size(), M.position_rmse_m, 100.0 * M.missed_fraction(),
+                  100.0 * M.ghost_fraction(), 100.0 * M.colour_accuracy());
+      if (o.map.lap_closed)
+        std::printf("lap closed at %.2f s, centerline %.2f m\n", o.map.lap_closed_at_s,
+                    o.map.centerline_m);
+      else
+        std::printf("lap not closed\n");
     }
     std::printf("  sim %.2f s in %.3f s wall (%.0fx real time), state hash %s\n", o.sim_time_s,
                 o.wall_time_s, o.realtime_factor, scenarios::hash_hex(o.state_hash).c_str());
