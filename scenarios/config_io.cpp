@@ -802,6 +802,8 @@ void load_camera(const YAML::Node& n, CameraSetup& cs, const Ctx& c, const std::
       cs.enabled = read_bool(kv.second, c, join(k, "enabled"));
     else if (kv.first.IsScalar() && kv.first.Scalar() == "label_boxes")
       cs.label_boxes = read_bool(kv.second, c, join(k, "label_boxes"));
+    else if (kv.first.IsScalar() && kv.first.Scalar() == "fail_at_s")
+      cs.fail_at_s = read_double(kv.second, c, join(k, "fail_at_s"), -1.0, 1e9, "s");
     else
       rest[kv.first] = kv.second;
   }
@@ -812,6 +814,7 @@ void write_camera(YAML::Emitter& e, const CameraSetup& cs) {
   e << YAML::BeginMap;
   e << YAML::Key << "enabled" << YAML::Value << (cs.enabled ? "true" : "false");
   e << YAML::Key << "label_boxes" << YAML::Value << (cs.label_boxes ? "true" : "false");
+  e << YAML::Key << "fail_at_s" << YAML::Value << cs.fail_at_s;
   write_fields_inline(e, cs.config, camera_table());
   e << YAML::EndMap;
 }
@@ -1170,6 +1173,8 @@ const Table<autonomy::ConeMapConfig>& cone_grid_table() {
       real("footprint_sigma_max_m", &G::footprint_sigma_max_m, 0.001, 10.0, "m"),
       real("footprint_cutoff_sigma", &G::footprint_cutoff_sigma, 0.5, 10.0, ""),
       real("miss_clear_radius_m", &G::miss_clear_radius_m, 0.0, 10.0, "m"),
+      real("split_extent_m", &G::split_extent_m, 0.0, 10.0, "m"),
+      real("min_cone_separation_m", &G::min_cone_separation_m, 0.0, 10.0, "m"),
   };
   return t;
 }
@@ -1201,6 +1206,7 @@ const Table<autonomy::MappingConfig>& mapping_table() {
       real("camera_min_range_m", &M::camera_min_range_m, 0.0, 1000.0, "m"),
       real("camera_max_range_m", &M::camera_max_range_m, 0.0, 1000.0, "m"),
       real("camera_half_fov_rad", &M::camera_half_fov_rad, 0.0, 3.2, "rad"),
+      real("camera_weight", &M::camera_weight, 0.0, 10.0, "", "evidence relative to the LiDAR's"),
       real("planner_range_m", &M::planner_range_m, 1.0, 1000.0, "m"),
       nested("centerline", &M::centerline, &map_centerline_table),
       real("closure_every_m", &M::closure_every_m, 0.1, 1000.0, "m"),

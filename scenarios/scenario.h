@@ -117,6 +117,9 @@ struct CameraSetup {
   // pass): the camera pipeline (homography, planner) without the learned
   // detector's error, for experiments and tests.
   bool label_boxes = false;
+  // The camera fails (delivers no more frames) from this simulation time on;
+  // < 0: never. The redundancy scenarios of the map (issue 7) use it.
+  double fail_at_s = -1.0;
 };
 
 struct SensorsSetup {

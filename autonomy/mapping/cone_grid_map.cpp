@@ -150,6 +150,45 @@ void ConeGridMap::integrate(const std::vector<ConeObservation>& world, const Map
   }
 }
 
+MappedCone ConeGridMap::make_cone(const std::vector<Key>& cells) const {
+  double sw = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0, peak = 0.0;
+  std::array<double, kClasses> col{};
+  for (const Key k : cells) {
+    const std::int32_t cx = unpack_x(k), cy = unpack_y(k);
+    const std::array<float, kClasses>* c = nullptr;
+    const double w = *cell(cx, cy, &c);
+    const double x = (cx + 0.5) * cfg_.cell_m, y = (cy + 0.5) * cfg_.cell_m;
+    sw += w;
+    sx += w * x;
+    sy += w * y;
+    sxx += w * x * x;
+    syy += w * y * y;
+    sxy += w * x * y;
+    peak = std::max(peak, w);
+    for (int i = 0; i < kClasses; ++i) col[i] += (*c)[i];
+  }
+  MappedCone m;
+  m.x_m = sx / sw;
+  m.y_m = sy / sw;
+  const double cell2 = cfg_.cell_m * cfg_.cell_m / 12.0;
+  m.var_x_m2 = std::max(0.0, sxx / sw - m.x_m * m.x_m) + cell2;
+  m.var_y_m2 = std::max(0.0, syy / sw - m.y_m * m.y_m) + cell2;
+  m.cov_xy_m2 = sxy / sw - m.x_m * m.y_m;
+  m.peak_log_odds = peak;
+  m.cells = static_cast<int>(cells.size());
+  m.mass = sw;
+  const double lr = col[0] + col[1];
+  const double orange = col[2] + col[3];
+  if (orange > lr) {
+    m.color = col[3] >= col[2] ? ObservedColor::BigOrange : ObservedColor::SmallOrange;
+  } else if (lr > 0.0) {
+    m.p_left = col[0] / lr;
+    m.p_right = col[1] / lr;
+    m.color = m.p_left >= m.p_right ? ObservedColor::Left : ObservedColor::Right;
+  }
+  return m;
+}
+
 std::vector<MappedCone> ConeGridMap::cones(double x_m, double y_m, double radius_m) const {
   std::vector<MappedCone> out;
   // Seeds: occupied cells, in a fixed order so the result does not depend on hashing.
@@ -161,31 +200,26 @@ std::vector<MappedCone> ConeGridMap::cones(double x_m, double y_m, double radius
   }
   std::sort(seeds.begin(), seeds.end());
   std::unordered_set<Key> done;
-  std::vector<Key> stack;
+  std::vector<Key> stack, blob, part[2];
+  auto centre = [&](Key k) {
+    return std::array<double, 2>{(unpack_x(k) + 0.5) * cfg_.cell_m,
+                                 (unpack_y(k) + 0.5) * cfg_.cell_m};
+  };
+  auto emit = [&](const MappedCone& m) {
+    if (m.mass < cfg_.min_blob_log_odds) return;
+    if (radius_m > 0.0 && std::hypot(m.x_m - x_m, m.y_m - y_m) > radius_m) return;
+    out.push_back(m);
+  };
   for (const Key seed : seeds) {
     if (done.count(seed)) continue;
-    double sw = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0, peak = 0.0;
-    std::array<double, kClasses> col{};
-    int cells = 0;
+    blob.clear();
     stack.assign(1, seed);
     done.insert(seed);
     while (!stack.empty()) {
       const Key k = stack.back();
       stack.pop_back();
+      blob.push_back(k);
       const std::int32_t cx = unpack_x(k), cy = unpack_y(k);
-      const std::array<float, kClasses>* c = nullptr;
-      const float* s = cell(cx, cy, &c);
-      const double w = *s;
-      const double x = (cx + 0.5) * cfg_.cell_m, y = (cy + 0.5) * cfg_.cell_m;
-      sw += w;
-      sx += w * x;
-      sy += w * y;
-      sxx += w * x * x;
-      syy += w * y * y;
-      sxy += w * x * y;
-      peak = std::max(peak, w);
-      for (int i = 0; i < kClasses; ++i) col[i] += (*c)[i];
-      ++cells;
       for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
           if (!dx && !dy) continue;
@@ -197,27 +231,61 @@ std::vector<MappedCone> ConeGridMap::cones(double x_m, double y_m, double radius
           stack.push_back(n);
         }
     }
-    if (sw < cfg_.min_blob_log_odds) continue;
-    MappedCone m;
-    m.x_m = sx / sw;
-    m.y_m = sy / sw;
-    const double cell2 = cfg_.cell_m * cfg_.cell_m / 12.0;
-    m.var_x_m2 = std::max(0.0, sxx / sw - m.x_m * m.x_m) + cell2;
-    m.var_y_m2 = std::max(0.0, syy / sw - m.y_m * m.y_m) + cell2;
-    m.cov_xy_m2 = sxy / sw - m.x_m * m.y_m;
-    m.peak_log_odds = peak;
-    m.cells = cells;
-    if (radius_m > 0.0 && std::hypot(m.x_m - x_m, m.y_m - y_m) > radius_m) continue;
-    const double lr = col[0] + col[1];
-    const double orange = col[2] + col[3];
-    if (orange > lr) {
-      m.color = col[3] >= col[2] ? ObservedColor::BigOrange : ObservedColor::SmallOrange;
-    } else if (lr > 0.0) {
-      m.p_left = col[0] / lr;
-      m.p_right = col[1] / lr;
-      m.color = m.p_left >= m.p_right ? ObservedColor::Left : ObservedColor::Right;
+    std::sort(blob.begin(), blob.end());
+    const MappedCone whole = make_cone(blob);
+    // Two cones standing close (the start line's big orange pairs, 0.6 m)
+    // can make one blob: a blob wider than one cone is split in two by
+    // weighted 2-means, kept split when the halves stand apart.
+    double extent = 0.0;
+    Key far_a = blob.front();
+    for (const Key k : blob) {
+      const auto c = centre(k);
+      const double d = std::hypot(c[0] - whole.x_m, c[1] - whole.y_m);
+      if (d > extent) extent = d, far_a = k;
     }
-    out.push_back(m);
+    if (2.0 * extent <= cfg_.split_extent_m) {
+      emit(whole);
+      continue;
+    }
+    Key far_b = far_a;
+    double db = 0.0;
+    const auto ca = centre(far_a);
+    for (const Key k : blob) {
+      const auto c = centre(k);
+      const double d = std::hypot(c[0] - ca[0], c[1] - ca[1]);
+      if (d > db) db = d, far_b = k;
+    }
+    std::array<double, 2> m0 = centre(far_a), m1 = centre(far_b);
+    for (int it = 0; it < 10; ++it) {
+      part[0].clear();
+      part[1].clear();
+      for (const Key k : blob) {
+        const auto c = centre(k);
+        const bool second =
+            std::hypot(c[0] - m1[0], c[1] - m1[1]) < std::hypot(c[0] - m0[0], c[1] - m0[1]);
+        part[second ? 1 : 0].push_back(k);
+      }
+      if (part[0].empty() || part[1].empty()) break;
+      const MappedCone a = make_cone(part[0]), b = make_cone(part[1]);
+      m0 = {a.x_m, a.y_m};
+      m1 = {b.x_m, b.y_m};
+    }
+    if (part[0].empty() || part[1].empty() ||
+        std::hypot(m0[0] - m1[0], m0[1] - m1[1]) < cfg_.min_cone_separation_m) {
+      emit(whole);
+      continue;
+    }
+    // Two cones leave a valley between them; one wide cone does not.
+    const float* mid =
+        cell(cell_index(0.5 * (m0[0] + m1[0])), cell_index(0.5 * (m0[1] + m1[1])), nullptr);
+    const double valley = mid ? *mid : 0.0;
+    if (valley >=
+        0.8 * std::min(make_cone(part[0]).peak_log_odds, make_cone(part[1]).peak_log_odds)) {
+      emit(whole);
+      continue;
+    }
+    emit(make_cone(part[0]));
+    emit(make_cone(part[1]));
   }
   std::sort(out.begin(), out.end(), [](const MappedCone& a, const MappedCone& b) {
     return a.x_m < b.x_m || (a.x_m == b.x_m && a.y_m < b.y_m);

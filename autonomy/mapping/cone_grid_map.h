@@ -23,7 +23,10 @@
 //   least min_blob_log_odds (so a cone is the evidence of a few detections,
 //   wherever it sits on the cells); position = the cells' centroid weighted
 //   by S, covariance from the weighted spread plus the cell's own
-//   (cell^2 / 12); colour = argmax of the summed belief.
+//   (cell^2 / 12); colour = argmax of the summed belief. A blob wider than
+//   split_extent_m is split in two by 2-means when the halves stand
+//   min_cone_separation_m apart with a valley (S below 0.8 of the lower peak)
+//   between them (the start line's big orange pairs, 0.6 m apart).
 //
 // Memory: the grid is stored in square tiles made on first touch, so it
 // grows with the area near the cones, not with the bounding box of the track
@@ -54,6 +57,8 @@ struct ConeMapConfig {
   double footprint_sigma_max_m = 0.4;   // [m] ... and cap
   double footprint_cutoff_sigma = 2.5;  // footprint radius in std
   double miss_clear_radius_m = 0.6;     // [m] a detection this close keeps a cell from a miss
+  double split_extent_m = 0.55;         // [m] a blob wider than this may be two cones ...
+  double min_cone_separation_m = 0.35;  // [m] ... split when its halves stand this far apart
 };
 
 // A cone as the map has it (world frame).
@@ -63,6 +68,7 @@ struct MappedCone {
   ObservedColor color = ObservedColor::Unknown;
   double p_left = 0.0, p_right = 0.0;  // normalised colour belief of the boundary classes
   double peak_log_odds = 0.0;
+  double mass = 0.0;  // the blob's summed log-odds
   int cells = 0;
 };
 
@@ -114,6 +120,7 @@ class ConeGridMap {
   }
   Tile& tile(std::int32_t tx, std::int32_t ty);
   const Tile* find_tile(std::int32_t tx, std::int32_t ty) const;
+  MappedCone make_cone(const std::vector<Key>& cells) const;
   std::int32_t cell_index(double v) const;
   float* cell(std::int32_t cx, std::int32_t cy, std::array<float, kClasses>** colour);
   const float* cell(std::int32_t cx, std::int32_t cy,

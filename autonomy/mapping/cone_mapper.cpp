@@ -12,6 +12,7 @@ void ConeMapper::add(const ConeObservations& frame, const VehicleStateEstimate& 
   world_.clear();
   for (const ConeObservation& o : frame.cones) {
     ConeObservation w = o;
+    if (sensor == MapSensor::Camera) w.confidence *= cfg_.camera_weight;
     w.x_m = pose.x_m + c * o.x_m - s * o.y_m;
     w.y_m = pose.y_m + s * o.x_m + c * o.y_m;
     // P_world = R P R^T.

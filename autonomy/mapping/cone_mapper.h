@@ -23,7 +23,10 @@ struct MappingConfig {
   double camera_min_range_m = 3.0;    // [m] the nose hides the nearest ground
   double camera_max_range_m = 15.0;   // [m]
   double camera_half_fov_rad = 0.55;  // [rad] a little inside the 70 deg lens
-  double planner_range_m = 25.0;      // [m] mapped cones this near go to the planner
+  // Evidence per detection, relative to the LiDAR's (camera positions come from the
+  // ground homography: ~0.5-0.7 % of range, several cm at 10 m).
+  double camera_weight = 0.3;
+  double planner_range_m = 25.0;  // [m] mapped cones this near go to the planner
   MapCenterlineConfig centerline;
   double closure_every_m = 5.0;  // [m] after a lap's length, try closing every this far
 };

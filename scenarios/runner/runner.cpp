@@ -449,7 +449,9 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
     }
     // A camera frame of the world after this step, at its rate (like a scan,
     // it reaches the stack at its next step).
-    if (camera && (k + 1) % camera_every == 0) {
+    const bool camera_failed =
+        sc.sensors.camera.fail_at_s >= 0.0 && world.time_s() >= sc.sensors.camera.fail_at_s;
+    if (camera && !camera_failed && (k + 1) % camera_every == 0) {
       const render::Scene scene = scene_from_world(world, track.scheme, camera_look);
       const tracks::Pose2 car = car_pose(world);
       image = camera->render(scene, car, world.time_s());

@@ -1,0 +1,36 @@
+# The other side of redundancy (issue 7): LiDAR and camera both dead from
+# 8 s, before the first lap has closed the map — no cones any more, so no
+# path: the mission logic must bring the car to a controlled stop in AS
+# Emergency instead of driving on blind. Expected result: fail (ebs).
+name: full_stack_sensors_lost
+track: {stock: test_field}
+scheme: fsac
+mission: fsac
+seed: 1
+time_limit_s: 90.0
+res_go_time_s: 5.5
+sensors:
+  camera: {enabled: true, fail_at_s: 8.0}
+  lidar:
+    enabled: true
+    preset: vlp16
+    faults:
+      - {kind: off, start_s: 8.0}
+  gnss: {enabled: true, preset: rtk}
+  imu: {enabled: true}
+  wheels: {enabled: true}
+  steering: {enabled: true}
+autonomy:
+  rate_hz: 20.0
+  controller: mpc
+  localization:
+    mode: ekf
+    lidar_odometry: {method: icp}
+  perception:
+    cones: lidar_camera
+  mapping:
+    enabled: true
+criteria:
+  must_finish: true
+  max_doo: 0
+  max_oc: 0

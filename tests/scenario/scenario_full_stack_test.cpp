@@ -1,0 +1,76 @@
+// The mission's closed loop on sensor frames alone (issue 7): the default
+// scenario (LiDAR + camera + EKF + cone map + MPC on the test field, no
+// ground truth in the stack) completes FSAC clean with the map's figures;
+// the redundancy the paper claims — the LiDAR, the camera or the GNSS
+// failing mid-run, the car finishes — and, with both cone sensors lost
+// before the map has closed, a controlled stop in AS Emergency.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "scenarios/config_io.h"
+#include "scenarios/runner/runner.h"
+
+namespace sc = shark::scenarios;
+
+namespace {
+
+sc::RunOutcome run(const std::string& name) {
+  const sc::Scenario s =
+      sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
+  return sc::simulate(s, sc::make_track(s));
+}
+
+void expect_clean_finish(const sc::RunOutcome& o) {
+  EXPECT_EQ(o.result, "pass") << o.reason;
+  EXPECT_EQ(o.laps.size(), 2u);
+  EXPECT_EQ(o.metrics.cones_hit, 0);
+  EXPECT_EQ(o.metrics.off_course, 0);
+  EXPECT_EQ(o.final_as_state, "finished");
+}
+
+}  // namespace
+
+TEST(FullStack, DefaultScenarioDrivesFsacOnSensorFramesAlone) {
+  const sc::RunOutcome o = run("full_stack_test_field");
+  expect_clean_finish(o);
+  EXPECT_EQ(o.perception.cones, "lidar_camera");
+  EXPECT_GT(o.perception.frames, 400u);  // LiDAR and camera frames at 10 Hz each
+  // The map (targets of issue 7: RMSE <= 0.10 m, <= 1 % missed, <= 0.5 %
+  // ghosts, colour >= 99.5 %; measured, seed 1: 0.035 m, 0, 0, 100 %).
+  ASSERT_TRUE(o.map.enabled);
+  EXPECT_LE(o.map.score.position_rmse_m, 0.10);
+  EXPECT_LE(o.map.score.missed_fraction(), 0.01);
+  EXPECT_LE(o.map.score.ghost_fraction(), 0.005);
+  EXPECT_GE(o.map.score.colour_accuracy(), 0.995);
+  // The first lap closed the map; the second followed its centerline.
+  EXPECT_TRUE(o.map.lap_closed);
+  EXPECT_GT(o.map.lap_closed_at_s, 5.5);
+  EXPECT_NEAR(o.map.centerline_m, 94.25, 1.0);  // the test field's lap
+  EXPECT_LE(o.metrics.lateral_error_rms_m, 0.15);
+}
+
+TEST(FullStack, LidarFailureFinishesOnCameraAndMap) {
+  const sc::RunOutcome o = run("full_stack_lidar_failure");
+  expect_clean_finish(o);
+  double lidar_timeout_s = -1.0;  // the stack noticed the LiDAR had gone
+  for (const auto& c : o.localization.channels)
+    if (c.name == "lidar") lidar_timeout_s = c.first_timeout_s;
+  EXPECT_GT(lidar_timeout_s, 12.0);
+  EXPECT_LT(lidar_timeout_s, 13.0);
+}
+
+TEST(FullStack, CameraFailureFinishesOnLidarAndMap) {
+  expect_clean_finish(run("full_stack_camera_failure"));
+}
+
+TEST(FullStack, GnssOutageFinishes) { expect_clean_finish(run("full_stack_gnss_outage")); }
+
+TEST(FullStack, BothConeSensorsLostStopsInEmergency) {
+  const sc::RunOutcome o = run("full_stack_sensors_lost");
+  EXPECT_EQ(o.result, "fail");
+  EXPECT_NE(o.reason.find("ebs"), std::string::npos) << o.reason;
+  EXPECT_EQ(o.final_as_state, "emergency");
+  EXPECT_EQ(o.metrics.cones_hit, 0);
+  EXPECT_EQ(o.metrics.off_course, 0);
+}
