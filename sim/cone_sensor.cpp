@@ -4,9 +4,7 @@
 
 namespace shark::sim {
 
-namespace {
-
-autonomy::ObservedColor observed(tracks::ConeRole role) {
+autonomy::ObservedColor observed_color(tracks::ConeRole role) {
   switch (role) {
     case tracks::ConeRole::Left:
       return autonomy::ObservedColor::Left;
@@ -19,8 +17,6 @@ autonomy::ObservedColor observed(tracks::ConeRole role) {
   }
   return autonomy::ObservedColor::Unknown;
 }
-
-}  // namespace
 
 autonomy::ConeObservations sense_cones(const World& world, const ConeSensorConfig& cfg, Rng& rng) {
   autonomy::ConeObservations out;
@@ -46,7 +42,7 @@ autonomy::ConeObservations sense_cones(const World& world, const ConeSensorConfi
       o.x_m += rng.normal(0.0, cfg.position_noise_m);
       o.y_m += rng.normal(0.0, cfg.position_noise_m);
     }
-    o.color = cfg.report_color ? observed(cone.role) : autonomy::ObservedColor::Unknown;
+    o.color = cfg.report_color ? observed_color(cone.role) : autonomy::ObservedColor::Unknown;
     o.confidence = 1.0;
     out.cones.push_back(o);
   }

@@ -18,6 +18,9 @@ struct ConeSensorConfig {
   bool report_color = true;           // false: every cone Unknown
 };
 
+// The colour a perfect classifier reports for a cone of this role.
+autonomy::ObservedColor observed_color(tracks::ConeRole role);
+
 autonomy::ConeObservations sense_cones(const World& world, const ConeSensorConfig& cfg, Rng& rng);
 
 // Ground-truth state estimate (until the EKF issue lands).

@@ -4,17 +4,11 @@
 #include <cmath>
 #include <limits>
 
+#include "common/math.h"
+
 namespace shark::autonomy {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-
-double wrap(double a) {
-  while (a > kPi) a -= 2.0 * kPi;
-  while (a < -kPi) a += 2.0 * kPi;
-  return a;
-}
 
 std::int32_t floor_div(std::int32_t a, std::int32_t b) {
   return a >= 0 ? a / b : -((-a + b - 1) / b);
@@ -84,7 +78,7 @@ void ConeGridMap::integrate(const std::vector<ConeObservation>& world, const Map
     const double dx = x - view.x_m, dy = y - view.y_m;
     const double r = std::hypot(dx, dy);
     if (r < view.min_range_m || r > view.max_range_m) continue;
-    if (std::abs(wrap(std::atan2(dy, dx) - view.yaw_rad)) > view.half_fov_rad) continue;
+    if (std::abs(wrap_angle(std::atan2(dy, dx) - view.yaw_rad)) > view.half_fov_rad) continue;
     bool near = false;
     for (const auto& c : world) {
       const double ex = c.x_m - x, ey = c.y_m - y;

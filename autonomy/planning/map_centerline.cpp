@@ -6,17 +6,11 @@
 #include <map>
 #include <opencv2/imgproc.hpp>
 
+#include "common/math.h"
+
 namespace shark::autonomy {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-
-double wrap(double a) {
-  while (a > kPi) a -= 2.0 * kPi;
-  while (a < -kPi) a += 2.0 * kPi;
-  return a;
-}
 
 struct Mid {
   double x, y, wl, wr;
@@ -93,7 +87,7 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
       // The start line's orange cones make no gates: the first step may reach further.
       if (d < 1e-6 || d > (walk.empty() ? cfg.first_step_max_m : cfg.max_step_m)) continue;
       const double dir = std::atan2(dy, dx);
-      if (std::abs(wrap(dir - heading)) > cfg.max_turn_rad) continue;
+      if (std::abs(wrap_angle(dir - heading)) > cfg.max_turn_rad) continue;
       // The gate must cross the way ahead, left cone on the left: its
       // left-to-right vector near the right-hand normal of the walk's heading
       // (not of this step, which an off-centre midpoint skews).
@@ -108,7 +102,7 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
       const double fx = walk.front().x - px, fy = walk.front().y - py;
       const double fd = std::hypot(fx, fy);
       if (fd <= cfg.closure_distance_m &&
-          std::abs(wrap(std::atan2(fy, fx) - heading)) <= cfg.max_turn_rad &&
+          std::abs(wrap_angle(std::atan2(fy, fx) - heading)) <= cfg.max_turn_rad &&
           (best < 0 || fd <= best_d)) {
         closed = true;
         break;

@@ -6,27 +6,9 @@
 #include <tuple>
 
 #include "render/image_io.h"
+#include "sim/cone_sensor.h"
 
 namespace shark::scenarios {
-
-namespace {
-
-bool colour_matches(autonomy::ObservedColor c, tracks::ConeRole r) {
-  using autonomy::ObservedColor;
-  switch (r) {
-    case tracks::ConeRole::Left:
-      return c == ObservedColor::Left;
-    case tracks::ConeRole::Right:
-      return c == ObservedColor::Right;
-    case tracks::ConeRole::SmallOrange:
-      return c == ObservedColor::SmallOrange;
-    case tracks::ConeRole::BigOrange:
-      return c == ObservedColor::BigOrange;
-  }
-  return false;
-}
-
-}  // namespace
 
 MapScore score_map(const std::vector<autonomy::MappedCone>& mapped, const tracks::Track& truth,
                    double radius, const std::vector<bool>* in_view) {
@@ -60,7 +42,7 @@ MapScore score_map(const std::vector<autonomy::MappedCone>& mapped, const tracks
     const auto& m = mapped[static_cast<std::size_t>(match_of_true[j])];
     ++s.matched;
     se += std::pow(m.x_m - cones[j].x_m, 2) + std::pow(m.y_m - cones[j].y_m, 2);
-    if (colour_matches(m.color, cones[j].role)) ++s.colour_correct;
+    if (m.color == sim::observed_color(cones[j].role)) ++s.colour_correct;
   }
   for (std::size_t i = 0; i < mapped.size(); ++i) {
     const int j = match_of_mapped[i];

@@ -8,27 +8,10 @@
 #include <filesystem>
 
 #include "render/image_io.h"
+#include "sim/cone_sensor.h"
 #include "tracks/stock.h"
 
 using namespace shark;
-
-namespace {
-
-autonomy::ObservedColor colour_of(tracks::ConeRole r) {
-  switch (r) {
-    case tracks::ConeRole::Left:
-      return autonomy::ObservedColor::Left;
-    case tracks::ConeRole::Right:
-      return autonomy::ObservedColor::Right;
-    case tracks::ConeRole::SmallOrange:
-      return autonomy::ObservedColor::SmallOrange;
-    case tracks::ConeRole::BigOrange:
-      return autonomy::ObservedColor::BigOrange;
-  }
-  return autonomy::ObservedColor::Unknown;
-}
-
-}  // namespace
 
 TEST(MapEval, CountsMissesGhostsColourAndRmse) {
   const tracks::Track truth = tracks::stock_track("test_field", tracks::ColorScheme::FSAC);
@@ -40,7 +23,7 @@ TEST(MapEval, CountsMissesGhostsColourAndRmse) {
     autonomy::MappedCone m;
     m.x_m = truth.cones[j].x_m + 0.03;
     m.y_m = truth.cones[j].y_m - 0.04;  // 0.05 m off
-    m.color = colour_of(truth.cones[j].role);
+    m.color = sim::observed_color(truth.cones[j].role);
     if (j == 10) m.color = autonomy::ObservedColor::Unknown;  // no colour: counts as wrong
     mapped.push_back(m);
   }

@@ -3,18 +3,19 @@
 #include <algorithm>
 #include <numeric>
 
+#include "autonomy/perception/vision/yolo_decode.h"
+
 namespace shark::autonomy {
 
 namespace {
 
 double iou(const ImageDetection& a, const TruthBox& b) {
-  const double iw = std::min(a.right_px, b.right_px) - std::max(a.left_px, b.left_px);
-  const double ih = std::min(a.bottom_px, b.bottom_px) - std::max(a.top_px, b.top_px);
-  if (iw <= 0.0 || ih <= 0.0) return 0.0;
-  const double inter = iw * ih;
-  const double ua = (a.right_px - a.left_px) * (a.bottom_px - a.top_px) +
-                    (b.right_px - b.left_px) * (b.bottom_px - b.top_px) - inter;
-  return ua > 0.0 ? inter / ua : 0.0;
+  ImageDetection t;
+  t.left_px = b.left_px;
+  t.top_px = b.top_px;
+  t.right_px = b.right_px;
+  t.bottom_px = b.bottom_px;
+  return box_iou(a, t);
 }
 
 }  // namespace
