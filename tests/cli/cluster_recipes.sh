@@ -10,20 +10,7 @@ shark=$1
 src=$2
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-fails=0
-expect() {  # expect CODE DESCRIPTION -- COMMAND...
-  local want=$1 what=$2
-  shift 3
-  "$@" >"$tmp/out" 2>&1
-  local got=$?
-  if [ "$got" -ne "$want" ]; then
-    echo "FAIL: $what: exit $got, expected $want"
-    sed 's/^/    /' "$tmp/out" | tail -8
-    fails=$((fails + 1))
-  else
-    echo "ok:   $what (exit $got)"
-  fi
-}
+. "$(dirname "$0")/expect.sh"
 same() {  # same DESCRIPTION FILE_A FILE_B
   if cmp -s "$2" "$3"; then
     echo "ok:   $1"

@@ -8,20 +8,7 @@ shark=$1
 src=$2
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-fails=0
-expect() {  # expect CODE DESCRIPTION -- COMMAND...
-  local want=$1 what=$2
-  shift 3
-  "$@" >"$tmp/out" 2>&1
-  local got=$?
-  if [ "$got" -ne "$want" ]; then
-    echo "FAIL: $what: exit $got, expected $want"
-    sed 's/^/    /' "$tmp/out" | tail -5
-    fails=$((fails + 1))
-  else
-    echo "ok:   $what (exit $got)"
-  fi
-}
+. "$(dirname "$0")/expect.sh"
 gt="--set autonomy.localization.mode=ground_truth --no-plots"
 
 expect 0 "run passes" -- "$shark" run "$src/scenarios/fsac_test_field.yaml" $gt --out "$tmp/pass"
