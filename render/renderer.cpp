@@ -256,6 +256,10 @@ OsMesaRenderer::OsMesaRenderer(const CameraConfig& cfg) : camera_(cfg), impl_(ne
   // One rasteriser thread: deterministic and, per DEPENDENCIES.md, faster
   // here than llvmpipe's default thread pool.
   setenv("LP_NUM_THREADS", "0", 0);
+  // Likewise OpenCV (the distortion remap, the id pass): its worker pool only
+  // contends with the lockstep loop for the cores (whole stack: 10.6 s -> 7.8 s
+  // wall for the default scenario on 2 cores).
+  cv::setNumThreads(1);
   Impl& m = *impl_;
   const int w = camera_.width(), h = camera_.height();
   m.cw = w;

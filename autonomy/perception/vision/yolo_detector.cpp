@@ -183,6 +183,9 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
   if (!(cfg.nms_iou > 0.0 && cfg.nms_iou <= 1.0))
     throw std::runtime_error("detector: nms_iou must be in (0, 1]");
   if (cfg.max_detections < 1) throw std::runtime_error("detector: max_detections must be >= 1");
+  // The stack runs in one thread: OpenCV's pool (the frame's resize) would only
+  // contend with it.
+  cv::setNumThreads(1);
   impl_->cfg = cfg;
   const std::string what = "detector model " + model_path;
   if (!std::filesystem::is_regular_file(model_path)) throw std::runtime_error(what + " not found");
