@@ -199,6 +199,11 @@ std::string report_json(const RunOutcome& o) {
   j << "  \"sim_time_s\": " << fixed(o.sim_time_s) << ",\n";
   j << "  \"wall_time_s\": " << fixed(o.wall_time_s) << ",\n";
   j << "  \"realtime_factor\": " << fixed(o.realtime_factor, 1) << ",\n";
+  const auto& T = o.timing;
+  j << "  \"wall_time_by_part_s\": {\"physics\": " << fixed(T.physics_s)
+    << ", \"sensors\": " << fixed(T.sensors_s) << ", \"lidar_cast\": " << fixed(T.lidar_s)
+    << ", \"camera_render\": " << fixed(T.camera_s) << ", \"stack\": " << fixed(T.stack_s)
+    << ", \"other\": " << fixed(T.other_s) << "},\n";
   j << "  \"state_hash\": " << quote(hash_hex(o.state_hash)) << "\n";
   j << "}\n";
   return j.str();

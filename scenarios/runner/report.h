@@ -1,7 +1,7 @@
 // The run folder: report.json, telemetry.csv, resolved.yaml, track.json and
 // PNG plots (plots/run_plots.py). Doubles are written with fixed precision so
-// the same scenario gives the same bytes; only wall_time_s and
-// realtime_factor in report.json differ between runs.
+// the same scenario gives the same bytes; only wall_time_s,
+// realtime_factor and wall_time_by_part_s in report.json differ between runs.
 #pragma once
 
 #include <string>

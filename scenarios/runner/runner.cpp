@@ -402,7 +402,10 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       inputs.cones = fresh_frame ? &frame : nullptr;
       inputs.lidar = fresh_scan ? &scan : nullptr;
       inputs.camera = fresh_image ? &image : nullptr;
+      const auto s0 = std::chrono::steady_clock::now();
       cmd = stack.step(t, inputs, signals);
+      out.timing.stack_s +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
       inputs.ground_truth = nullptr;
       fresh_frame = false;
       fresh_scan = false;
@@ -439,14 +442,24 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       out.loc_samples.push_back(probe.sample(
           t, truth, stack, as_now == autonomy::AsState::Driving && !scorer.finished()));
     }
+    auto lap = [](std::chrono::steady_clock::time_point& since) {
+      const auto now = std::chrono::steady_clock::now();
+      const double d = std::chrono::duration<double>(now - since).count();
+      since = now;
+      return d;
+    };
+    auto since = std::chrono::steady_clock::now();
     world.step();
+    out.timing.physics_s += lap(since);
     if (suite) suite->step(world);
+    out.timing.sensors_s += lap(since);
     if (lidar) {
       if (auto s = lidar->step(world, lidar_rng)) {
         scan = std::move(*s);
         fresh_scan = true;
       }
     }
+    out.timing.lidar_s += lap(since);
     // A camera frame of the world after this step, at its rate (like a scan,
     // it reaches the stack at its next step).
     const bool camera_failed =
@@ -457,6 +470,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       image = camera->render(scene, car, world.time_s());
       if (label_boxes) label_frame(*camera, scene, car, world.time_s(), ids, *label_boxes);
       fresh_image = true;
+      out.timing.camera_s += lap(since);
     }
     const double t1 = world.time_s();
     const sim::VehicleState& v = world.vehicle();
@@ -535,6 +549,9 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   out.physics_steps = world.steps();
   out.wall_time_s = std::chrono::duration<double>(wall1 - wall0).count();
   out.realtime_factor = out.wall_time_s > 0.0 ? out.sim_time_s / out.wall_time_s : 0.0;
+  out.timing.other_s =
+      std::max(0.0, out.wall_time_s - out.timing.physics_s - out.timing.sensors_s -
+                        out.timing.lidar_s - out.timing.camera_s - out.timing.stack_s);
   out.state_hash = world.state_hash();
   out.final_as_state = autonomy::to_string(stack.state());
   return out;

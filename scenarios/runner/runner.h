@@ -65,6 +65,13 @@ struct RunOutcome {
   double sim_time_s = 0.0;
   double wall_time_s = 0.0;  // measured outside the loop; the only non-deterministic fields
   double realtime_factor = 0.0;
+  // Where the wall time went (seconds; measured like wall_time_s, so not
+  // reproducible): physics, GNSS/IMU/wheel sensors, the LiDAR cast, camera
+  // rendering, the autonomy stack's steps, and the rest (scoring, logging).
+  struct Timing {
+    double physics_s = 0.0, sensors_s = 0.0, lidar_s = 0.0, camera_s = 0.0, stack_s = 0.0;
+    double other_s = 0.0;
+  } timing;
   std::uint64_t state_hash = 0;  // sim::World::state_hash() at the end
   std::uint64_t physics_steps = 0;
   std::string final_as_state;

@@ -16,8 +16,8 @@ for f in report.json telemetry.csv resolved.yaml track.json; do
   [ -s "$tmp/pass/$f" ] || { echo "FAIL: run wrote no $f"; fails=$((fails + 1)); }
 done
 expect 0 "resolved.yaml runs again as is" -- "$shark" run "$tmp/pass/resolved.yaml" --no-plots --out "$tmp/again"
-cmp -s <(grep -v '"wall_time_s"\|"realtime_factor"' "$tmp/pass/report.json") \
-  <(grep -v '"wall_time_s"\|"realtime_factor"' "$tmp/again/report.json") ||
+cmp -s <(grep -v '"wall_time_s"\|"realtime_factor"\|"wall_time_by_part_s"' "$tmp/pass/report.json") \
+  <(grep -v '"wall_time_s"\|"realtime_factor"\|"wall_time_by_part_s"' "$tmp/again/report.json") ||
   { echo "FAIL: the resolved scenario gave another report"; fails=$((fails + 1)); }
 expect 1 "criteria failed (RES stop)" -- "$shark" run "$src/scenarios/res_stop_test_field.yaml" $gt --out "$tmp/fail"
 expect 2 "unknown key in the scenario" -- "$shark" run "$src/tests/data/scenarios/unknown_key.yaml" --out "$tmp/x"

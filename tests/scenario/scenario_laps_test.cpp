@@ -119,6 +119,7 @@ TEST(ScenarioDeterminism, SameScenarioSameHashAndBytes) {
   auto strip = [](sc::RunOutcome o) {
     o.wall_time_s = 0.0;
     o.realtime_factor = 0.0;
+    o.timing = {};
     return sc::report_json(o);
   };
   EXPECT_EQ(strip(a), strip(b));
