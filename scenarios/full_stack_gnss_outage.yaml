@@ -22,6 +22,13 @@ sensors:
 autonomy:
   rate_hz: 20.0
   controller: mpc
+  # The speed profile and the MPC weights from the offline tuning run of the
+  # README (scenarios/tuning/mpc_weights.yaml, BOBYQA, 24 evaluations), with
+  # the lateral-acceleration limit one step above that run's range top.
+  speed: {max_speed_mps: 16.0, max_lat_accel_mps2: 12.0}
+  mpc:
+    problem: {weight_lateral_error: 12.01262269, weight_heading_error: 26.9810622,
+              weight_steer_change: 296.6840343}
   localization:
     mode: ekf
     lidar_odometry: {method: icp}
