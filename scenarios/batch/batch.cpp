@@ -84,6 +84,16 @@ std::string safe_label(const std::string& s) {
   return out;
 }
 
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+}  // namespace
+
+// ---- files ---------------------------------------------------------------------
+
 std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot read");
@@ -106,14 +116,6 @@ std::uint64_t fnv1a(const std::string& s) {
   }
   return h;
 }
-
-std::string fmt(const char* f, double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, v);
-  return b;
-}
-
-}  // namespace
 
 // ---- track sets ------------------------------------------------------------
 

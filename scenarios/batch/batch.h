@@ -19,6 +19,14 @@
 
 namespace shark::scenarios::batch {
 
+// ---- files (shared by batch and tuning) ---------------------------------------
+
+// A whole file as bytes / a file written whole; throw std::runtime_error naming it.
+std::string read_file(const std::string& path);
+void write_file(const std::string& path, const std::string& text);
+// FNV-1a 64-bit hash of bytes (fingerprints of scenario and tuning files).
+std::uint64_t fnv1a(const std::string& bytes);
+
 // ---- track sets ------------------------------------------------------------
 
 // One track of a set: a file-name-safe label and the override that selects it.

@@ -48,18 +48,14 @@ const char* to_string(Optimizer o) {
 
 namespace {
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error(path + ": cannot read");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void write_text(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) throw std::runtime_error(path + ": cannot write");
+// The YAML of a file, a parse error naming its line.
+YAML::Node load_yaml_file(const std::string& path) {
+  try {
+    return YAML::Load(read_file(path));
+  } catch (const YAML::ParserException& e) {
+    throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) +
+                             ": not valid YAML: " + e.msg);
+  }
 }
 
 // ---- strict YAML ------------------------------------------------------------
@@ -162,13 +158,7 @@ TuningSpec load_tuning(const std::string& path) {
   TuningSpec spec;
   spec.source_file = path;
   const Reader r{path};
-  YAML::Node root;
-  try {
-    root = YAML::Load(read_text(path));
-  } catch (const YAML::ParserException& e) {
-    throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) +
-                             ": not valid YAML: " + e.msg);
-  }
+  const YAML::Node root = load_yaml_file(path);
   if (!root.IsMap()) throw std::runtime_error(path + ": expected a mapping at the top");
   const fs::path base = fs::absolute(fs::path(path)).parent_path();
   bool have_scenario = false, have_tracks = false, have_params = false;
@@ -418,13 +408,7 @@ std::string overlay_yaml(const std::vector<std::string>& keys,
 }
 
 std::vector<std::string> read_overlay(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(read_text(path));
-  } catch (const YAML::ParserException& e) {
-    throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) +
-                             ": not valid YAML: " + e.msg);
-  }
+  const YAML::Node root = load_yaml_file(path);
   if (root.IsNull()) return {};
   if (!root.IsMap()) throw std::runtime_error(path + ": expected a mapping of scenario fields");
   std::vector<std::string> out;
@@ -471,13 +455,9 @@ std::string eval_id(int index) {
 }
 
 std::string tuning_fingerprint(const TuningSpec& spec) {
-  std::uint64_t h = 1469598103934665603ull;
-  std::string bytes = read_text(spec.source_file);
-  for (const auto& p : spec.scenario_paths) bytes += read_text(p);
-  for (const unsigned char c : bytes) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
+  std::string bytes = read_file(spec.source_file);
+  for (const auto& p : spec.scenario_paths) bytes += read_file(p);
+  const std::uint64_t h = fnv1a(bytes);
   char b[64];
   std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
   return spec.name + " " + b;
@@ -834,7 +814,7 @@ void write_outputs(const TuningSpec& spec, const TuneOptions& opt, const TuneOut
   // Final files in index order, so interrupted-and-resumed runs give the same bytes.
   std::string csv = evaluations_header(spec) + "\n";
   for (const auto& e : o.evaluations) csv += evaluation_row(spec, e) + "\n";
-  write_text(opt.out_dir + "/evaluations.csv", csv);
+  write_file(opt.out_dir + "/evaluations.csv", csv);
   if (!train_runs.empty()) {
     std::vector<RunRecord> sorted = train_runs;
     std::stable_sort(sorted.begin(), sorted.end(), [](const RunRecord& a, const RunRecord& b) {
@@ -851,7 +831,7 @@ void write_outputs(const TuningSpec& spec, const TuneOptions& opt, const TuneOut
     for (auto& [c, rs] : fresh) by_cand[c] = rs;
     std::vector<RunRecord> all;
     for (auto& [c, rs] : by_cand) all.insert(all.end(), rs.begin(), rs.end());
-    write_text(path, runs_csv(all));
+    write_file(path, runs_csv(all));
   }
   if (o.best >= 0) {
     const Evaluation& be = o.evaluations[static_cast<std::size_t>(o.best)];
@@ -866,10 +846,10 @@ void write_outputs(const TuningSpec& spec, const TuneOptions& opt, const TuneOut
                   "apply with: shark run %s --params best.yaml",
                   spec.name.c_str(), o.evaluations.size(), be.index, be.objective,
                   spec.tracks.c_str(), fs::path(spec.scenario_paths.front()).filename().c_str());
-    write_text(opt.out_dir + "/best.yaml", overlay_yaml(keys, vals, spec.sets, b));
+    write_file(opt.out_dir + "/best.yaml", overlay_yaml(keys, vals, spec.sets, b));
   }
   const std::string summary = summary_of(spec, o);
-  write_text(opt.out_dir + "/summary.txt", summary);
+  write_file(opt.out_dir + "/summary.txt", summary);
   nlohmann::ordered_json j;
   j["name"] = spec.name;
   j["fingerprint"] = tuning_fingerprint(spec);
@@ -893,7 +873,7 @@ void write_outputs(const TuningSpec& spec, const TuneOptions& opt, const TuneOut
                     {"best_objective", o.holdout_best}};
     std::vector<RunRecord> h = o.holdout_start_runs;
     h.insert(h.end(), o.holdout_best_runs.begin(), o.holdout_best_runs.end());
-    write_text(opt.out_dir + "/holdout_runs.csv", runs_csv(h));
+    write_file(opt.out_dir + "/holdout_runs.csv", runs_csv(h));
   }
   j["parameters"] = nlohmann::ordered_json::array();
   for (const auto& p : spec.parameters)
@@ -902,7 +882,7 @@ void write_outputs(const TuningSpec& spec, const TuneOptions& opt, const TuneOut
                                {"max", p.max},
                                {"scale", p.log_scale ? "log" : "linear"},
                                {"integer", p.integer}});
-  write_text(opt.out_dir + "/summary.json", j.dump(2) + "\n");
+  write_file(opt.out_dir + "/summary.json", j.dump(2) + "\n");
 }
 
 }  // namespace
@@ -922,7 +902,7 @@ TuneOutcome run_tuning(const TuningSpec& spec, const TuneOptions& opt,
   if (opt.resume) {
     const std::string meta_path = opt.out_dir + "/tune.json";
     if (fs::exists(meta_path, ec)) {
-      const auto meta = nlohmann::json::parse(read_text(meta_path));
+      const auto meta = nlohmann::json::parse(read_file(meta_path));
       if (meta.at("fingerprint").get<std::string>() != tuning_fingerprint(spec))
         throw std::runtime_error(opt.out_dir + ": made by another tuning file or scenario (" +
                                  meta.at("fingerprint").get<std::string>() + "); not resuming");
@@ -942,13 +922,13 @@ TuneOutcome run_tuning(const TuningSpec& spec, const TuneOptions& opt,
     meta["kind"] = "tune";
     meta["fingerprint"] = tuning_fingerprint(spec);
     meta["shard"] = {opt.shard.index, opt.shard.count};
-    write_text(opt.out_dir + "/tune.json", meta.dump(2) + "\n");
+    write_file(opt.out_dir + "/tune.json", meta.dump(2) + "\n");
   }
   // Rewrite what is known, then append as evaluations complete.
   {
     std::string csv = evaluations_header(spec) + "\n";
     for (const auto& e : t.evals) csv += evaluation_row(spec, e) + "\n";
-    write_text(csv_path, csv);
+    write_file(csv_path, csv);
   }
   t.csv.open(csv_path, std::ios::app);
 
@@ -1064,7 +1044,7 @@ void merge_tunings(const std::vector<std::string>& dirs, const std::string& out_
   for (const auto& d : dirs) {
     nlohmann::json meta;
     try {
-      meta = nlohmann::json::parse(read_text(d + "/tune.json"));
+      meta = nlohmann::json::parse(read_file(d + "/tune.json"));
     } catch (const std::exception&) {
       throw std::runtime_error(d + ": not a tuning folder (no readable tune.json)");
     }
@@ -1100,17 +1080,17 @@ void merge_tunings(const std::vector<std::string>& dirs, const std::string& out_
   fs::create_directories(out_dir, ec);
   std::string csv = header + "\n";
   for (const auto& [i, row] : rows) csv += row + "\n";
-  write_text(out_dir + "/evaluations.csv", csv);
+  write_file(out_dir + "/evaluations.csv", csv);
   std::stable_sort(runs.begin(), runs.end(), [](const RunRecord& a, const RunRecord& b) {
     return a.candidate < b.candidate;
   });
-  write_text(out_dir + "/runs.csv", runs_csv(runs));
+  write_file(out_dir + "/runs.csv", runs_csv(runs));
   nlohmann::ordered_json meta;
   meta["kind"] = "tune";
   meta["fingerprint"] = fingerprint;
   meta["shard"] = {1, 1};
   meta["merged_from"] = dirs;
-  write_text(out_dir + "/tune.json", meta.dump(2) + "\n");
+  write_file(out_dir + "/tune.json", meta.dump(2) + "\n");
 }
 
 }  // namespace shark::scenarios::batch
