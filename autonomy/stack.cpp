@@ -1,6 +1,7 @@
 #include "autonomy/stack.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -12,6 +13,15 @@
 namespace shark::autonomy {
 
 namespace {
+
+// Seconds since `since`, which moves on to now (the stack's time budget;
+// measured, never acted on).
+double lap(std::chrono::steady_clock::time_point& since) {
+  const auto now = std::chrono::steady_clock::now();
+  const double d = std::chrono::duration<double>(now - since).count();
+  since = now;
+  return d;
+}
 
 // Linear resampling of a polyline at even spacing (the known route may come
 // at any spacing; the controller and the profile want it even).
@@ -221,6 +231,7 @@ struct Stack::Impl {
   ControlCommand drive(double t, double dt, const VehicleStateEstimate& st,
                        const ConeObservations* cones) {
     const double v = st.vx_mps;
+    auto since = std::chrono::steady_clock::now();
     bool closed_end = false;
     if (!known.empty()) {
       track_known(st);
@@ -256,14 +267,17 @@ struct Stack::Impl {
       if (!known.empty()) sc.end_speed_mps = closed_end ? 0.0 : sc.max_speed_mps;
       speed_profile(path, sc, v, false, speeds);
     }
+    diag.timing.planning_s += lap(since);
     if (mpc) {
       ControlCommand cmd = mpc->control(st, path, speeds, dt);
+      diag.timing.control_s += lap(since);
       diag.lookahead_m = 0.0;
       diag.target_speed_mps = mpc->last_target_speed_mps();
       diag.status = mission_done ? "stopping" : (mpc->fallen_back() ? "mpc fallback" : "ok");
       return cmd;
     }
     ControlCommand cmd = pp.control(st, path, speeds, dt);
+    diag.timing.control_s += lap(since);
     diag.lookahead_m = pp.last_lookahead_m();
     diag.target_speed_mps = pp.last_target_speed_mps();
     diag.status = mission_done ? "stopping" : (t - last_path_t > 0.0 ? "old path" : "ok");
@@ -337,7 +351,10 @@ Stack::~Stack() = default;
 
 ControlCommand Stack::step(double t_s, const SensorInputs& in, const AsSignals& signals) {
   Impl& m = *impl_;
+  StackTiming& time = m.diag.timing;
+  auto since = std::chrono::steady_clock::now();
   m.loc.process(t_s, in);
+  time.localization_s += lap(since);
   const LocalizationHealth& h = m.loc.health();
   if (h.ok) {
     m.loc_bad_since = std::numeric_limits<double>::quiet_NaN();
@@ -354,11 +371,14 @@ ControlCommand Stack::step(double t_s, const SensorInputs& in, const AsSignals& 
     bool fresh = false;
     if (m.lidar_perception && in.lidar != nullptr) {
       m.perceive(t_s, *in.lidar, est);
+      time.lidar_perception_s += lap(since);
       m.mapper->add(m.lidar_frame, est, MapSensor::Lidar);
       fresh = true;
     }
     if (m.camera_perception && in.camera != nullptr) {
+      time.mapping_s += lap(since);
       m.perceive(t_s, *in.camera, est);
+      time.camera_perception_s += lap(since);
       m.mapper->add(m.camera_frame, est, MapSensor::Camera);
       fresh = true;
     }
@@ -374,18 +394,21 @@ ControlCommand Stack::step(double t_s, const SensorInputs& in, const AsSignals& 
     if (m.mapper->lap_closed()) m.diag.map_centerline_m = m.mapper->centerline()->length_m;
     if (m.mapper->lap_closed() && m.cfg.use_map_centerline && !m.on_map_route)
       m.follow_map_route(est);
+    time.mapping_s += lap(since);
   } else if (m.lidar_perception) {
     cones = nullptr;
     if (in.lidar != nullptr) {
       m.perceive(t_s, *in.lidar, m.loc.estimate());
       cones = &m.lidar_frame;
     }
+    time.lidar_perception_s += lap(since);
   } else if (m.camera_perception) {
     cones = nullptr;
     if (in.camera != nullptr) {
       m.perceive(t_s, *in.camera, m.loc.estimate());
       cones = &m.camera_frame;
     }
+    time.camera_perception_s += lap(since);
   }
   const ControlCommand cmd = m.step(t_s, m.loc.estimate(), cones, signals, loc_fault);
   m.diag.localization = localization_status(m.cfg.localization.mode, h);
@@ -463,5 +486,13 @@ const std::vector<PathPoint>& Stack::local_path() const { return impl_->path; }
 const ConeObservations& Stack::lidar_cones() const { return impl_->lidar_frame; }
 const ConeObservations& Stack::camera_cones() const { return impl_->camera_frame; }
 const ConeMapper* Stack::mapper() const { return impl_->mapper.get(); }
+const std::vector<ImageDetection>& Stack::camera_detections() const {
+  static const std::vector<ImageDetection> none;
+  return impl_->camera_perception ? impl_->camera_perception->last_detections() : none;
+}
+const std::vector<MpcPlanPoint>& Stack::mpc_plan() const {
+  static const std::vector<MpcPlanPoint> none;
+  return impl_->mpc ? impl_->mpc->plan() : none;
+}
 
 }  // namespace shark::autonomy

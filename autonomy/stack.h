@@ -75,6 +75,22 @@ struct StackConfig {
   double localization_fault_s = 0.5;  // Driving with localization not ok this long -> fault [s]
 };
 
+// Where the stack's time goes, summed over all steps so far (wall-clock
+// seconds, steady clock; measured only, never read by the stack itself, so
+// behaviour stays deterministic): localization (EKF + LiDAR odometry), LiDAR
+// cone perception (ground removal, clustering, colour CNN), camera perception
+// (detector + homography), the cone map (integration, extraction, lap
+// closure, centerline), planning (local path, speed profile) and control
+// (MPC or pure pursuit).
+struct StackTiming {
+  double localization_s = 0.0;
+  double lidar_perception_s = 0.0;
+  double camera_perception_s = 0.0;
+  double mapping_s = 0.0;
+  double planning_s = 0.0;
+  double control_s = 0.0;
+};
+
 // What the stack shows of itself for telemetry and plots.
 struct StackDiagnostics {
   AsState as_state = AsState::Off;
@@ -107,6 +123,7 @@ struct StackDiagnostics {
   double map_centerline_m = 0.0;
   // MPC (controller == Mpc): the controller's own counters and last solve.
   const MpcDiagnostics* mpc = nullptr;
+  StackTiming timing;
 };
 
 class Stack {
@@ -147,6 +164,12 @@ class Stack {
   // The last camera cone frame (body frame at its arrival step; empty unless
   // cones == Camera), for plots and tests.
   const ConeObservations& camera_cones() const;
+  // The camera detector's boxes of the last frame (before the score and range
+  // cuts; empty without camera perception), for videos.
+  const std::vector<ImageDetection>& camera_detections() const;
+  // The MPC's plan in use (its predicted trajectory; empty without the MPC
+  // or before its first solve), for videos and plots.
+  const std::vector<MpcPlanPoint>& mpc_plan() const;
   // The cone map (nullptr unless mapping.enabled).
   const ConeMapper* mapper() const;
   // The stack's current local path in world frame (for plots).

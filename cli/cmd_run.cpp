@@ -89,6 +89,12 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
         "  wall time: physics %.2f s, sensors %.2f s, LiDAR cast %.2f s, camera render %.2f s, "
         "stack %.2f s, other %.2f s\n",
         T.physics_s, T.sensors_s, T.lidar_s, T.camera_s, T.stack_s, T.other_s);
+    const autonomy::StackTiming& S = T.stack_parts;
+    std::printf(
+        "  stack: localization %.2f s, LiDAR perception %.2f s, camera perception %.2f s, "
+        "map %.2f s, planning %.2f s, control %.2f s\n",
+        S.localization_s, S.lidar_perception_s, S.camera_perception_s, S.mapping_s, S.planning_s,
+        S.control_s);
     std::printf("  sim %.2f s in %.3f s wall (%.0fx real time), state hash %s\n", o.sim_time_s,
                 o.wall_time_s, o.realtime_factor, scenarios::hash_hex(o.state_hash).c_str());
   }

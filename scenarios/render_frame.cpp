@@ -49,7 +49,8 @@ RenderedFrame render_scenario_at(const Scenario& scenario, const tracks::Track& 
   render::OsMesaRenderer renderer(camera);  // before the run: a bad camera fails fast
   RenderedFrame f;
   std::optional<render::Scene> grabbed;
-  const RunOutcome out = simulate(scenario, track, {}, [&](const sim::World& w, const auto&) {
+  const RunOutcome out = simulate(scenario, track, {}, [&](const StepView& v) {
+    const sim::World& w = v.world;
     // Keep the latest world's scene so a run that ends before at_s still
     // gives its last moment.
     f.time_s = w.time_s();

@@ -203,7 +203,13 @@ std::string report_json(const RunOutcome& o) {
   j << "  \"wall_time_by_part_s\": {\"physics\": " << fixed(T.physics_s)
     << ", \"sensors\": " << fixed(T.sensors_s) << ", \"lidar_cast\": " << fixed(T.lidar_s)
     << ", \"camera_render\": " << fixed(T.camera_s) << ", \"stack\": " << fixed(T.stack_s)
-    << ", \"other\": " << fixed(T.other_s) << "},\n";
+    << ", \"other\": " << fixed(T.other_s)
+    << ", \"stack_parts\": {\"localization\": " << fixed(T.stack_parts.localization_s)
+    << ", \"lidar_perception\": " << fixed(T.stack_parts.lidar_perception_s)
+    << ", \"camera_perception\": " << fixed(T.stack_parts.camera_perception_s)
+    << ", \"mapping\": " << fixed(T.stack_parts.mapping_s)
+    << ", \"planning\": " << fixed(T.stack_parts.planning_s)
+    << ", \"control\": " << fixed(T.stack_parts.control_s) << "}},\n";
   j << "  \"state_hash\": " << quote(hash_hex(o.state_hash)) << "\n";
   j << "}\n";
   return j.str();
@@ -273,7 +279,7 @@ RunOutcome run_scenario(const Scenario& scenario, const RunOptions& opt) {
   try {
     const tracks::Track track = make_track(scenario);
     write_file(dir / "track.json", tracks::track_to_json(track));
-    out = simulate(scenario, track, opt.progress);
+    out = simulate(scenario, track, opt.progress, opt.observe);
   } catch (const std::exception& e) {
     out = RunOutcome{};
     out.result = "error";

@@ -17,9 +17,10 @@ std::string telemetry_csv(const std::vector<TelemetryRow>& rows);
 std::string hash_hex(std::uint64_t h);  // 16 lowercase hex digits
 
 struct RunOptions {
-  std::string out_dir;  // created if missing
-  bool plots = true;    // and the scenario's output.plots
-  Progress progress;    // optional
+  std::string out_dir;   // created if missing
+  bool plots = true;     // and the scenario's output.plots
+  Progress progress;     // optional
+  StepObserver observe;  // optional, after every physics step (e.g. the video writer)
 };
 
 // Loads the track, simulates, writes the run folder. Exceptions while

@@ -464,12 +464,14 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
     // it reaches the stack at its next step).
     const bool camera_failed =
         sc.sensors.camera.fail_at_s >= 0.0 && world.time_s() >= sc.sensors.camera.fail_at_s;
+    bool image_this_step = false;
     if (camera && !camera_failed && (k + 1) % camera_every == 0) {
       const render::Scene scene = scene_from_world(world, track.scheme, camera_look);
       const tracks::Pose2 car = car_pose(world);
       image = camera->render(scene, car, world.time_s());
       if (label_boxes) label_frame(*camera, scene, car, world.time_s(), ids, *label_boxes);
       fresh_image = true;
+      image_this_step = true;
       out.timing.camera_s += lap(since);
     }
     const double t1 = world.time_s();
@@ -499,7 +501,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       break;
     }
     if (scorer.overran_stop()) break;
-    if (observe && !observe(world, stack)) {
+    if (observe && !observe(StepView{world, stack, image_this_step ? &image : nullptr})) {
       dnf = "stopped by observer";
       break;
     }
@@ -552,6 +554,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
   out.timing.other_s =
       std::max(0.0, out.wall_time_s - out.timing.physics_s - out.timing.sensors_s -
                         out.timing.lidar_s - out.timing.camera_s - out.timing.stack_s);
+  out.timing.stack_parts = stack.diagnostics().timing;
   out.state_hash = world.state_hash();
   out.final_as_state = autonomy::to_string(stack.state());
   return out;

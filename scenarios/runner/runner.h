@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include "autonomy/io.h"
+#include "autonomy/stack.h"
 #include "scenarios/runner/localization_eval.h"
 #include "scenarios/runner/map_eval.h"
 #include "scenarios/runner/perception_eval.h"
@@ -26,9 +28,6 @@
 
 namespace shark::sim {
 class World;
-}
-namespace shark::autonomy {
-class Stack;
 }
 
 namespace shark::scenarios {
@@ -71,6 +70,7 @@ struct RunOutcome {
   struct Timing {
     double physics_s = 0.0, sensors_s = 0.0, lidar_s = 0.0, camera_s = 0.0, stack_s = 0.0;
     double other_s = 0.0;
+    autonomy::StackTiming stack_parts;  // stack_s by module (autonomy/stack.h)
   } timing;
   std::uint64_t state_hash = 0;  // sim::World::state_hash() at the end
   std::uint64_t physics_steps = 0;
@@ -112,10 +112,19 @@ tracks::Track make_track(const Scenario& scenario);
 // once per simulated second.
 using Progress = std::function<void(double sim_time_s, double time_limit_s)>;
 
-// Observer called after every physics step with the world and the stack
-// (e.g. `shark render --at T` grabs the scene at T); returning false ends the
-// run there (result and reason then say "stopped by observer").
-using StepObserver = std::function<bool(const sim::World& world, const autonomy::Stack& stack)>;
+// What an observer sees after a physics step: the world, the stack (its map,
+// path, MPC plan, detections) and the camera frame rendered in this step
+// (nullptr when none was; the stack gets it at its next step).
+struct StepView {
+  const sim::World& world;
+  const autonomy::Stack& stack;
+  const autonomy::CameraImage* camera_image = nullptr;
+};
+
+// Observer called after every physics step (e.g. `shark run --video` draws
+// frames, `shark render --at T` grabs the scene at T); returning false ends
+// the run there (result and reason then say "stopped by observer").
+using StepObserver = std::function<bool(const StepView& view)>;
 
 // Runs the closed loop. Throws only on bad input before the loop starts
 // (e.g. a track without a finish gate); the loop itself does not throw.

@@ -100,6 +100,7 @@ std::optional<ConeObservation> CameraConePerception::observe(const ImageDetectio
 
 ConeObservations CameraConePerception::process(const CameraImage& image) {
   debug_ = CameraPerceptionDebug{};
+  detections_.clear();
   ConeObservations out;
   out.stamp_s = image.stamp_s;
   const HomographyCamera& cam = homography_.camera();
@@ -107,14 +108,13 @@ ConeObservations CameraConePerception::process(const CameraImage& image) {
     debug_.size_mismatch = true;
     return out;
   }
-  std::vector<ImageDetection> dets;
   try {
-    dets = detector_->detect(image);
+    detections_ = detector_->detect(image);
   } catch (const std::exception&) {
     return out;  // the hot loop never throws: no cones this frame
   }
-  debug_.detections = dets.size();
-  for (const ImageDetection& d : dets)
+  debug_.detections = detections_.size();
+  for (const ImageDetection& d : detections_)
     if (auto o = observe(d)) out.cones.push_back(*o);
   return out;
 }

@@ -81,6 +81,9 @@ class CameraConePerception {
   std::optional<ConeObservation> observe(const ImageDetection& d);
 
   const CameraPerceptionDebug& last_debug() const { return debug_; }
+  // The detector's boxes of the last processed frame, before the score and
+  // range cuts (for videos and plots).
+  const std::vector<ImageDetection>& last_detections() const { return detections_; }
   const CameraPerceptionConfig& config() const { return cfg_; }
   const GroundHomography& homography() const { return homography_; }
 
@@ -90,6 +93,7 @@ class CameraConePerception {
   std::unique_ptr<ConeDetector> owned_;
   ConeDetector* detector_;
   CameraPerceptionDebug debug_;
+  std::vector<ImageDetection> detections_;
 };
 
 }  // namespace shark::autonomy
