@@ -227,8 +227,10 @@ struct OsMesaRenderer::Impl {
   double ccx = 0.0, ccy = 0.0;       // canvas principal point
   std::vector<std::uint8_t> canvas;  // RGBA, top row first
   std::vector<std::int8_t> noise;    // kNoiseScale N(0, 1), kNoiseOffsets + w h 3 entries
-  cv::Mat map1, map2;                // distortion warp (empty: none)
-  cv::Mat warped;                    // RGBA after the warp
+  cv::Mat map1, map2;  // distortion warp (empty: none), fixed point for the colour pass
+  cv::Mat mapx, mapy;  // the same as floats: nearest for the id pass rounds with
+                       // them (with fixed-point maps OpenCV's nearest floors)
+  cv::Mat warped;      // RGBA after the warp
   GLuint cone_prog = 0, ground_prog = 0, sky_prog = 0, id_prog = 0;
   GLuint vbo = 0, ibo = 0, tex = 0;
   std::uint64_t cone_hash = 0;
@@ -296,6 +298,8 @@ OsMesaRenderer::OsMesaRenderer(const CameraConfig& cfg) : camera_(cfg), impl_(ne
         my.at<float>(v, u) = static_cast<float>(camera_.fy() * xn.y() + m.ccy);
       }
     cv::convertMaps(mx, my, m.map1, m.map2, CV_16SC2);
+    m.mapx = mx;
+    m.mapy = my;
   }
   m.canvas.assign(static_cast<std::size_t>(m.cw) * m.ch * 4, 0);
   {
@@ -467,7 +471,7 @@ void OsMesaRenderer::Impl::to_rgba(bool ids) {
   if (map1.empty()) return;
   const cv::Mat c(ch, cw, CV_8UC4, canvas.data());
   if (ids)
-    cv::remap(c, warped, map1, map2, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+    cv::remap(c, warped, mapx, mapy, cv::INTER_NEAREST, cv::BORDER_CONSTANT,
               cv::Scalar(0, 0, 0, 0));
   else
     cv::remap(c, warped, map1, map2, cv::INTER_LINEAR, cv::BORDER_REPLICATE);

@@ -229,11 +229,13 @@ TEST(OsMesaRenderer, DistortedCameraAgreesWithTheModel) {
   r.render_ids(s, kCar, ids);
   const auto labels = render::label_cones(s, r.camera(), kCar, ids);
   ASSERT_EQ(labels.size(), 3u);
+  // As tight as the undistorted camera: the id pass samples the warp with
+  // float maps (nearest rounds; OpenCV's fixed-point maps would floor).
   for (const ConeLabel& l : labels) {
-    EXPECT_NEAR(l.box.left, l.projected.left, 1.5);
-    EXPECT_NEAR(l.box.right, l.projected.right, 1.5);
-    EXPECT_NEAR(l.box.top, l.projected.top, 1.5);
-    EXPECT_NEAR(l.box.bottom, l.projected.bottom, 1.5);
+    EXPECT_NEAR(l.box.left, l.projected.left, 1.0);
+    EXPECT_NEAR(l.box.right, l.projected.right, 1.0);
+    EXPECT_NEAR(l.box.top, l.projected.top, 1.0);
+    EXPECT_NEAR(l.box.bottom, l.projected.bottom, 1.0);
   }
 }
 
