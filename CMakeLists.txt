@@ -51,7 +51,7 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET GLOBAL ipopt)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET GLOBAL osmesa)
 # NLopt (derivative-free optimisers for `shark tune`).
 pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET GLOBAL nlopt)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
 add_library(opencv_deps INTERFACE)
 target_include_directories(opencv_deps SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(opencv_deps INTERFACE ${OpenCV_LIBS})
@@ -93,7 +93,7 @@ target_link_libraries(shark_render PUBLIC shark::common shark::tracks Eigen3::Ei
 
 shark_library(scenarios scenarios)
 target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::render shark::autonomy yaml-cpp
-                      PRIVATE nlohmann_json::nlohmann_json PkgConfig::NLOPT)
+                      PRIVATE nlohmann_json::nlohmann_json PkgConfig::NLOPT opencv_deps)
 target_compile_definitions(shark_scenarios PUBLIC
   SHARK_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 

@@ -1,17 +1,22 @@
 // shark run SCENARIO [--out DIR] [--params FILE]... [--set k=v]... [--seed N] [--no-plots]
+//           [--video [--video-fps N] [--video-codec C]]
 #include <unistd.h>
 
 #include <cctype>
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "cli/args.h"
 #include "cli/commands.h"
 #include "scenarios/batch/tuning.h"
 #include "scenarios/config_io.h"
 #include "scenarios/runner/report.h"
+#include "scenarios/video.h"
 
 namespace shark::cli {
 
@@ -21,7 +26,7 @@ void run_usage(std::FILE* out) {
   std::fprintf(
       out,
       "usage: shark run SCENARIO [--out DIR] [--params FILE] [--set KEY=VALUE]... [--seed N]\n"
-      "                 [--no-plots]\n"
+      "                 [--no-plots] [--video [--video-fps N] [--video-codec mp4v|avc1|mjpg]]\n"
       "\n"
       "Runs a scenario file (e.g. scenarios/fsac_test_field.yaml) in closed loop and\n"
       "writes report.json, telemetry.csv, resolved.yaml, track.json and PNG plots.\n"
@@ -33,6 +38,13 @@ void run_usage(std::FILE* out) {
       "                   applied in order with the --set options\n"
       "  --seed N         the run's seed (same as --set seed=N)\n"
       "  --no-plots       skip the PNG plots\n"
+      "  --video          also write video_topdown.mp4 (a view following the car: true and\n"
+      "                   mapped cones, planned path, MPC prediction, true and estimated pose,\n"
+      "                   overlay, track overview) and, with a camera, video_camera.mp4 (every\n"
+      "                   frame with the detector's boxes); see docs/video.md\n"
+      "  --video-fps N    top-down frames per second of simulation time (default 20)\n"
+      "  --video-codec C  mp4v (default, fast), avc1 (H.264: small, plays in browsers, ~5x\n"
+      "                   the encoding time) or mjpg (.avi)\n"
       "\n"
       "exit code: 0 pass, 1 criteria failed, 2 bad input or error\n");
 }
@@ -110,6 +122,8 @@ int cmd_run(int argc, char** argv) {
   std::string path, out_dir;
   std::vector<std::string> sets;
   bool plots = true;
+  bool video = false;
+  scenarios::VideoConfig video_cfg;
   for (int i = 0; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&](const char* opt) -> std::string {
@@ -133,6 +147,23 @@ int cmd_run(int argc, char** argv) {
       sets.push_back("seed=" + value("--seed"));
     } else if (a == "--no-plots") {
       plots = false;
+    } else if (a == "--video") {
+      video = true;
+    } else if (a == "--video-fps") {
+      try {
+        video_cfg.fps = to_double("--video-fps", value("--video-fps"));
+        scenarios::validate(video_cfg);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "shark run: %s\n", e.what());
+        return 2;
+      }
+    } else if (a == "--video-codec") {
+      try {
+        video_cfg.codec = scenarios::parse_video_codec(value("--video-codec"));
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "shark run: %s\n", e.what());
+        return 2;
+      }
     } else if (!a.empty() && a[0] == '-') {
       std::fprintf(stderr, "shark run: unknown option '%s'\n", a.c_str());
       run_usage(stderr);
@@ -171,6 +202,20 @@ int cmd_run(int argc, char** argv) {
   scenarios::RunOptions opt;
   opt.out_dir = out_dir.empty() ? scenarios::default_out_dir(scenario) : out_dir;
   opt.plots = plots;
+  // The video writers open before the run (a folder that cannot take them
+  // is an error now, not after the run).
+  std::unique_ptr<scenarios::VideoRecorder> recorder;
+  if (video) {
+    try {
+      std::filesystem::create_directories(opt.out_dir);
+      recorder = std::make_unique<scenarios::VideoRecorder>(
+          video_cfg, scenario, scenarios::make_track(scenario), opt.out_dir);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "shark run: --video: %s\n", e.what());
+      return 2;
+    }
+    opt.observe = recorder->observer();
+  }
   const bool tty = isatty(STDERR_FILENO) != 0;
   if (tty)
     opt.progress = [](double t, double limit) {
@@ -179,7 +224,18 @@ int cmd_run(int argc, char** argv) {
     };
   const scenarios::RunOutcome o = scenarios::run_scenario(scenario, opt);
   if (tty) std::fprintf(stderr, "\r%60s\r", "");
+  if (recorder) recorder->finish();
   print_summary(o, opt.out_dir);
+  if (recorder) {
+    std::printf("video: %s (%zu frames at %g fps of sim time)\n", recorder->topdown_path().c_str(),
+                recorder->topdown_frames(), video_cfg.fps);
+    if (!recorder->camera_path().empty())
+      std::printf("video: %s (%zu camera frames)\n", recorder->camera_path().c_str(),
+                  recorder->camera_frames());
+    std::printf("video: drawing and encoding took %.2f s wall, %.2f s CPU\n",
+                recorder->wall_time_s(), recorder->cpu_time_s());
+    if (!recorder->error().empty()) std::printf("video: stopped: %s\n", recorder->error().c_str());
+  }
   if (o.result == "pass") return 0;
   if (o.result == "fail") return 1;
   return 2;
