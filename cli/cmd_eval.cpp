@@ -1,5 +1,6 @@
-// shark eval colour|lidar|detector: the figures issues 4 and 5 ask for, on
-// held-out generated tracks (scenarios/eval.h, scenarios/detector_eval.h).
+// shark eval colour|lidar|detector|fig15: the figures issues 4, 5 and 7 ask
+// for, on held-out generated tracks (scenarios/eval.h,
+// scenarios/detector_eval.h, scenarios/fig15.h).
 #include <unistd.h>
 
 #include <cmath>
@@ -7,22 +8,49 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "autonomy/perception/vision/yolo_detector.h"
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "scenarios/config_io.h"
 #include "scenarios/detector_eval.h"
 #include "scenarios/eval.h"
+#include "scenarios/fig15.h"
 
 namespace shark::cli {
 
 namespace {
 
 const char* kUsage =
-    "usage: shark eval <colour|lidar> ...\n"
+    "usage: shark eval <colour|lidar|detector|fig15> ...\n"
     "  colour MODEL --tracks N [--seed S] [--scheme fsac|fsg] [--csv FILE]\n"
     "  lidar --tracks N [--preset vlp16|hdl32|os64] [--seed S] [--csv FILE]\n"
-    "  detector MODEL --tracks N [--seed S] [--frames-per-track K] [--csv FILE]\n";
+    "  detector MODEL --tracks N [--seed S] [--frames-per-track K] [--csv FILE]\n"
+    "  fig15 [SCENARIO] --tracks N [--seed S] [--out DIR] [--bin-m 1|2]\n";
+
+const char* kFig15Help =
+    "usage: shark eval fig15 [SCENARIO] --tracks N [options]\n"
+    "The paper's Fig. 15 in the closed loop: the whole stack drives FSAC (two laps) on\n"
+    "held-out generated tracks, and the colour accuracy of the LiDAR colour CNN, of the\n"
+    "camera detector and of the cone map (its cones within 20 m at every LiDAR scan) is\n"
+    "measured against range (paper: CNN 76.76 % within 10 m). Each detection is matched\n"
+    "to the nearest true cone within 0.5 m (one to one, the true pose of its step); its\n"
+    "colour is right when the true cone stands on that side (orange cones by their side\n"
+    "of the centerline; big orange only on big orange). Matched cones without a colour\n"
+    "are counted as uncoloured, outside the accuracy. Writes DIR/fig15.csv, fig15.json,\n"
+    "fig15.png and resolved.yaml; the table on stdout, one line per track on stderr.\n"
+    "Exit 0.\n"
+    "  SCENARIO          the run (default scenarios/full_stack_test_field.yaml); its\n"
+    "                    track is replaced by {generate: {seed}} per track\n"
+    "  --tracks N        held-out tracks (required)\n"
+    "  --seed S          first track seed (default 1000000: far from the colour CNN's\n"
+    "                    training seeds 1-30 and the detector's 1-170)\n"
+    "  --out DIR         output folder (default runs/fig15)\n"
+    "  --bin-m B         range bin width in m, 1 or 2 (default 2), bins out to 20 m\n"
+    "  --time-limit S    simulated seconds per track (default 300)\n"
+    "  --set KEY=VALUE   override a scenario field (repeatable; as shark run)\n"
+    "  --no-plot         skip fig15.png\n";
 
 const char* kDetectorHelp =
     "usage: shark eval detector MODEL --tracks N [options]\n"
@@ -317,6 +345,116 @@ int eval_detector(int argc, char** argv) {
   return 0;
 }
 
+std::string percent_cell(const scenarios::Fig15Bin& b) {
+  char buf[48];
+  if (b.coloured)
+    std::snprintf(buf, sizeof buf, "%7.3f %% %7zu", 100.0 * b.accuracy(), b.coloured);
+  else
+    std::snprintf(buf, sizeof buf, "%9s %7zu", "-", b.coloured);
+  return buf;
+}
+
+int eval_fig15(int argc, char** argv) {
+  std::string scenario_path =
+      std::string(SHARK_SOURCE_DIR) + "/scenarios/full_stack_test_field.yaml";
+  bool have_scenario = false;
+  long long tracks = -1;
+  long long seed = static_cast<long long>(scenarios::kHeldOutSeed);
+  std::string out = "runs/fig15";
+  std::vector<std::string> sets;
+  bool plot = true;
+  scenarios::Fig15Config cfg;
+  for (int i = 0; i < argc; ++i) {
+    const std::string k = argv[i];
+    if (k == "--help" || k == "-h") {
+      std::printf("%s", kFig15Help);
+      return 0;
+    }
+    if (k.rfind("--", 0) != 0) {
+      if (have_scenario) throw std::runtime_error("eval fig15: unexpected '" + k + "'");
+      scenario_path = k;
+      have_scenario = true;
+      continue;
+    }
+    if (k == "--no-plot") {
+      plot = false;
+      continue;
+    }
+    if (k != "--tracks" && k != "--seed" && k != "--out" && k != "--bin-m" && k != "--time-limit" &&
+        k != "--set")
+      throw std::runtime_error("eval fig15: unknown option " + k +
+                               " (see shark eval fig15 --help)");
+    if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
+    const std::string v = argv[++i];
+    if (k == "--tracks") {
+      tracks = to_int(k, v);
+    } else if (k == "--seed") {
+      seed = to_int(k, v);
+    } else if (k == "--out") {
+      if (v.empty()) throw std::runtime_error("--out needs a folder");
+      out = v;
+    } else if (k == "--bin-m") {
+      if (v != "1" && v != "2") throw std::runtime_error("--bin-m must be 1 or 2, got '" + v + "'");
+      cfg.bin_m = v == "1" ? 1.0 : 2.0;
+    } else if (k == "--time-limit") {
+      cfg.time_limit_s = to_double(k, v);
+      if (!(cfg.time_limit_s > 0.0 && cfg.time_limit_s <= 3600.0))
+        throw std::runtime_error("--time-limit must be in (0, 3600] s, got " + v);
+    } else {
+      sets.push_back(v);
+    }
+  }
+  if (tracks < 1 || tracks > 100000)
+    throw std::runtime_error("eval fig15: --tracks N (1 <= N <= 100000) is required");
+  if (seed < 0) throw std::runtime_error("eval fig15: --seed must be >= 0");
+  cfg.scenario = scenarios::load_scenario(scenario_path);
+  for (const std::string& a : sets) scenarios::apply_override(cfg.scenario, a);
+  scenarios::validate(cfg.scenario);
+  cfg.tracks = static_cast<int>(tracks);
+  cfg.seed = static_cast<std::uint64_t>(seed);
+  const scenarios::Fig15Result r =
+      scenarios::run_fig15(cfg, [&](int done, int n, const scenarios::Fig15Track& t) {
+        std::fprintf(stderr,
+                     "track %d/%d %s (seed %llu): %s%s%s, %zu laps, %.1f s simulated, %zu LiDAR "
+                     "scans, %zu camera frames\n",
+                     done, n, t.track.c_str(), static_cast<unsigned long long>(t.seed),
+                     t.result.c_str(), t.result == "pass" ? "" : " - ",
+                     t.result == "pass" ? "" : t.reason.c_str(), t.laps, t.sim_time_s, t.frames[0],
+                     t.frames[1]);
+      });
+  const bool plotted = scenarios::write_fig15(out, r, cfg, plot);
+  std::printf(
+      "Fig. 15: colour accuracy against range, scenario %s on %d held-out generated track%s "
+      "(seeds %lld..%lld)\n",
+      cfg.scenario.name.c_str(), cfg.tracks, cfg.tracks == 1 ? "" : "s", seed, seed + tracks - 1);
+  std::printf("%-10s %17s %17s %17s\n", "range", "LiDAR CNN (n)", "camera (n)", "map (n)");
+  using scenarios::Fig15Source;
+  const auto& L = r.curve(Fig15Source::Lidar);
+  const auto& C = r.curve(Fig15Source::Camera);
+  const auto& M = r.curve(Fig15Source::Map);
+  auto row = [&](const std::string& name, const scenarios::Fig15Bin& l,
+                 const scenarios::Fig15Bin& c, const scenarios::Fig15Bin& m) {
+    std::printf("%-10s %17s %17s %17s\n", name.c_str(), percent_cell(l).c_str(),
+                percent_cell(c).c_str(), percent_cell(m).c_str());
+  };
+  for (std::size_t i = 0; i < L.bins.size(); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%g-%g m", L.bins[i].lo_m, L.bins[i].hi_m);
+    row(name, L.bins[i], C.bins[i], M.bins[i]);
+  }
+  row("<= 10 m", L.near, C.near, M.near);
+  row("< 20 m", L.all, C.all, M.all);
+  std::printf(
+      "uncoloured within 20 m: LiDAR %zu, camera %zu, map %zu; unmatched: LiDAR %zu, camera "
+      "%zu, map %zu\n",
+      L.all.uncoloured(), C.all.uncoloured(), M.all.uncoloured(), L.all.unmatched, C.all.unmatched,
+      M.all.unmatched);
+  std::printf("LiDAR CNN within 10 m: %.3f %% (paper 76.76 %%)\n", 100.0 * L.near.accuracy());
+  std::printf("wrote %s/fig15.csv, fig15.json, resolved.yaml%s\n", out.c_str(),
+              plot && plotted ? ", fig15.png" : "");
+  return 0;
+}
+
 }  // namespace
 
 int cmd_eval(int argc, char** argv) {
@@ -329,7 +467,9 @@ int cmd_eval(int argc, char** argv) {
     if (kind == "colour") return eval_colour(argc - 1, argv + 1);
     if (kind == "lidar") return eval_lidar(argc - 1, argv + 1);
     if (kind == "detector") return eval_detector(argc - 1, argv + 1);
-    throw std::runtime_error("eval: unknown kind '" + kind + "' (colour, lidar or detector)");
+    if (kind == "fig15") return eval_fig15(argc - 1, argv + 1);
+    throw std::runtime_error("eval: unknown kind '" + kind +
+                             "' (colour, lidar, detector or fig15)");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "shark eval: %s\n", e.what());
     return 2;

@@ -24,6 +24,8 @@ void usage(std::FILE* out) {
       "  eval colour|lidar ...                                accuracy, recall and precision vs "
       "range\n"
       "  eval detector MODEL --tracks N                       detector mAP@0.5, recall vs range\n"
+      "  eval fig15 [SCENARIO] --tracks N                     colour vs range: CNN, camera, map "
+      "(Fig. 15)\n"
       "  render SCENARIO --at T --out FILE.png [--labels]     one camera frame of a scenario\n"
       "  dataset camera --tracks N --frames-per-track K --out DIR   labelled camera frames\n"
       "  calibrate camera|eval [SCENARIO] ...                 camera ground homography (eq. "

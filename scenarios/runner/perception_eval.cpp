@@ -31,11 +31,15 @@ void PerceptionProbe::on_frame(const autonomy::ConeObservations& frame, double x
   });
   d_used_.assign(frame.cones.size(), 0);
   t_used_.assign(truth.size(), 0);
+  last_.assign(frame.cones.size(), DetectionVerdict{});
+  for (std::size_t d = 0; d < frame.cones.size(); ++d)
+    last_[d].range_m = std::hypot(frame.cones[d].x_m, frame.cones[d].y_m);
   for (const Pair& p : pairs_) {
     if (d_used_[p.d] || t_used_[p.t]) continue;
     d_used_[p.d] = t_used_[p.t] = 1;
     ++s_.matched;
     err2_ += p.e2;
+    last_[p.d].truth = static_cast<int>(p.t);
     const autonomy::ConeObservation& o = frame.cones[p.d];
     if (o.color == ObservedColor::Unknown) continue;
     const sim::ConeStatus& tc = truth[p.t];
@@ -53,7 +57,9 @@ void PerceptionProbe::on_frame(const autonomy::ConeObservations& frame, double x
     }
     ++s_.coloured;
     s_.colour_correct += ok;
-    if (std::hypot(o.x_m, o.y_m) <= 10.0) {
+    last_[p.d].coloured = true;
+    last_[p.d].correct = ok;
+    if (last_[p.d].range_m <= 10.0) {
       ++s_.coloured_10m;
       s_.colour_correct_10m += ok;
     }

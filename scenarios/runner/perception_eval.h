@@ -35,6 +35,16 @@ struct PerceptionSummary {
   }
 };
 
+// One detection of the last frame as the probe judged it: the true cone it
+// was matched to (-1: none, a false positive), whether it carried a colour
+// and whether that colour was right, and its range from the car.
+struct DetectionVerdict {
+  int truth = -1;  // index into the truth vector of on_frame
+  bool coloured = false;
+  bool correct = false;
+  double range_m = 0.0;  // [m] hypot of the body-frame position
+};
+
 class PerceptionProbe {
  public:
   PerceptionProbe(const tracks::Track& track, double match_radius_m = 0.5);
@@ -42,6 +52,9 @@ class PerceptionProbe {
   void on_frame(const autonomy::ConeObservations& frame, double x_m, double y_m, double yaw_rad,
                 const std::vector<sim::ConeStatus>& truth);
   PerceptionSummary summary(const std::string& source) const;
+  // The verdicts of the last on_frame, one per detection in frame order
+  // (e.g. for accuracy against range, scenarios/fig15.h).
+  const std::vector<DetectionVerdict>& last_frame() const { return last_; }
 
  private:
   const tracks::Track& track_;
@@ -55,6 +68,7 @@ class PerceptionProbe {
   };
   std::vector<Pair> pairs_;
   std::vector<char> d_used_, t_used_;
+  std::vector<DetectionVerdict> last_;
 };
 
 }  // namespace shark::scenarios
