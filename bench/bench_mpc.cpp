@@ -165,6 +165,15 @@ static void BM_MpcTestFieldMonotoneMu(benchmark::State& state) {
 }
 BENCHMARK(BM_MpcTestFieldMonotoneMu)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 
+static void BM_MpcTestFieldQualityFunctionMu(benchmark::State& state) {
+  au::MpcConfig cfg;
+  cfg.loqo_mu_oracle = false;
+  Figures f;
+  for (auto _ : state) f = run(cfg, static_cast<double>(state.range(0)), 60.0);
+  report(state, "test_field quality-function mu oracle", f);
+}
+BENCHMARK(BM_MpcTestFieldQualityFunctionMu)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
+
 static void BM_MpcTestFieldCold(benchmark::State& state) {
   au::MpcConfig cfg;
   cfg.warm_start = false;

@@ -1,7 +1,9 @@
 #include "scenarios/compare.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -54,10 +56,103 @@ RunSummary read_report(const std::string& run_dir) {
       r.localization_max_error_m = number(m, "localization_max_error_m");
       r.heading_rmse_rad = number(m, "heading_rmse_rad");
     }
+    read_last_lap(run_dir, r);
     return r;
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(file + ": " + e.what());
   }
+}
+
+void read_last_lap(const std::string& run_dir, RunSummary& r) {
+  r.has_last_lap = false;
+  const std::filesystem::path dir(run_dir);
+  std::ifstream tj(dir / "track.json", std::ios::binary);
+  std::ifstream tc(dir / "telemetry.csv", std::ios::binary);
+  if (!tj || !tc) return;
+  double ax = 0, ay = 0, bx = 0, by = 0;
+  try {
+    const nlohmann::json t = nlohmann::json::parse(tj);
+    const nlohmann::json& g = t.at("start_finish");
+    if (!g.is_array() || g.size() != 2) return;
+    ax = g[0].at(0).get<double>(), ay = g[0].at(1).get<double>();
+    bx = g[1].at(0).get<double>(), by = g[1].at(1).get<double>();
+  } catch (const nlohmann::json::exception&) {
+    return;  // no gate (or an older track.json): no last-lap rows
+  }
+  // Columns by name.
+  std::string line;
+  if (!std::getline(tc, line)) return;
+  std::vector<std::string> names;
+  {
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) names.push_back(c);
+  }
+  auto col = [&](const char* n) {
+    const auto it = std::find(names.begin(), names.end(), n);
+    return it == names.end() ? -1 : static_cast<int>(it - names.begin());
+  };
+  const int it = col("time"), ix = col("x"), iy = col("y"), iu = col("U"), iv = col("V"),
+            iay = col("a_y"), iey = col("e_y"), ib = col("sideslip"), ias = col("as_state");
+  if (std::min({it, ix, iy, iu, iv, iay, iey, ib, ias}) < 0) return;
+  std::vector<LapSample> rows;
+  std::vector<std::string> cells;
+  while (std::getline(tc, line)) {
+    cells.clear();
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) cells.push_back(c);
+    if (cells.size() < names.size() || cells[static_cast<std::size_t>(ias)] != "driving") continue;
+    auto d = [&](int i) {
+      return std::strtod(cells[static_cast<std::size_t>(i)].c_str(), nullptr);
+    };
+    rows.push_back({d(it), d(ix), d(iy), std::hypot(d(iu), d(iv)), d(iay), d(iey), d(ib)});
+  }
+  last_lap_window(rows, ax, ay, bx, by, r);
+}
+
+void last_lap_window(const std::vector<LapSample>& rows, double ax, double ay, double bx, double by,
+                     RunSummary& r) {
+  r.has_last_lap = false;
+  // Forward crossings of the gate a-b: the side of the line changes and the
+  // crossing point lies between a and b. Forward = the first crossing's way.
+  const double gx = bx - ax, gy = by - ay, g2 = gx * gx + gy * gy;
+  if (!(g2 > 0.0)) return;
+  std::vector<std::size_t> cross;  // index of the first row past the gate
+  double forward = 0.0;
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const double s0 = gx * (rows[i - 1].y_m - ay) - gy * (rows[i - 1].x_m - ax);
+    const double s1 = gx * (rows[i].y_m - ay) - gy * (rows[i].x_m - ax);
+    if ((s0 < 0.0) == (s1 < 0.0)) continue;
+    const double f = s0 / (s0 - s1);
+    const double px = rows[i - 1].x_m + f * (rows[i].x_m - rows[i - 1].x_m);
+    const double py = rows[i - 1].y_m + f * (rows[i].y_m - rows[i - 1].y_m);
+    const double u = ((px - ax) * gx + (py - ay) * gy) / g2;
+    if (u < 0.0 || u > 1.0) continue;
+    const double dir = s1 > s0 ? 1.0 : -1.0;
+    if (forward == 0.0) forward = dir;
+    if (dir == forward) cross.push_back(i);
+  }
+  if (cross.size() < 2) return;
+  const std::size_t from = cross[cross.size() - 2], to = cross.back();
+  double n = 0, mean_ay = 0, m2_ay = 0, ey2 = 0, speed = 0, beta = 0;
+  for (std::size_t i = from; i < to; ++i) {
+    const LapSample& q = rows[i];
+    n += 1.0;
+    const double d = q.ay_mps2 - mean_ay;
+    mean_ay += d / n;
+    m2_ay += d * (q.ay_mps2 - mean_ay);
+    ey2 += q.ey_m * q.ey_m;
+    speed += q.speed_mps;
+    beta += std::abs(q.sideslip_rad);
+  }
+  if (n < 1.0) return;
+  r.has_last_lap = true;
+  r.last_lap_time_s = rows[to].t_s - rows[from].t_s;
+  r.last_lap_lat_accel_std_mps2 = std::sqrt(m2_ay / n);
+  r.last_lap_lateral_error_rms_m = std::sqrt(ey2 / n);
+  r.last_lap_avg_speed_mps = speed / n;
+  r.last_lap_avg_sideslip_rad = beta / n;
 }
 
 std::string comparison_table(const std::vector<RunSummary>& runs) {
@@ -101,6 +196,14 @@ std::string comparison_table(const std::vector<RunSummary>& runs) {
     row("lap " + std::to_string(i + 1) + " time (s)", [&](const RunSummary& r) {
       return i < r.laps_s.size() ? num(r.laps_s[i], 3) : std::string("-");
     });
+  auto last = [&](double RunSummary::*f, int d) {
+    return [&, f, d](const RunSummary& r) { return r.has_last_lap ? num(r.*f, d) : "-"; };
+  };
+  row("last lap: std dev of lat. accel (m/s^2)", last(&RunSummary::last_lap_lat_accel_std_mps2, 3));
+  row("last lap: lateral error RMS (m)", last(&RunSummary::last_lap_lateral_error_rms_m, 3));
+  row("last lap: average speed (m/s)", last(&RunSummary::last_lap_avg_speed_mps, 3));
+  row("last lap: average sideslip (rad)", last(&RunSummary::last_lap_avg_sideslip_rad, 4));
+  row("last lap: time, telemetry (s)", last(&RunSummary::last_lap_time_s, 2));
   row("localization RMSE (m)", [&](const RunSummary& r) { return num(r.localization_rmse_m, 4); });
   row("localization max error (m)",
       [&](const RunSummary& r) { return num(r.localization_max_error_m, 4); });

@@ -1325,6 +1325,8 @@ const Table<autonomy::MpcConfig>& mpc_table() {
       real("max_violation", &M::max_violation, 0.0, 10.0, ""),
       flag("warm_start", &M::warm_start),
       flag("adaptive_mu", &M::adaptive_mu),
+      flag("loqo_mu_oracle", &M::loqo_mu_oracle),
+      flag("cornering_feedforward", &M::cornering_feedforward),
       integer("reset_warm_start_after", &M::reset_warm_start_after, 1, 100000),
       integer("fallback_after", &M::fallback_after, 1, 100000),
       integer("emergency_after", &M::emergency_after, 1, 100000),

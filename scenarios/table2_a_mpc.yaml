@@ -19,6 +19,11 @@ sensors:
 autonomy:
   rate_hz: 20.0
   controller: mpc
+  # Steering changes weighted 10x the default (200): the local path's
+  # curvature ripple is not followed, last-lap a_y std 0.20 instead of 0.49
+  # m/s^2 and lateral RMS 0.009 instead of 0.020 m (docs/mpc.md).
+  mpc:
+    problem: {weight_steer_change: 2000.0}
   localization:
     mode: ekf
     lidar_odometry: {method: icp}

@@ -221,6 +221,7 @@ MpcController::MpcController(const MpcConfig& cfg)
   o.SetIntegerValue("max_iter", cfg_.max_iterations);
   o.SetNumericValue("max_cpu_time", cfg_.max_cpu_time_s);
   o.SetStringValue("mu_strategy", cfg_.adaptive_mu ? "adaptive" : "monotone");
+  o.SetStringValue("mu_oracle", cfg_.loqo_mu_oracle ? "loqo" : "quality-function");
   // Measured on the test field (bench_mpc): no iterative refinement unless
   // the residual asks for it saves ~15 %. Most of a solve is MUMPS' analysis
   // (redone on every OptimizeTNLP), and in it the ordering: QAMD (6) instead
@@ -262,12 +263,13 @@ void MpcController::set_solver_caps(int max_iterations, double max_cpu_time_s) {
 }
 
 void MpcController::accel_to_pedals(const MpcVehicleModel& m, double a_mps2, double u_mps,
-                                    double& throttle, double& brake) {
+                                    double& throttle, double& brake, double extra_force_n) {
   const double q = 0.5 * m.air_density_kgpm3 * u_mps * u_mps;
   const double moving = std::clamp(u_mps / 0.1, -1.0, 1.0);  // resistances fade at rest
   const double force =
       m.mass_kg * a_mps2 + q * m.drag_area_m2 * (u_mps >= 0.0 ? 1.0 : -1.0) +
-      m.rolling_resistance * (m.mass_kg * kGravity + q * m.downforce_area_m2) * moving;
+      m.rolling_resistance * (m.mass_kg * kGravity + q * m.downforce_area_m2) * moving +
+      extra_force_n;
   throttle = brake = 0.0;
   if (force >= 0.0) {
     const double drive = std::min(m.max_drive_force_n, m.drivetrain_efficiency * m.max_power_w /
@@ -589,7 +591,11 @@ ControlCommand MpcController::command_from_plan(const VehicleStateEstimate& st,
   cmd.steer_rad = std::clamp(at(t_in_plan + cfg_.steer_lead_s, &MpcPlanPoint::steer_rad),
                              -ps.max_steer_rad, ps.max_steer_rad);
   const double a = at(t_in_plan + 0.5 * h, &MpcPlanPoint::ax_mps2);
-  accel_to_pedals(ps.model, a, st.vx_mps, cmd.throttle, cmd.brake);
+  const double corner = cfg_.cornering_feedforward
+                            ? cornering_resistance_n(ps.model, std::max(0.0, st.vx_mps), st.vy_mps,
+                                                     st.yaw_rate_radps, st.steer_rad)
+                            : 0.0;
+  accel_to_pedals(ps.model, a, st.vx_mps, cmd.throttle, cmd.brake, corner);
   return cmd;
 }
 

@@ -12,6 +12,11 @@
 // actuator's delay and lag). Longitudinal: the planned a_x averaged over the
 // next step, turned into a force by force balance
 //   F = M a_x + 0.5 rho CdA U|U| + c_rr (M g + 0.5 rho ClA U^2)
+//       [+ F_yf sin delta - M V r   (cornering_feedforward)]
+// The model's U' = a_x (eq. 18) is the net rate of U; in a corner the front
+// tyre's lateral force leans back with the wheel and the body frame adds V r,
+// which on the test field at 10.5 m/s costs ~0.2 m/s^2: without the last
+// term the car settles ~0.3 m/s under the reference (measured, table2_a).
 // then throttle = F / min(F_drive, eta P / max(U, 1)) for F >= 0, else
 // brake = -F / F_brake (both clamped to 0..1).
 //
@@ -69,6 +74,12 @@ struct MpcConfig {
   double max_violation = 1e-3;         // largest constraint violation of a plan that is used
   bool warm_start = true;              // shifted previous primal and dual solution
   bool adaptive_mu = true;             // mu_strategy adaptive (bench_mpc: half the iterations)
+  // mu_oracle for the adaptive strategy: LOQO's rule (Vanderbei & Shanno
+  // 1999) instead of Ipopt's quality function, which needs extra linear
+  // solves per iteration (bench_mpc: -15 % CPU per solve, 1.79 instead of
+  // 1.58 iterations, the same closed loop).
+  bool loqo_mu_oracle = true;
+  bool cornering_feedforward = true;  // cornering resistance in the pedal force (above)
   // Failure policy (consecutive failed solves)
   int reset_warm_start_after = 3;
   int fallback_after = 5;
@@ -148,8 +159,9 @@ class MpcController {
   const MpcConfig& config() const { return cfg_; }
 
   // The throttle/brake that give acceleration a at speed u (force balance above).
+  // extra_force_n: more resistance to overcome (cornering_resistance_n).
   static void accel_to_pedals(const MpcVehicleModel& m, double a_mps2, double u_mps,
-                              double& throttle, double& brake);
+                              double& throttle, double& brake, double extra_force_n = 0.0);
 
  private:
   struct Solver;

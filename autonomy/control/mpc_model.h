@@ -117,6 +117,36 @@ T fiala_force(const T& t, double c, const T& f_max) {
            (c * c * c / 27.0) * t * t * t * inv_f * inv_f);
 }
 
+// Lateral forces of the front (wheel frame) and rear axle (eq. 19-20, brush
+// tyre) at speed u (ueff = sqrt(u^2 + u0^2)) and steering cos/sin cd, sd.
+template <class T>
+void axle_forces(const MpcVehicleModel& p, const T& u, const T& ueff, const T& v, const T& r,
+                 const T& cd, const T& sd, T& fyf, T& fyr) {
+  constexpr double g = 9.81;
+  const double lf = p.lf(), lr = p.cg_to_rear_m, L = p.wheelbase_m;
+  const T a = T(v + lf * r) / ueff;
+  const T tf = T(a * cd - sd) / T(cd + a * sd);
+  const T tr = T(v - lr * r) / ueff;
+  const T down = T(0.5 * p.air_density_kgpm3 * p.downforce_area_m2) * u * u;
+  const T fzf = T(p.mass_kg * g * lr / L) + p.aero_balance_front * down;
+  const T fzr = T(p.mass_kg * g * lf / L) + (1.0 - p.aero_balance_front) * down;
+  fyf = fiala_force(tf, p.cornering_stiffness_front_npr, T(p.mu * fzf));
+  fyr = fiala_force(tr, p.cornering_stiffness_rear_npr, T(p.mu * fzr));
+}
+
+// The resistance to the longitudinal motion that cornering adds (body x):
+// the front tyre's lateral force leans back with the wheel (F_yf sin delta)
+// and the body-frame rate of U carries + V r, so with U' = a_x in the model
+// the drive force has to supply M a_x + F_yf sin delta - M V r more than the
+// straight-line resistances (mpc.h, actuation).
+inline double cornering_resistance_n(const MpcVehicleModel& p, double u, double v, double r,
+                                     double delta) {
+  const double ueff = std::sqrt(u * u + p.slip_speed_floor_mps * p.slip_speed_floor_mps);
+  double fyf = 0.0, fyr = 0.0;
+  axle_forces(p, u, ueff, v, r, std::cos(delta), std::sin(delta), fyf, fyr);
+  return fyf * std::sin(delta) - p.mass_kg * v * r;
+}
+
 // The rates of the states that feed back (U, V, r, delta_f, a_x, e_y, e_psi)
 // and the two sideslip margins: out[kU..kEpsi], out[10], out[11]; w has kNw
 // entries, of which x, y, psi are not read (no other rate depends on them).
@@ -126,8 +156,7 @@ void feedback_function(const MpcVehicleModel& p, double alpha_rear_limit_rad, co
   using std::cos;
   using std::sin;
   using std::sqrt;
-  constexpr double g = 9.81;
-  const double lf = p.lf(), lr = p.cg_to_rear_m, L = p.wheelbase_m;
+  const double lf = p.lf(), lr = p.cg_to_rear_m;
   const T& u = w[kU];
   const T& v = w[kV];
   const T& r = w[kR];
@@ -136,14 +165,8 @@ void feedback_function(const MpcVehicleModel& p, double alpha_rear_limit_rad, co
   const T cd = cos(delta), sd = sin(delta);
   const double u0 = p.slip_speed_floor_mps;
   const T ueff = sqrt(T(u * u + u0 * u0));
-  const T a = T(v + lf * r) / ueff;
-  const T tf = T(a * cd - sd) / T(cd + a * sd);
-  const T tr = T(v - lr * r) / ueff;
-  const T down = T(0.5 * p.air_density_kgpm3 * p.downforce_area_m2) * u * u;
-  const T fzf = T(p.mass_kg * g * lr / L) + p.aero_balance_front * down;
-  const T fzr = T(p.mass_kg * g * lf / L) + (1.0 - p.aero_balance_front) * down;
-  const T fyf = fiala_force(tf, p.cornering_stiffness_front_npr, T(p.mu * fzf));
-  const T fyr = fiala_force(tr, p.cornering_stiffness_rear_npr, T(p.mu * fzr));
+  T fyf, fyr;
+  axle_forces(p, u, ueff, v, r, cd, sd, fyf, fyr);
   const T fyf_body = fyf * cd;
   out[kU] = w[kAx];
   out[kV] = T(fyf_body + fyr) / p.mass_kg - u * r;

@@ -637,6 +637,32 @@ TEST(MpcController, PedalMapInvertsForceBalance) {
   EXPECT_EQ(th, 0.0);
   EXPECT_GT(br, 0.0);
   EXPECT_LT(br, 1.0);
+  // The extra force (cornering resistance) adds to the balance.
+  double th2, br2;
+  MpcController::accel_to_pedals(m, 2.0, 10.0, th2, br2, 150.0);
+  EXPECT_NEAR(th2 * m.max_drive_force_n, force + 150.0, 1e-9);
+}
+
+// Cornering resistance F_yf sin delta - M V r: zero straight ahead, the same
+// for a left and a mirrored right turn, and in a steady corner (R = 15 m at
+// 10.5 m/s, the test field) a few tenths of m/s^2 as the sim's body
+// dynamics have it.
+TEST(MpcController, CorneringResistanceOfASteadyTurn) {
+  const MpcVehicleModel m;
+  EXPECT_NEAR(cornering_resistance_n(m, 10.0, 0.0, 0.0, 0.0), 0.0, 1e-12);
+  // Steady left turn: r = U / R, a small sideslip, the steer the front
+  // needs (kinematic + a little understeer).
+  const double u = 10.5, r = u / 15.0, v = 0.2, delta = 0.12;
+  const double left = cornering_resistance_n(m, u, v, r, delta);
+  const double right = cornering_resistance_n(m, u, -v, -r, -delta);
+  EXPECT_NEAR(left, right, 1e-9);
+  double fyf = 0.0, fyr = 0.0;
+  const double ueff = std::sqrt(u * u + m.slip_speed_floor_mps * m.slip_speed_floor_mps);
+  mpc::axle_forces(m, u, ueff, v, r, std::cos(delta), std::sin(delta), fyf, fyr);
+  EXPECT_GT(fyf, 0.0);  // a left turn: the front pushes left
+  EXPECT_NEAR(left, fyf * std::sin(delta) - m.mass_kg * v * r, 1e-9);
+  EXPECT_GT(left / m.mass_kg, 0.05);
+  EXPECT_LT(left / m.mass_kg, 1.0);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // Table II metrics, laps and localization figures as the run produced them.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -58,4 +59,47 @@ TEST(Compare, ReadsBackWhatTheRunWrote) {
   EXPECT_NE(table.find("localization RMSE"), std::string::npos);
 
   EXPECT_THROW(sc::read_report("/nonexistent/run"), std::runtime_error);
+}
+
+// The last-lap window: samples between the last two forward crossings of the
+// gate; a backward crossing does not count; fewer than two: no window.
+TEST(Compare, LastLapWindowIsBetweenTheLastTwoForwardCrossings) {
+  // A car on the unit circle of radius 10 m (counter-clockwise), gate across
+  // the track at (10, 0): x from 9 to 11 on y = 0. Three laps at 1 rad/s
+  // (6.28 s each), 10 Hz. Lap 3 is driven with a_y = 2 + sin, e_y = 0.3,
+  // speed 12 and sideslip -0.05; laps 1-2 with other values.
+  std::vector<sc::LapSample> rows;
+  const double two_pi = 6.283185307179586;
+  for (int i = 0; i <= 200; ++i) {
+    const double t = 0.1 * i + 0.05;  // never exactly on the gate
+    sc::LapSample q;
+    q.t_s = t;
+    q.x_m = 10.0 * std::cos(t);
+    q.y_m = 10.0 * std::sin(t);
+    const bool lap3 = t > 2.0 * two_pi;
+    q.speed_mps = lap3 ? 12.0 : 5.0;
+    q.ay_mps2 = lap3 ? 2.0 + std::sin(3.0 * t) : 0.0;
+    q.ey_m = lap3 ? 0.3 : 1.0;
+    q.sideslip_rad = lap3 ? -0.05 : 0.2;
+    rows.push_back(q);
+  }
+  sc::RunSummary r;
+  sc::last_lap_window(rows, 9.0, 0.0, 11.0, 0.0, r);
+  ASSERT_TRUE(r.has_last_lap);
+  EXPECT_NEAR(r.last_lap_time_s, two_pi, 0.11);
+  EXPECT_NEAR(r.last_lap_avg_speed_mps, 12.0, 0.3);  // at most one sample of lap 2
+  EXPECT_NEAR(r.last_lap_lateral_error_rms_m, 0.3, 0.05);
+  EXPECT_NEAR(r.last_lap_avg_sideslip_rad, 0.05, 0.01);
+  EXPECT_NEAR(r.last_lap_lat_accel_std_mps2, std::sqrt(0.5), 0.08);  // std of sin
+
+  // Stopped after one crossing: no lap is bounded by two.
+  std::vector<sc::LapSample> short_run(rows.begin(), rows.begin() + 70);  // t < 7 s
+  sc::RunSummary s1;
+  sc::last_lap_window(short_run, 9.0, 0.0, 11.0, 0.0, s1);
+  EXPECT_FALSE(s1.has_last_lap);
+
+  // A gate the car never crosses inside its ends: no window.
+  sc::RunSummary s2;
+  sc::last_lap_window(rows, 20.0, 0.0, 30.0, 0.0, s2);
+  EXPECT_FALSE(s2.has_last_lap);
 }
