@@ -2,6 +2,8 @@
 // LP_NUM_THREADS=0, one core) over the benchmarks' 300-cone scene (two rings
 // of 150 cones around a 15 m circle, every 10th inner cone a big one, the car
 // on the centreline), and the cost of the label pass and of PNG encoding.
+// cone_triangles: the near meshes of all cones; drawn_triangles: those of
+// the last frame (cones in view, far ones coarse, surely back-facing ones out).
 // Issue 5 targets: >= 400 frames/s rendering; >= 100 labelled images/s for
 // `shark dataset camera` (bench_camera_dataset measures the command's loop).
 #include <benchmark/benchmark.h>
@@ -45,6 +47,7 @@ void frames(benchmark::State& state, bool noise) {
   state.counters["frames_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["cone_triangles"] = static_cast<double>(r.cone_triangles());
+  state.counters["drawn_triangles"] = static_cast<double>(r.drawn_cone_triangles());
 }
 void BM_Render300Cones(benchmark::State& s) { frames(s, false); }
 void BM_Render300ConesNoise(benchmark::State& s) { frames(s, true); }

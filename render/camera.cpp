@@ -40,6 +40,7 @@ void validate(const CameraConfig& c) {
   if (!(c.gain > 0.0 && c.gain <= 10.0)) bad("gain must be in (0, 10]");
   if (!(c.noise_sigma_dn >= 0.0 && c.noise_sigma_dn <= 50.0))
     bad("noise_sigma_dn must be in [0, 50]");
+  if (!(c.lod_px >= 0.0 && std::isfinite(c.lod_px))) bad("lod_px must be >= 0 (finite)");
 }
 
 Eigen::Isometry3d mount_to_body(const autonomy::SensorMount& m) {

@@ -45,6 +45,11 @@ struct CameraConfig {
   double far_m = 1000.0;        // [m] farthest rendered depth (the ground reaches 900 m)
   double gain = 1.0;            // sensor exposure gain (multiplies the scene's exposure)
   double noise_sigma_dn = 1.0;  // [DN] read noise, 1-sigma per channel (8-bit levels)
+  // [px] cones whose bounding sphere spans fewer pixels (diameter at the
+  // focal length) are drawn with the far mesh (kConeSegmentsFar); 0: never.
+  // Off by default: at 16 px it saved ~0.1-0.2 ms a frame but the shipped
+  // detector's held-out mAP went 0.749 -> 0.746 (it was trained without it).
+  double lod_px = 0.0;
 };
 
 // Throws std::invalid_argument naming the field.

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
 
 namespace shark::render {
 
@@ -88,7 +89,8 @@ Eigen::Matrix4d cone_pose(const SceneCone& cone) {
 }
 
 void append_cone_mesh(const SceneCone& cone, std::uint32_t id, std::vector<MeshVertex>& verts,
-                      std::vector<std::uint32_t>& indices) {
+                      std::vector<std::uint32_t>& indices, int segments) {
+  if (segments < 3) throw std::invalid_argument("append_cone_mesh: segments must be >= 3");
   const ConeDims& d = cone_dims(cone.color);
   const Eigen::Matrix4d m = cone_pose(cone);
   Builder b{m.topLeftCorner<3, 3>(),
@@ -132,15 +134,15 @@ void append_cone_mesh(const SceneCone& cone, std::uint32_t id, std::vector<MeshV
     const double r1 = d.bottom_radius_m + f1 * (d.top_radius_m - d.bottom_radius_m);
     const Rgb& col = is_stripe[band] ? stripe : body;
     const std::uint32_t first = static_cast<std::uint32_t>(verts.size());
-    for (int i = 0; i < kConeSegments; ++i) {
-      const double a = 2.0 * kPi * i / kConeSegments;
+    for (int i = 0; i < segments; ++i) {
+      const double a = 2.0 * kPi * i / segments;
       const double ca = std::cos(a), sa = std::sin(a);
       const V n(nc * ca, nc * sa, nz);
       b.add(V(r0 * ca, r0 * sa, z0), n, col);
       b.add(V(r1 * ca, r1 * sa, z1), n, col);
     }
-    for (int i = 0; i < kConeSegments; ++i) {
-      const std::uint32_t j = (i + 1) % kConeSegments;
+    for (int i = 0; i < segments; ++i) {
+      const std::uint32_t j = (i + 1) % segments;
       const std::uint32_t lo0 = first + 2 * i, hi0 = lo0 + 1;
       const std::uint32_t lo1 = first + 2 * j, hi1 = lo1 + 1;
       b.tri(lo0, lo1, hi1);
@@ -149,13 +151,12 @@ void append_cone_mesh(const SceneCone& cone, std::uint32_t id, std::vector<MeshV
   }
   // Cap: a fan.
   const std::uint32_t centre = b.add(V(0, 0, d.height_m), V::UnitZ(), body);
-  for (int i = 0; i < kConeSegments; ++i) {
-    const double a = 2.0 * kPi * i / kConeSegments;
+  for (int i = 0; i < segments; ++i) {
+    const double a = 2.0 * kPi * i / segments;
     b.add(V(d.top_radius_m * std::cos(a), d.top_radius_m * std::sin(a), d.height_m), V::UnitZ(),
           body);
   }
-  for (int i = 0; i < kConeSegments; ++i)
-    b.tri(centre, centre + 1 + i, centre + 1 + (i + 1) % kConeSegments);
+  for (int i = 0; i < segments; ++i) b.tri(centre, centre + 1 + i, centre + 1 + (i + 1) % segments);
 }
 
 std::vector<Eigen::Vector3d> cone_mesh_points(const SceneCone& cone) {

@@ -12,6 +12,9 @@
 namespace shark::render {
 
 constexpr int kConeSegments = 16;
+// The renderer's far level of detail: this many segments around (the
+// polygon's corners are every other corner of the near mesh's).
+constexpr int kConeSegmentsFar = 8;
 
 // 32 bytes: what the vertex buffer holds.
 struct MeshVertex {
@@ -22,9 +25,10 @@ struct MeshVertex {
 };
 static_assert(sizeof(MeshVertex) == 32);
 
-// Appends the mesh of `cone` (world frame) with the id colour of `id`.
+// Appends the mesh of `cone` (world frame) with the id colour of `id`,
+// `segments` (>= 3) around.
 void append_cone_mesh(const SceneCone& cone, std::uint32_t id, std::vector<MeshVertex>& verts,
-                      std::vector<std::uint32_t>& indices);
+                      std::vector<std::uint32_t>& indices, int segments = kConeSegments);
 
 // The mesh vertices of the cone (world frame), for projected extents.
 std::vector<Eigen::Vector3d> cone_mesh_points(const SceneCone& cone);

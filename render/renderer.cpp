@@ -23,6 +23,15 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kGroundHalfM = 900.0;  // ground square half side, < far_m
 constexpr int kTexSize = 512;
+// Sky cells are left out where the ground surely hides them: its hit this far
+// from the ground square's centre at most (half side 900 m), and at an NDC
+// depth at most kSkyCullNdc (the sky is drawn at 0.99999), before the far plane.
+constexpr double kSkyNdc = 0.99999;
+constexpr double kSkyCullNdc = 0.99998;
+constexpr double kSkyCullHalfM = kGroundHalfM - 50.0;
+// Cone triangles are left out when the camera lies behind their plane, seen
+// at more than asin(0.1) = 5.7 deg from it: sin^2 of that angle.
+constexpr float kBackFaceSin2 = 0.01f;
 constexpr std::uint64_t kTextureSeed = 0x6A09E667F3BCC908ull;
 constexpr std::uint64_t kNoiseSeed = 0xBB67AE8584CAA73Bull;
 constexpr std::size_t kNoiseOffsets = std::size_t{1} << 20;  // distinct noise frames
@@ -91,7 +100,7 @@ uniform vec3 u_sun_dir;
 uniform vec3 u_glow;
 out vec3 v_col;
 void main() {
-  gl_Position = vec4(gl_Vertex.xy, 0.99999, 1.0);
+  gl_Position = vec4(gl_Vertex.xy, 0.99999, 1.0);  // kSkyNdc
   vec3 eye = vec3((gl_Vertex.x + u_ray.x) * u_ray.y, (gl_Vertex.y + u_ray.z) * u_ray.w, -1.0);
   vec3 d = normalize(u_eye_to_world * eye);
   float e = sqrt(max(d.z, 0.0));
@@ -203,6 +212,54 @@ std::uint64_t hash_cones(const std::vector<SceneCone>& cones) {
   return h;
 }
 
+// RGBA -> RGB: four-byte copies that overlap the next pixel's first byte
+// (rewritten by the next copy) instead of a byte loop.
+void rgba_to_rgb(const std::uint8_t* src, std::size_t n, std::uint8_t* dst) {
+  if (n == 0) return;
+  for (std::size_t i = 0; i + 1 < n; ++i) std::memcpy(dst + 3 * i, src + 4 * i, 4);
+  std::memcpy(dst + 3 * (n - 1), src + 4 * (n - 1), 3);
+}
+
+// dst[j] += lround(k z[j]), clamped to 0..255. lround(k q) over the 256 int8
+// values q is computed as sign(q) ((|q| mul + 2^15) >> 16) with an integer
+// `mul` checked against lround for every q, so the pixels are those of the
+// table lookup, in a loop the compiler vectorises (the lookup loop cost
+// ~0.5 ms a frame). Falls back to the lookup if no `mul` reproduces the table.
+void add_noise(const std::int8_t* z, double k, std::uint8_t* dst, std::size_t count) {
+  std::int32_t table[256];
+  for (int q = -128; q < 128; ++q) table[q + 128] = static_cast<std::int32_t>(std::lround(k * q));
+  const double guess = std::round(k * 65536.0);
+  std::int64_t mul = -1;
+  for (const double cand : {guess, guess - 1.0, guess + 1.0}) {
+    if (cand < 0.0 || cand > 8.0e6) continue;  // |q| mul + 2^15 must fit in 31 bits
+    const std::int64_t c = static_cast<std::int64_t>(cand);
+    bool same = true;
+    for (int q = -128; q < 128 && same; ++q) {
+      const std::int64_t aq = q < 0 ? -q : q, r = (aq * c + 32768) >> 16;
+      same = (q < 0 ? -r : r) == table[q + 128];
+    }
+    if (same) {
+      mul = c;
+      break;
+    }
+  }
+  if (mul < 0) {
+    for (std::size_t j = 0; j < count; ++j) {
+      const int v = dst[j] + table[z[j] + 128];
+      dst[j] = static_cast<std::uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
+    }
+    return;
+  }
+  const std::int32_t m32 = static_cast<std::int32_t>(mul);
+  for (std::size_t j = 0; j < count; ++j) {
+    const std::int32_t q = z[j];
+    const std::int32_t aq = q < 0 ? -q : q;
+    const std::int32_t r = (aq * m32 + 32768) >> 16;
+    const std::int32_t v = dst[j] + (q < 0 ? -r : r);
+    dst[j] = static_cast<std::uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
+  }
+}
+
 void set_mat4(GLint loc, const Eigen::Matrix4d& m) {
   const Eigen::Matrix4f f = m.cast<float>();  // column-major, as GL wants
   glUniformMatrix4fv(loc, 1, GL_FALSE, f.data());
@@ -227,28 +284,37 @@ struct OsMesaRenderer::Impl {
   double ccx = 0.0, ccy = 0.0;       // canvas principal point
   std::vector<std::uint8_t> canvas;  // RGBA, top row first
   std::vector<std::int8_t> noise;    // kNoiseScale N(0, 1), kNoiseOffsets + w h 3 entries
+  std::vector<std::int8_t> scaled;   // lround(scaled_k noise), for runs at one sigma
+  double scaled_k = -1.0, last_k = -1.0;
   cv::Mat map1, map2;  // distortion warp (empty: none), fixed point for the colour pass
   cv::Mat mapx, mapy;  // the same as floats: nearest for the id pass rounds with
                        // them (with fixed-point maps OpenCV's nearest floors)
   cv::Mat warped;      // RGBA after the warp
   GLuint cone_prog = 0, ground_prog = 0, sky_prog = 0, id_prog = 0;
-  GLuint vbo = 0, ibo = 0, tex = 0;
+  GLuint vbo = 0, tex = 0;
   std::uint64_t cone_hash = 0;
   bool have_cones = false;
-  std::size_t triangles = 0;
-  // Per cone: first index, index count, bounding sphere (world).
+  std::size_t triangles_near = 0;  // of all cones' near meshes
+  std::size_t drawn = 0;           // triangles in the last frame's draw ranges
+  // Per cone: first index, index count (near meshes, then far meshes),
+  // bounding sphere (world).
   std::vector<GLsizei> first, count;
   std::vector<Eigen::Vector4d> spheres;
-  // The cones inside the view, as glMultiDrawElements wants them.
-  std::vector<GLsizei> draw_count;
-  std::vector<const void*> draw_offset;
+  std::vector<std::uint32_t> indices;  // the buffer's indices
+  std::vector<float> faces;            // per triangle: centroid xyz, unit normal xyz (world)
+  // The frame's triangles: the cones in view less their surely back-facing
+  // triangles; in frame_ibo.
+  std::vector<std::uint32_t> frame_idx;
+  GLuint frame_ibo = 0;
 
   void make_current() {
     if (!OSMesaMakeCurrent(ctx, canvas.data(), GL_UNSIGNED_BYTE, cw, ch))
       throw std::runtime_error("OsMesaRenderer: OSMesaMakeCurrent failed");
   }
-  void bind_cones(const Scene& scene);  // uploads the buffers if the cone list changed
-  void cull(const CameraModel& cam, const Eigen::Isometry3d& w2c);
+  // Uploads the buffers if the cone list changed; far meshes too if `far`.
+  void bind_cones(const Scene& scene, bool far);
+  void cull(const CameraModel& cam, const Eigen::Isometry3d& w2c, const Eigen::Vector3d& cam_pos);
+  void draw_cones(bool ids);
   void draw_ground(const Eigen::Vector3d& cam_pos);
   void to_rgba(bool ids);  // canvas -> (warped) image; sets src
   const std::uint8_t* src = nullptr;
@@ -320,7 +386,7 @@ OsMesaRenderer::OsMesaRenderer(const CameraConfig& cfg) : camera_(cfg), impl_(ne
   m.sky_prog = program(kSkyVs, kSkyFs);
   m.id_prog = program(kIdVs, kIdFs);
   glGenBuffers(1, &m.vbo);
-  glGenBuffers(1, &m.ibo);
+  glGenBuffers(1, &m.frame_ibo);
   glGenTextures(1, &m.tex);
   const std::vector<std::uint8_t> tex = ground_texture();
   glBindTexture(GL_TEXTURE_2D, m.tex);
@@ -347,7 +413,8 @@ OsMesaRenderer::~OsMesaRenderer() {
   if (impl_ && impl_->ctx) OSMesaDestroyContext(impl_->ctx);
 }
 
-std::size_t OsMesaRenderer::cone_triangles() const { return impl_->triangles; }
+std::size_t OsMesaRenderer::cone_triangles() const { return impl_->triangles_near; }
+std::size_t OsMesaRenderer::drawn_cone_triangles() const { return impl_->drawn; }
 
 namespace {
 
@@ -380,77 +447,125 @@ void uniform3(GLuint prog, const char* name, const Eigen::Vector3d& v) {
 
 }  // namespace
 
-void OsMesaRenderer::Impl::bind_cones(const Scene& scene) {
+void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
   glBindBuffer(GL_ARRAY_BUFFER, vbo);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
   const std::uint64_t h = hash_cones(scene.cones);
   if (have_cones && h == cone_hash) return;
   std::vector<MeshVertex> verts;
   std::vector<std::uint32_t> idx;
-  verts.reserve(scene.cones.size() * 140);
-  idx.reserve(scene.cones.size() * 420);
+  verts.reserve(scene.cones.size() * (far ? 210 : 140));
+  idx.reserve(scene.cones.size() * (far ? 630 : 420));
   first.clear();
   count.clear();
   spheres.clear();
-  for (std::size_t i = 0; i < scene.cones.size(); ++i) {
-    const std::size_t v0 = verts.size(), i0 = idx.size();
-    append_cone_mesh(scene.cones[i], static_cast<std::uint32_t>(i + 1), verts, idx);
-    first.push_back(static_cast<GLsizei>(i0));
-    count.push_back(static_cast<GLsizei>(idx.size() - i0));
-    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = -lo;
-    for (std::size_t k = v0; k < verts.size(); ++k) {
-      const Eigen::Vector3d p(verts[k].p[0], verts[k].p[1], verts[k].p[2]);
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
+  // Near meshes of all cones, then (with `far`) the far meshes: cone i's
+  // far mesh is range n + i.
+  const std::size_t nc = scene.cones.size();
+  for (const int segments : {kConeSegments, far ? kConeSegmentsFar : 0})
+    for (std::size_t i = 0; i < nc && segments > 0; ++i) {
+      const std::size_t v0 = verts.size(), i0 = idx.size();
+      append_cone_mesh(scene.cones[i], static_cast<std::uint32_t>(i + 1), verts, idx, segments);
+      first.push_back(static_cast<GLsizei>(i0));
+      count.push_back(static_cast<GLsizei>(idx.size() - i0));
+      if (segments != kConeSegments) continue;
+      Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = -lo;
+      for (std::size_t k = v0; k < verts.size(); ++k) {
+        const Eigen::Vector3d p(verts[k].p[0], verts[k].p[1], verts[k].p[2]);
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+      }
+      const Eigen::Vector3d c = 0.5 * (lo + hi);
+      spheres.emplace_back(c.x(), c.y(), c.z(), 0.5 * (hi - lo).norm() + 1e-3);
     }
-    const Eigen::Vector3d c = 0.5 * (lo + hi);
-    spheres.emplace_back(c.x(), c.y(), c.z(), 0.5 * (hi - lo).norm() + 1e-3);
-  }
+  triangles_near = 0;
+  for (std::size_t i = 0; i < nc; ++i) triangles_near += static_cast<std::size_t>(count[i]) / 3;
   glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(verts.size() * sizeof(MeshVertex)),
                verts.data(), GL_STATIC_DRAW);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(idx.size() * sizeof(std::uint32_t)),
-               idx.data(), GL_STATIC_DRAW);
-  triangles = idx.size() / 3;
+  faces.resize(idx.size() * 2);
+  for (std::size_t t = 0; t < idx.size() / 3; ++t) {
+    const float* a = verts[idx[3 * t]].p;
+    const float* b = verts[idx[3 * t + 1]].p;
+    const float* c = verts[idx[3 * t + 2]].p;
+    const Eigen::Vector3d pa(a[0], a[1], a[2]), pb(b[0], b[1], b[2]), pc(c[0], c[1], c[2]);
+    const Eigen::Vector3d nrm = (pb - pa).cross(pc - pa);
+    const double len = nrm.norm();
+    const Eigen::Vector3d n = len > 0.0 ? Eigen::Vector3d(nrm / len) : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d cen = (pa + pb + pc) / 3.0;
+    for (int k = 0; k < 3; ++k) {
+      faces[6 * t + k] = static_cast<float>(cen[k]);
+      faces[6 * t + 3 + k] = static_cast<float>(n[k]);
+    }
+  }
+  indices = std::move(idx);
   cone_hash = h;
   have_cones = true;
 }
 
 // Keeps the cones whose bounding sphere meets the view frustum (the canvas's
-// four side planes and the near plane); neighbours in the buffer merge into
-// one range.
-void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d& w2c) {
-  draw_count.clear();
-  draw_offset.clear();
+// four side planes and the near plane), each at its level of detail, and of
+// their triangles those that might face the camera: a triangle is left out
+// only if the camera lies clearly behind its plane (GL would cull it; the
+// margin keeps triangles whose snapped screen winding could differ), so the
+// pixels are those of drawing every triangle, with ~40 % fewer triangles
+// through llvmpipe.
+void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d& w2c,
+                                const Eigen::Vector3d& cam_pos) {
+  frame_idx.clear();
   const double a0 = (-0.5 - ccx) / cam.fx(), a1 = (cw - 0.5 - ccx) / cam.fx();
   const double b0 = (-0.5 - ccy) / cam.fy(), b1 = (ch - 0.5 - ccy) / cam.fy();
   const double na0 = std::sqrt(1.0 + a0 * a0), na1 = std::sqrt(1.0 + a1 * a1);
   const double nb0 = std::sqrt(1.0 + b0 * b0), nb1 = std::sqrt(1.0 + b1 * b1);
   const double near = cam.config().near_m, far = cam.config().far_m;
-  GLsizei run_first = -1, run_end = -1;
-  for (std::size_t i = 0; i < spheres.size(); ++i) {
-    const Eigen::Vector3d p = w2c * spheres[i].head<3>();
-    const double r = spheres[i].w();
+  // Far mesh where the sphere's diameter spans under lod_px pixels: depth >
+  // 2 r fx / lod_px.
+  const double lod_k = cam.config().lod_px > 0.0 ? 2.0 * cam.fx() / cam.config().lod_px : 1e300;
+  const float ex = static_cast<float>(cam_pos.x()), ey = static_cast<float>(cam_pos.y()),
+              ez = static_cast<float>(cam_pos.z());
+  const std::size_t nc = spheres.size();
+  drawn = 0;
+  for (std::size_t cone = 0; cone < nc; ++cone) {
+    const Eigen::Vector3d p = w2c * spheres[cone].head<3>();
+    const double r = spheres[cone].w();
     const bool in = p.z() > near - r && p.z() < far + r && (a0 * p.z() - p.x()) / na0 <= r &&
                     (p.x() - a1 * p.z()) / na1 <= r && (b0 * p.z() - p.y()) / nb0 <= r &&
                     (p.y() - b1 * p.z()) / nb1 <= r;
     if (!in) continue;
-    if (first[i] == run_end) {
-      run_end += count[i];
-      continue;
+    const std::size_t i = p.z() > lod_k * r ? nc + cone : cone;
+    const std::size_t t0 = static_cast<std::size_t>(first[i]) / 3;
+    const std::size_t t1 = t0 + static_cast<std::size_t>(count[i]) / 3;
+    for (std::size_t t = t0; t < t1; ++t) {
+      const float* fc = &faces[6 * t];
+      const float dx = ex - fc[0], dy = ey - fc[1], dz = ez - fc[2];
+      const float along = dx * fc[3] + dy * fc[4] + dz * fc[5];
+      if (along < 0.0f && along * along > kBackFaceSin2 * (dx * dx + dy * dy + dz * dz)) continue;
+      frame_idx.insert(frame_idx.end(), &indices[3 * t], &indices[3 * t] + 3);
     }
-    if (run_first >= 0) {
-      draw_count.push_back(run_end - run_first);
-      draw_offset.push_back(
-          reinterpret_cast<const void*>(static_cast<std::uintptr_t>(run_first) * 4));
-    }
-    run_first = first[i];
-    run_end = first[i] + count[i];
   }
-  if (run_first >= 0) {
-    draw_count.push_back(run_end - run_first);
-    draw_offset.push_back(
-        reinterpret_cast<const void*>(static_cast<std::uintptr_t>(run_first) * 4));
-  }
+  drawn = frame_idx.size() / 3;
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, frame_ibo);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER,
+               static_cast<GLsizeiptr>(frame_idx.size() * sizeof(std::uint32_t)), frame_idx.data(),
+               GL_STREAM_DRAW);
+}
+
+// The frame's cone triangles (cull() bound the buffers): shaded, or in id colours.
+void OsMesaRenderer::Impl::draw_cones(bool ids) {
+  if (frame_idx.empty()) return;
+  glEnableClientState(GL_VERTEX_ARRAY);
+  glEnableClientState(GL_COLOR_ARRAY);
+  if (!ids) glEnableClientState(GL_NORMAL_ARRAY);
+  glVertexPointer(3, GL_FLOAT, sizeof(MeshVertex),
+                  reinterpret_cast<const void*>(offsetof(MeshVertex, p)));
+  if (!ids)
+    glNormalPointer(GL_FLOAT, sizeof(MeshVertex),
+                    reinterpret_cast<const void*>(offsetof(MeshVertex, n)));
+  glColorPointer(4, GL_UNSIGNED_BYTE, sizeof(MeshVertex),
+                 ids ? reinterpret_cast<const void*>(offsetof(MeshVertex, id))
+                     : reinterpret_cast<const void*>(offsetof(MeshVertex, c)));
+  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(frame_idx.size()), GL_UNSIGNED_INT, nullptr);
+  if (!ids) glDisableClientState(GL_NORMAL_ARRAY);
+  glDisableClientState(GL_COLOR_ARRAY);
+  glDisableClientState(GL_VERTEX_ARRAY);
 }
 
 void OsMesaRenderer::Impl::draw_ground(const Eigen::Vector3d& cam_pos) {
@@ -547,28 +662,15 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   }
 
   // Cones.
-  m.bind_cones(scene);
-  m.cull(camera_, f.w2c);
-  if (!m.draw_count.empty()) {
+  m.bind_cones(scene, camera_.config().lod_px > 0.0);
+  m.cull(camera_, f.w2c, f.cam_pos);
+  if (!m.frame_idx.empty()) {
     glUseProgram(m.cone_prog);
     set_mat4(glGetUniformLocation(m.cone_prog, "u_mvp"), f.mvp);
     uniform3(m.cone_prog, "u_sun_dir", sun_dir);
     uniform3(m.cone_prog, "u_sun", sun);
     uniform3(m.cone_prog, "u_amb", amb);
-    glEnableClientState(GL_VERTEX_ARRAY);
-    glEnableClientState(GL_NORMAL_ARRAY);
-    glEnableClientState(GL_COLOR_ARRAY);
-    glVertexPointer(3, GL_FLOAT, sizeof(MeshVertex),
-                    reinterpret_cast<const void*>(offsetof(MeshVertex, p)));
-    glNormalPointer(GL_FLOAT, sizeof(MeshVertex),
-                    reinterpret_cast<const void*>(offsetof(MeshVertex, n)));
-    glColorPointer(4, GL_UNSIGNED_BYTE, sizeof(MeshVertex),
-                   reinterpret_cast<const void*>(offsetof(MeshVertex, c)));
-    glMultiDrawElements(GL_TRIANGLES, m.draw_count.data(), GL_UNSIGNED_INT, m.draw_offset.data(),
-                        static_cast<GLsizei>(m.draw_count.size()));
-    glDisableClientState(GL_COLOR_ARRAY);
-    glDisableClientState(GL_NORMAL_ARRAY);
-    glDisableClientState(GL_VERTEX_ARRAY);
+    m.draw_cones(false);
   }
   glBindBuffer(GL_ARRAY_BUFFER, 0);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
@@ -586,17 +688,52 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     uniform3(m.sky_prog, "u_zenith", rgb(a.sky_zenith_rgb, light));
     uniform3(m.sky_prog, "u_sun_dir", sun_dir);
     uniform3(m.sky_prog, "u_glow", rgb(a.sun_rgb, 0.3 * a.sun_intensity * light));
+    // The grid's cells whose four corner rays all meet the ground square
+    // well inside it and short of the far plane are covered by the ground
+    // (the ground under a convex cell is convex), where every sky fragment
+    // fails the depth test: they are left out (same pixels, the sky was a
+    // quarter of the frame's time). The triangles of the other cells are the
+    // strip's, vertex order included.
     constexpr int kGx = 16, kGy = 12;
+    const Eigen::Matrix4d inv = f.mvp.inverse();
+    const double gx = std::round(f.cam_pos.x()), gy = std::round(f.cam_pos.y());
+    // Eye depth t has NDC depth (f + n) / (f - n) - 2 f n / ((f - n) t).
+    const double zn = camera_.config().near_m, zf = camera_.config().far_m;
+    static_assert(kSkyCullNdc < kSkyNdc);
+    const double max_depth =
+        std::min(0.95 * zf, 2.0 * zf * zn / ((zf + zn) - kSkyCullNdc * (zf - zn)));
+    bool hit[kGy + 1][kGx + 1];
+    for (int j = 0; j <= kGy; ++j)
+      for (int i = 0; i <= kGx; ++i) {
+        const double x = -1.0 + 2.0 * i / kGx, y = -1.0 + 2.0 * j / kGy;
+        const Eigen::Vector4d pn = inv * Eigen::Vector4d(x, y, -1.0, 1.0);
+        const Eigen::Vector4d pf = inv * Eigen::Vector4d(x, y, 1.0, 1.0);
+        const Eigen::Vector3d a = pn.head<3>() / pn.w(), b = pf.head<3>() / pf.w();
+        const double dz = b.z() - a.z();
+        bool on = a.z() > 0.0 && dz < 0.0;
+        if (on) {
+          const Eigen::Vector3d g = a + (-a.z() / dz) * (b - a);
+          on = (f.w2c * g).z() < max_depth && std::abs(g.x() - gx) < kSkyCullHalfM &&
+               std::abs(g.y() - gy) < kSkyCullHalfM;
+        }
+        hit[j][i] = on;
+      }
+    glBegin(GL_TRIANGLES);
     for (int j = 0; j < kGy; ++j) {
       const float y0 = -1.0f + 2.0f * j / kGy, y1 = -1.0f + 2.0f * (j + 1) / kGy;
-      glBegin(GL_TRIANGLE_STRIP);
-      for (int i = 0; i <= kGx; ++i) {
-        const float x = -1.0f + 2.0f * i / kGx;
-        glVertex2f(x, y1);  // this order: counter-clockwise (not culled)
-        glVertex2f(x, y0);
+      for (int i = 0; i < kGx; ++i) {
+        if (hit[j][i] && hit[j][i + 1] && hit[j + 1][i] && hit[j + 1][i + 1]) continue;
+        const float x0 = -1.0f + 2.0f * i / kGx, x1 = -1.0f + 2.0f * (i + 1) / kGx;
+        // The strip's triangles 2i and 2i + 1 (counter-clockwise: not culled).
+        glVertex2f(x0, y1);
+        glVertex2f(x0, y0);
+        glVertex2f(x1, y1);
+        glVertex2f(x1, y1);
+        glVertex2f(x0, y0);
+        glVertex2f(x1, y0);
       }
-      glEnd();
     }
+    glEnd();
   }
   glDepthMask(GL_TRUE);
   glUseProgram(0);
@@ -611,29 +748,32 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   img.rgb.resize(static_cast<std::size_t>(w) * h * 3);
   const double sigma = std::hypot(camera_.config().noise_sigma_dn, a.noise_sigma_dn);
   const std::size_t n = static_cast<std::size_t>(w) * h;
-  const std::uint8_t* src = m.src;
-  std::uint8_t* dst = img.rgb.data();
-  if (sigma <= 0.0) {
-    for (std::size_t i = 0; i < n; ++i) {
-      dst[3 * i] = src[4 * i];
-      dst[3 * i + 1] = src[4 * i + 1];
-      dst[3 * i + 2] = src[4 * i + 2];
-    }
-  } else {
+  rgba_to_rgb(m.src, n, img.rgb.data());
+  if (sigma > 0.0) {
     // The frame's noise: the renderer's table of N(0, 1) draws, read from an
     // offset the noise seed and the stamp pick.
-    // Integer lookups (the float loop cost as much as the rendering).
-    const double k = sigma / kNoiseScale;
-    std::int16_t step[256];
-    for (int q = -128; q < 128; ++q) step[q + 128] = static_cast<std::int16_t>(std::lround(k * q));
     const std::size_t off =
         static_cast<std::size_t>(mix64(a.noise_seed ^ mix64(bits(stamp_s))) % kNoiseOffsets);
-    const std::int8_t* z = m.noise.data() + off;
-    for (std::size_t i = 0; i < n; ++i)
-      for (int c = 0; c < 3; ++c) {
-        const int v = src[4 * i + c] + step[z[3 * i + c] + 128];
-        dst[3 * i + c] = static_cast<std::uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
+    const double k = sigma / kNoiseScale;
+    std::uint8_t* dst = img.rgb.data();
+    if (k != m.scaled_k && k == m.last_k && k * 128.0 < 127.0) {
+      // The same sigma twice in a row (a run, not a dataset's varied
+      // frames): scale the whole table once, later frames only add it.
+      m.scaled.resize(m.noise.size());
+      for (std::size_t j = 0; j < m.noise.size(); ++j)
+        m.scaled[j] = static_cast<std::int8_t>(std::lround(k * m.noise[j]));
+      m.scaled_k = k;
+    }
+    m.last_k = k;
+    if (k == m.scaled_k) {
+      const std::int8_t* z = m.scaled.data() + off;
+      for (std::size_t j = 0; j < 3 * n; ++j) {
+        const int v = dst[j] + z[j];
+        dst[j] = static_cast<std::uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
       }
+    } else {
+      add_noise(m.noise.data() + off, k, dst, 3 * n);
+    }
   }
   return img;
 }
@@ -653,20 +793,9 @@ bool OsMesaRenderer::render_ids(const Scene& scene, const tracks::Pose2& car, Id
   // The ground, id 0, to hide what lies below it (parts of fallen cones).
   glColor4ub(0, 0, 0, 0);
   m.draw_ground(f.cam_pos);
-  m.bind_cones(scene);
-  m.cull(camera_, f.w2c);
-  if (!m.draw_count.empty()) {
-    glEnableClientState(GL_VERTEX_ARRAY);
-    glEnableClientState(GL_COLOR_ARRAY);
-    glVertexPointer(3, GL_FLOAT, sizeof(MeshVertex),
-                    reinterpret_cast<const void*>(offsetof(MeshVertex, p)));
-    glColorPointer(4, GL_UNSIGNED_BYTE, sizeof(MeshVertex),
-                   reinterpret_cast<const void*>(offsetof(MeshVertex, id)));
-    glMultiDrawElements(GL_TRIANGLES, m.draw_count.data(), GL_UNSIGNED_INT, m.draw_offset.data(),
-                        static_cast<GLsizei>(m.draw_count.size()));
-    glDisableClientState(GL_COLOR_ARRAY);
-    glDisableClientState(GL_VERTEX_ARRAY);
-  }
+  m.bind_cones(scene, camera_.config().lod_px > 0.0);
+  m.cull(camera_, f.w2c, f.cam_pos);
+  m.draw_cones(true);
   glBindBuffer(GL_ARRAY_BUFFER, 0);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
   glUseProgram(0);

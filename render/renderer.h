@@ -80,8 +80,10 @@ class OsMesaRenderer final : public Renderer {
                                double stamp_s) override;
   bool render_ids(const Scene& scene, const tracks::Pose2& car, IdImage& out) override;
   const CameraModel& camera() const override { return camera_; }
-  // Triangles in the cone buffer (for the benchmark's record).
+  // Triangles of all cones' near meshes (for the benchmark's record), and
+  // those the last frame drew (the cones in view, far ones at the far mesh).
   std::size_t cone_triangles() const;
+  std::size_t drawn_cone_triangles() const;
 
  private:
   struct Impl;

@@ -788,6 +788,8 @@ const Table<render::CameraConfig>& camera_table() {
       real("gain", &C::gain, 0.0, 10.0, "", "sensor exposure gain"),
       real("noise_sigma_dn", &C::noise_sigma_dn, 0.0, 100.0, "DN",
            "read noise 1-sigma per channel"),
+      real("lod_px", &C::lod_px, 0.0, 1e4, "px",
+           "cones shorter than this on screen drawn with the coarse mesh; 0 = off"),
   };
   return t;
 }

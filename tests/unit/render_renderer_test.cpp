@@ -130,6 +130,75 @@ TEST(OsMesaRenderer, SameSeedSamePixels) {
   EXPECT_NE(a.render(s1, kCar, 0.6).rgb, i1.rgb);
 }
 
+// The noise pass has two paths with the same pixels: the first frame at a
+// sigma adds lround(k z) computed in fixed point, later frames at that sigma
+// add a table scaled once.
+TEST(OsMesaRenderer, NoisePathsGiveTheSamePixels) {
+  Scene s = staged();
+  s.look.noise_sigma_dn = 3.0;
+  OsMesaRenderer r{CameraConfig{}};
+  const auto first = r.render(s, kCar, 0.3);   // fixed point
+  const auto second = r.render(s, kCar, 0.3);  // scales the table
+  const auto third = r.render(s, kCar, 0.3);   // the scaled table
+  EXPECT_EQ(first.rgb, second.rgb);
+  EXPECT_EQ(first.rgb, third.rgb);
+  // Against the noise-free frame: the noise is there, with the sigma asked for.
+  Scene quiet_scene = s;
+  quiet_scene.look.noise_sigma_dn = 0.0;
+  OsMesaRenderer q(quiet());
+  const auto clean = q.render(quiet_scene, kCar, 0.3);
+  ASSERT_EQ(clean.rgb.size(), first.rgb.size());
+  double sum2 = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < clean.rgb.size(); ++i)
+    if (clean.rgb[i] > 20 && clean.rgb[i] < 235) {  // no clamping
+      const double d = double(first.rgb[i]) - double(clean.rgb[i]);
+      sum2 += d * d;
+      ++n;
+    }
+  ASSERT_GT(n, clean.rgb.size() / 2);
+  EXPECT_NEAR(std::sqrt(sum2 / double(n)), std::hypot(1.0, 3.0), 0.15);
+}
+
+// Far cones are drawn with the coarse mesh; near ones keep the fine mesh's
+// pixels exactly; a far cone covers about the same pixels either way.
+TEST(OsMesaRenderer, FarConesUseTheCoarseMesh) {
+  Scene s;
+  s.look.noise_sigma_dn = 0.0;
+  SceneCone near_cone, far_cone;
+  near_cone.x_m = 5.0, near_cone.color = ConeColor::Blue;
+  far_cone.x_m = 14.0, far_cone.y_m = 1.0, far_cone.color = ConeColor::Yellow;
+  s.cones = {near_cone, far_cone};
+  CameraConfig lod_cfg = quiet(), fine_cfg = quiet();
+  lod_cfg.lod_px = 16.0;
+  fine_cfg.lod_px = 0.0;
+  OsMesaRenderer lod(lod_cfg), fine(fine_cfg);
+  IdImage a, b;
+  lod.render_ids(s, kCar, a);
+  const std::size_t lod_drawn = lod.drawn_cone_triangles();
+  fine.render_ids(s, kCar, b);
+  const std::size_t fine_drawn = fine.drawn_cone_triangles();
+  // Both cones in view; of the fine meshes at most 3/4 of the triangles
+  // face the camera, the far cone's coarse mesh has about half of them.
+  EXPECT_LT(fine_drawn, 3 * lod.cone_triangles() / 4);
+  EXPECT_LT(lod_drawn, fine_drawn - fine_drawn / 5);
+  const Extent na = extent(a, 1), nb = extent(b, 1), fa = extent(a, 2), fb = extent(b, 2);
+  EXPECT_EQ(na.n, nb.n);
+  EXPECT_EQ(na.umin, nb.umin);
+  EXPECT_EQ(na.vmax, nb.vmax);
+  ASSERT_GT(fb.n, 20);
+  EXPECT_NEAR(fa.n, fb.n, 0.15 * fb.n);
+  EXPECT_LE(std::abs(fa.umin - fb.umin), 1);
+  EXPECT_LE(std::abs(fa.umax - fb.umax), 1);
+  EXPECT_LE(std::abs(fa.vmax - fb.vmax), 1);
+  EXPECT_LE(std::abs(fa.vmin - fb.vmin), 1);
+  const auto ia = lod.render(s, kCar, 0.0), ib = fine.render(s, kCar, 0.0);
+  for (int v = nb.vmin; v <= nb.vmax; ++v)
+    for (int u = nb.umin; u <= nb.umax; ++u)
+      for (int c = 0; c < 3; ++c)
+        ASSERT_EQ(pixel(ia, u, v)[c], pixel(ib, u, v)[c]) << u << " " << v;
+}
+
 TEST(Labels, MatchProjectedGeometry) {
   OsMesaRenderer r(quiet());
   const Scene s = staged();
