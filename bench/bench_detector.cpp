@@ -1,13 +1,18 @@
 // Camera cone detector inference per 640 x 480 frame on one thread (issue 5
 // target <= 15 ms per frame on one core): YoloConeDetector::detect (resize to
 // the network input, forward pass, decode, per-class NMS) on a rendered frame
-// of a held-out generated track, and the forward pass alone (raw_output).
-// The model: $SHARK_DETECTOR_MODEL, else autonomy/models/cone_detector.pt.
+// of a held-out generated track, and the forward pass alone (raw_output),
+// both with the default fused inference (YoloDetectorConfig::fused_inference).
+// BM_DetectorFrameRoi: detect_rows() on the rows below the horizon as the
+// stack runs it (CameraPerceptionConfig::detector_roi with the shipped
+// calibration). The model: $SHARK_DETECTOR_MODEL, else
+// autonomy/models/cone_detector.pt.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
 #include <string>
 
+#include "autonomy/perception/vision/camera_cone_perception.h"
 #include "autonomy/perception/vision/yolo_detector.h"
 #include "render/renderer.h"
 #include "scenarios/camera_dataset.h"
@@ -45,6 +50,23 @@ void BM_DetectorFrame(benchmark::State& state) {
   state.counters["input_h"] = det.arch().input_h;
 }
 
+void BM_DetectorFrameRoi(benchmark::State& state) {
+  const shark::autonomy::CameraImage img = frame();
+  shark::autonomy::YoloConeDetector det(model_path());
+  const shark::autonomy::GroundHomography h = shark::autonomy::GroundHomography::load(
+      SHARK_SOURCE_DIR "/autonomy/models/camera_default_calibration.yaml");
+  const int first_row = shark::autonomy::detector_roi_first_row(
+      h, shark::autonomy::CameraPerceptionConfig{}.roi_margin_px);
+  std::size_t boxes = 0;
+  for (auto _ : state) {
+    const auto d = det.detect_rows(img, first_row);
+    boxes = d.size();
+    benchmark::DoNotOptimize(d.data());
+  }
+  state.counters["boxes"] = static_cast<double>(boxes);
+  state.counters["first_row"] = det.window_first_row(img.height, first_row);
+}
+
 void BM_DetectorForwardOnly(benchmark::State& state) {
   const shark::autonomy::CameraImage img = frame();
   shark::autonomy::YoloConeDetector det(model_path());
@@ -57,5 +79,6 @@ void BM_DetectorForwardOnly(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_DetectorFrame)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_DetectorFrameRoi)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DetectorForwardOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_MAIN();

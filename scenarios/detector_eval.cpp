@@ -10,6 +10,10 @@
 
 namespace shark::scenarios {
 
+// From scenarios/calibration.h, which cannot be included beside eval.h (both
+// define a RangeBin).
+autonomy::HomographyCamera homography_camera(const render::CameraModel& cam);
+
 namespace {
 
 // Per-track frame stream, salted apart from the dataset's (the seeds differ
@@ -20,6 +24,18 @@ std::size_t bin_of(const std::vector<DetectorRangeBin>& bins, double range_m) {
   for (std::size_t i = 0; i < bins.size(); ++i)
     if (range_m >= bins[i].lo_m && range_m < bins[i].hi_m) return i;
   return bins.size() - 1;
+}
+
+// The camera's ground homography from exact projections of ground points
+// (what `shark calibrate camera` measures, without its pixel error).
+autonomy::GroundHomography exact_homography(const render::CameraModel& cam) {
+  std::vector<autonomy::GroundPointPair> pairs;
+  for (const auto& [x, y] : {std::pair{4.0, 2.5}, {4.0, -2.5}, {20.0, 4.0}, {20.0, -4.0}}) {
+    const auto uv = cam.project_body(Eigen::Vector3d(x, y, 0.0));
+    if (!uv) throw std::invalid_argument("eval detector: the camera does not see the ground");
+    pairs.push_back({uv->x(), uv->y(), x, y});
+  }
+  return autonomy::GroundHomography::fit(pairs, homography_camera(cam), "exact projections");
 }
 
 }  // namespace
@@ -49,6 +65,11 @@ DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const Detecto
   autonomy::ApAccumulator acc(cfg.iou_threshold);
   render::OsMesaRenderer renderer(cfg.frames.camera);
   const render::CameraModel& cam = renderer.camera();
+  if (cfg.roi) {
+    if (!(cfg.roi_margin_px >= 0.0 && std::isfinite(cfg.roi_margin_px)))
+      throw std::invalid_argument("eval detector: roi_margin_px must be >= 0");
+    r.roi_first_row = autonomy::detector_roi_first_row(exact_homography(cam), cfg.roi_margin_px);
+  }
   const std::size_t total =
       static_cast<std::size_t>(cfg.tracks) * static_cast<std::size_t>(cfg.frames_per_track);
   double detect_s = 0.0;
@@ -75,7 +96,8 @@ DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const Detecto
           render::label_cones(scene, cam, pose.car, ids, cfg.frames.labels);
 
       const auto t0 = std::chrono::steady_clock::now();
-      const std::vector<autonomy::ImageDetection> dets = detector.detect(img);
+      const std::vector<autonomy::ImageDetection> dets =
+          r.roi_first_row > 0 ? detector.detect_rows(img, r.roi_first_row) : detector.detect(img);
       detect_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
       std::vector<autonomy::TruthBox> truth;

@@ -21,6 +21,7 @@
 #include <functional>
 #include <vector>
 
+#include "autonomy/perception/vision/camera_cone_perception.h"
 #include "autonomy/perception/vision/cone_detector.h"
 #include "scenarios/camera_dataset.h"
 #include "scenarios/eval.h"
@@ -34,6 +35,11 @@ struct DetectorEvalConfig {
   CameraDatasetConfig frames;         // camera, appearance, labels, poses (tracks/seed unused)
   double iou_threshold = 0.5;         // a detection matches a truth box at this IoU
   double score_threshold = 0.3;       // operating point of the recall/precision table
+  // The detector sees the rows below the horizon as in the closed loop
+  // (CameraPerceptionConfig::detector_roi; the horizon of the camera's exact
+  // ground homography) or, false, the whole frame.
+  bool roi = true;
+  double roi_margin_px = autonomy::CameraPerceptionConfig{}.roi_margin_px;  // [px]
 };
 
 struct DetectorRangeBin {
@@ -54,6 +60,7 @@ struct DetectorEvalResult {
   std::vector<DetectorRangeBin> bins;  // 0-5, 5-10, 10-15, 15-20, 20+ m
   DetectorRangeBin all;
   double mean_detect_ms = 0.0;  // wall time of detect() per frame (load-dependent)
+  int roi_first_row = 0;        // the first row given to the detector (0: whole frame)
 };
 
 // progress(frames done, frames in all); may be empty. Throws

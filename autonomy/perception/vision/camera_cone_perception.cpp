@@ -31,6 +31,16 @@ void validate(const CameraPerceptionConfig& c) {
     bad("big_base_offset_m must be in [0, 1)");
   if (!(c.min_colour_probability >= 0.0 && c.min_colour_probability <= 1.0))
     bad("min_colour_probability must be in [0, 1]");
+  if (!(c.roi_margin_px >= 0.0 && c.roi_margin_px <= 10000.0))
+    bad("roi_margin_px must be in [0, 10000]");
+}
+
+int detector_roi_first_row(const GroundHomography& h, double margin_px) {
+  const std::optional<double> horizon = h.horizon_top_px();
+  if (!horizon || !std::isfinite(margin_px)) return 0;  // no ground in view: look at all of it
+  // Pixel row r spans [r - 0.5, r + 0.5]: the row holding horizon - margin.
+  const double v = *horizon - margin_px;
+  return std::clamp(static_cast<int>(std::floor(v + 0.5)), 0, h.camera().height_px - 1);
 }
 
 CameraConePerception::CameraConePerception(const CameraPerceptionConfig& cfg,
@@ -40,12 +50,14 @@ CameraConePerception::CameraConePerception(const CameraPerceptionConfig& cfg,
   validate(cfg_);
   if (!owned_) throw std::invalid_argument("CameraConePerception: no detector");
   detector_ = owned_.get();
+  roi_first_row_ = cfg_.detector_roi ? detector_roi_first_row(homography_, cfg_.roi_margin_px) : 0;
 }
 
 CameraConePerception::CameraConePerception(const CameraPerceptionConfig& cfg,
                                            GroundHomography homography, ConeDetector& detector)
     : cfg_(cfg), homography_(std::move(homography)), detector_(&detector) {
   validate(cfg_);
+  roi_first_row_ = cfg_.detector_roi ? detector_roi_first_row(homography_, cfg_.roi_margin_px) : 0;
 }
 
 CameraConePerception::~CameraConePerception() = default;
@@ -109,7 +121,8 @@ ConeObservations CameraConePerception::process(const CameraImage& image) {
     return out;
   }
   try {
-    detections_ = detector_->detect(image);
+    detections_ = roi_first_row_ > 0 ? detector_->detect_rows(image, roi_first_row_)
+                                     : detector_->detect(image);
   } catch (const std::exception&) {
     return out;  // the hot loop never throws: no cones this frame
   }

@@ -51,9 +51,23 @@ struct CameraPerceptionConfig {
   double small_base_offset_m = 0.114;   // [m] half the small cone's plate (228 mm)
   double big_base_offset_m = 0.1425;    // [m] half the big cone's plate (285 mm)
   double min_colour_probability = 0.5;  // below: colour Unknown
+  // Region of interest: the detector looks for cones only from the row of
+  // the horizon's highest point (GroundHomography::horizon_top_px) minus
+  // roi_margin_px down (with its own context rows above, yolo_detector.h);
+  // the sky holds no cone, every cone being lower than the camera. The margin
+  // covers ground that rises ahead, which the flat-ground homography does not
+  // know: 5 % more grade lifts a big cone 20 m ahead to fy (20 x 0.05 + 0.505
+  // - 1.15) / 20 = 8 px above the horizon. At 640 x 480 (horizon row 207.5)
+  // the YOLO detector then sees rows 96..479: 80 % of the frame.
+  bool detector_roi = true;
+  double roi_margin_px = 8.0;  // [px] above the horizon row
 };
 // Throws std::invalid_argument naming the field.
 void validate(const CameraPerceptionConfig& cfg);
+
+// The row holding h.horizon_top_px() - margin_px, clamped to the image; 0
+// (the whole frame) when no pixel sees the ground. Never throws.
+int detector_roi_first_row(const GroundHomography& h, double margin_px);
 
 struct CameraPerceptionDebug {
   std::size_t detections = 0;    // from the detector
@@ -85,6 +99,8 @@ class CameraConePerception {
   // range cuts (for videos and plots).
   const std::vector<ImageDetection>& last_detections() const { return detections_; }
   const CameraPerceptionConfig& config() const { return cfg_; }
+  // The first row given to the detector (0: the whole frame).
+  int roi_first_row() const { return roi_first_row_; }
   const GroundHomography& homography() const { return homography_; }
 
  private:
@@ -92,6 +108,7 @@ class CameraConePerception {
   GroundHomography homography_;
   std::unique_ptr<ConeDetector> owned_;
   ConeDetector* detector_;
+  int roi_first_row_ = 0;
   CameraPerceptionDebug debug_;
   std::vector<ImageDetection> detections_;
 };

@@ -154,6 +154,29 @@ std::optional<Eigen::Vector2d> GroundHomography::image_to_ground(double u_px, do
   return xy;
 }
 
+std::optional<double> GroundHomography::horizon_top_px() const {
+  const double top = -0.5, bottom = camera_.height_px - 0.5;
+  std::optional<double> best;
+  // Per column the ground is the rows below one boundary (w' grows downwards);
+  // bisect it. Columns every 8 px and both edges: the undistorted horizon is a
+  // line, so its highest point is at an edge; with distortion it bends
+  // smoothly over hundreds of pixels.
+  const double right = camera_.width_px - 0.5;
+  for (double u = -0.5;; u = std::min(u + 8.0, right)) {
+    if (image_to_ground(u, top)) return top;
+    if (image_to_ground(u, bottom)) {
+      double lo = top, hi = bottom;  // lo: sky, hi: ground
+      while (hi - lo > 0.005) {
+        const double mid = 0.5 * (lo + hi);
+        (image_to_ground(u, mid) ? hi : lo) = mid;
+      }
+      if (!best || hi < *best) best = hi;
+    }
+    if (u >= right) break;
+  }
+  return best;
+}
+
 std::optional<Eigen::Matrix2d> GroundHomography::jacobian(double u_px, double v_px) const {
   constexpr double d = 0.25;
   const auto up = image_to_ground(u_px + d, v_px), um = image_to_ground(u_px - d, v_px);

@@ -90,6 +90,14 @@ class GroundHomography {
   // Pixel (as it appears in the image, distorted) of a ground point;
   // nullopt if the point is behind the camera's horizon line.
   std::optional<Eigen::Vector2d> ground_to_image(double x_m, double y_m) const;
+  // The horizon's highest row: the smallest v (as in the image) at which a
+  // pixel sees the ground, over the image's columns (within 0.01 px). A point
+  // lower than the camera above flat ground, such as every part of a cone
+  // standing on it, appears below the horizon line (the image of the plane
+  // through the camera parallel to the ground, w' = 0), so at or below this
+  // row. -0.5 (the top edge) when the ground reaches it; nullopt when no
+  // pixel sees the ground. Never throws.
+  std::optional<double> horizon_top_px() const;
   // Undistorted pixel of a measured one (identity without distortion).
   Eigen::Vector2d undistort_pixel(double u_px, double v_px) const;
 

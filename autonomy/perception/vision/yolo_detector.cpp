@@ -90,6 +90,66 @@ struct YoloNetImpl : torch::nn::Module {
 };
 TORCH_MODULE(YoloNet);
 
+// The network for inference: each convolution with its batch norm folded in
+// (w' = w g / sqrt(var + eps), b' = beta - mean g / sqrt(var + eps), Ioffe &
+// Szegedy 2015 in eval mode), run by oneDNN (mkldnn_convolution) with the
+// leaky ReLU in place. Same function as YoloNet in eval mode up to float
+// rounding; it saves the batch-norm passes over every feature map, and
+// libtorch would send the 1 x 1 convolutions of a batch of one on one thread
+// to its im2col path on the system BLAS (the reference BLAS here).
+struct FusedConv {
+  torch::Tensor w, b;
+  std::int64_t stride = 1, pad = 0;
+  bool act = true;  // leaky ReLU 0.1 after
+
+  static FusedConv fold(ConvBn& m) {
+    FusedConv f;
+    const auto& bn = m->bn;
+    const torch::Tensor scale = bn->weight / torch::sqrt(bn->running_var + bn->options.eps());
+    f.w = (m->conv->weight * scale.view({-1, 1, 1, 1})).contiguous();
+    f.b = (bn->bias - bn->running_mean * scale).contiguous();
+    f.stride = m->conv->options.stride()->at(0);
+    f.pad = f.w.size(3) / 2;  // ConvBn pads k / 2
+    return f;
+  }
+  static FusedConv plain(torch::nn::Conv2d& c) {
+    FusedConv f;
+    f.w = c->weight.contiguous();
+    f.b = c->bias.contiguous();
+    f.act = false;
+    return f;
+  }
+  torch::Tensor operator()(const torch::Tensor& x) const {
+    torch::Tensor y = torch::mkldnn_convolution(x, w, b, {pad, pad}, {stride, stride}, {1, 1}, 1);
+    if (act) torch::leaky_relu_(y, 0.1);
+    return y;
+  }
+};
+
+struct FusedNet {
+  std::array<FusedConv, 9> c;  // b1..b7, lat, fuse
+  FusedConv head8, head16;
+
+  explicit FusedNet(YoloNet& n) {
+    torch::NoGradGuard no_grad;
+    std::size_t i = 0;
+    for (ConvBn* m : {&n->b1, &n->b2, &n->b3, &n->b4, &n->b5, &n->b6, &n->b7, &n->lat, &n->fuse})
+      c[i++] = FusedConv::fold(*m);
+    head8 = FusedConv::plain(n->head8);
+    head16 = FusedConv::plain(n->head16);
+  }
+  FusedNet() = default;
+
+  // As YoloNetImpl::forward.
+  std::vector<torch::Tensor> forward(const torch::Tensor& x) const {
+    const torch::Tensor p3 = c[4](c[3](c[2](c[1](c[0](x)))));
+    const torch::Tensor p4 = c[6](c[5](p3));
+    torch::Tensor up = torch::upsample_nearest2d(c[7](p4), {p3.size(2), p3.size(3)});
+    const torch::Tensor f3 = c[8](torch::cat({up, p3}, 1));
+    return {YoloNetImpl::layout(head8(f3)), YoloNetImpl::layout(head16(p4))};
+  }
+};
+
 void check_arch(const YoloArch& a, const std::string& where) {
   auto bad = [&](const std::string& what) { throw std::runtime_error(where + ": " + what); };
   if (a.input_w < 32 || a.input_h < 32 || a.input_w > 4096 || a.input_h > 4096 ||
@@ -164,15 +224,59 @@ struct YoloConeDetector::Impl {
   YoloArch arch;
   YoloDetectorConfig cfg;
   YoloNet net{nullptr};
+  FusedNet fused;  // when cfg.fused_inference
   std::vector<std::uint8_t> resized;
 
-  std::vector<torch::Tensor> run(const CameraImage& image) {
-    resized.resize(static_cast<std::size_t>(arch.input_w) * arch.input_h * 3);
-    resize_rgb(image.rgb.data(), image.width, image.height, arch.input_w, arch.input_h,
-               resized.data());
+  // The part of the frame the network sees: frame rows [frame_row, H) resized
+  // to input rows [input_row, input_h) of the full frame's input.
+  struct Window {
+    int frame_row = 0, input_row = 0;
+  };
+
+  // The window for boxes from frame row first_row down: cfg.roi_context_px
+  // input rows above first_row, its first input row a multiple of the
+  // coarsest stride (16), so both heads' cells are the full frame's cells and
+  // the area resize averages the same pixel blocks; the convolutions' zero
+  // padding at the cut reaches only the context rows.
+  Window window(int image_h, int first_row) const {
+    constexpr int kStep = static_cast<int>(kStrides[kYoloHeads - 1]);
+    if (first_row <= 0 || image_h <= 0) return {};
+    const double in_row =
+        static_cast<double>(first_row) * arch.input_h / image_h - cfg.roi_context_px;
+    int in0 = static_cast<int>(std::floor(in_row / kStep)) * kStep;
+    in0 = std::min(in0, arch.input_h - 2 * kStep);  // the network needs >= 32 input rows
+    // Whole frame rows only (any input row does for 480 -> 240).
+    while (in0 > 0 && (static_cast<std::int64_t>(in0) * image_h) % arch.input_h != 0) in0 -= kStep;
+    if (in0 <= 0) return {};
+    return {static_cast<int>(static_cast<std::int64_t>(in0) * image_h / arch.input_h), in0};
+  }
+
+  std::vector<torch::Tensor> run(const CameraImage& image, const Window& win) {
+    const int in_rows = arch.input_h - win.input_row;
+    const int frame_rows = image.height - win.frame_row;
+    resized.resize(static_cast<std::size_t>(arch.input_w) * in_rows * 3);
+    resize_rgb(image.rgb.data() + static_cast<std::size_t>(win.frame_row) * image.width * 3,
+               image.width, frame_rows, arch.input_w, in_rows, resized.data());
     const torch::Tensor u8 =
-        torch::from_blob(resized.data(), {1, arch.input_h, arch.input_w, 3}, torch::kUInt8);
-    return net->forward(to_float(u8));
+        torch::from_blob(resized.data(), {1, in_rows, arch.input_w, 3}, torch::kUInt8);
+    const torch::Tensor x = to_float(u8);
+    return cfg.fused_inference ? fused.forward(x) : net->forward(x);
+  }
+
+  std::vector<ImageDetection> detect(const CameraImage& image, const Window& win) {
+    if (image.width <= 0 || image.height <= 0 ||
+        image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
+      return {};
+    const c10::InferenceMode inference;
+    const std::vector<torch::Tensor> heads = run(image, win);
+    std::vector<ImageDetection> dets = decode_yolo(
+        head_views(heads, arch, 0), arch.classes, arch.input_w, arch.input_h - win.input_row,
+        image.width, image.height - win.frame_row, cfg.score_threshold);
+    for (ImageDetection& d : dets) {  // back to full-frame rows
+      d.top_px += win.frame_row;
+      d.bottom_px += win.frame_row;
+    }
+    return nms_per_class(std::move(dets), cfg.nms_iou, cfg.max_detections);
   }
 };
 
@@ -183,6 +287,8 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
   if (!(cfg.nms_iou > 0.0 && cfg.nms_iou <= 1.0))
     throw std::runtime_error("detector: nms_iou must be in (0, 1]");
   if (cfg.max_detections < 1) throw std::runtime_error("detector: max_detections must be >= 1");
+  if (cfg.roi_context_px < 0 || cfg.roi_context_px > 4096)
+    throw std::runtime_error("detector: roi_context_px must be in 0..4096");
   // The stack runs in one thread: OpenCV's pool (the frame's resize) would only
   // contend with it.
   cv::setNumThreads(1);
@@ -226,6 +332,7 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
     throw std::runtime_error(what + " unreadable: " + e.what_without_backtrace());
   }
   impl_->net->eval();
+  if (cfg.fused_inference) impl_->fused = FusedNet(impl_->net);
   // One intra-op thread: the detector's budget is one core, and results do
   // not depend on the machine's core count.
   torch::set_num_threads(1);
@@ -237,15 +344,15 @@ const YoloArch& YoloConeDetector::arch() const { return impl_->arch; }
 const YoloDetectorConfig& YoloConeDetector::config() const { return impl_->cfg; }
 
 std::vector<ImageDetection> YoloConeDetector::detect(const CameraImage& image) {
-  if (image.width <= 0 || image.height <= 0 ||
-      image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
-    return {};
-  const c10::InferenceMode inference;
-  const std::vector<torch::Tensor> heads = impl_->run(image);
-  std::vector<ImageDetection> dets =
-      decode_yolo(head_views(heads, impl_->arch, 0), impl_->arch.classes, impl_->arch.input_w,
-                  impl_->arch.input_h, image.width, image.height, impl_->cfg.score_threshold);
-  return nms_per_class(std::move(dets), impl_->cfg.nms_iou, impl_->cfg.max_detections);
+  return impl_->detect(image, Impl::Window{});
+}
+
+std::vector<ImageDetection> YoloConeDetector::detect_rows(const CameraImage& image, int first_row) {
+  return impl_->detect(image, impl_->window(image.height, first_row));
+}
+
+int YoloConeDetector::window_first_row(int image_h, int first_row) const {
+  return impl_->window(image_h, first_row).frame_row;
 }
 
 std::vector<float> YoloConeDetector::raw_output(const CameraImage& image) {
@@ -254,7 +361,7 @@ std::vector<float> YoloConeDetector::raw_output(const CameraImage& image) {
       image.rgb.size() != static_cast<std::size_t>(image.width) * image.height * 3)
     return out;
   const c10::InferenceMode inference;
-  for (const torch::Tensor& h : impl_->run(image)) {
+  for (const torch::Tensor& h : impl_->run(image, Impl::Window{})) {
     const float* p = h.data_ptr<float>();
     out.insert(out.end(), p, p + h.numel());
   }

@@ -46,6 +46,18 @@ struct YoloDetectorConfig {
   double score_threshold = 0.3;  // objectness x class probability
   double nms_iou = 0.45;         // boxes of one class overlapping more than this are merged
   int max_detections = 100;
+  // Inference with the batch norms folded into the convolutions, all run by
+  // oneDNN (yolo_detector.cpp): the same outputs up to float rounding, ~40 %
+  // less CPU per frame here (bench_detector). false: the trained modules.
+  bool fused_inference = true;
+  // detect_rows(): network input rows the network also sees above the first
+  // row, so that boxes there come out as on the whole frame. Zero padding at
+  // the cut changes every output whose receptive field reaches it: up to 55
+  // input px for the stride-8 head (43 for stride 16) plus the 1.5 cells a
+  // box centre may lie from its cell. Measured on 80 held-out frames (cut
+  // at the horizon minus N input px): N = 56 gave the whole frame's mAP and
+  // recall to 4 digits, N = 40 lost 14 points of recall at 15-20 m.
+  int roi_context_px = 48;  // [input px]
 };
 
 inline constexpr int kYoloHeads = 2;  // strides 8 and 16
@@ -72,6 +84,14 @@ class YoloConeDetector final : public ConeDetector {
   // libtorch inference without autograd on one intra-op thread (set
   // process-wide when the model loads). An empty image gives no boxes.
   std::vector<ImageDetection> detect(const CameraImage& image) override;
+  // Boxes of the cones from frame row first_row down, as detect() finds
+  // them: the network sees the frame from window_first_row(H, first_row)
+  // (roi_context_px input rows higher, rounded up to the coarsest stride, 16
+  // input px = 32 frame px at 640 x 480 -> 320 x 240), boxes in full-frame
+  // pixels. Its cost scales with the rows it sees.
+  std::vector<ImageDetection> detect_rows(const CameraImage& image, int first_row) override;
+  // The first frame row detect_rows() looks at (0: the whole frame).
+  int window_first_row(int image_h, int first_row) const;
 
   const YoloArch& arch() const;
   const YoloDetectorConfig& config() const;

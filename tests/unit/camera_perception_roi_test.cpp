@@ -1,0 +1,278 @@
+// The camera detector's region of interest (CameraPerceptionConfig::
+// detector_roi): the horizon row of the ground homography, the rows given to
+// the detector, and the shipped network on the rows below the horizon giving
+// the boxes of the whole frame, in full-frame pixels, on a rendered frame
+// with cones near and far. (Named without the autonomy_ prefix: it needs the
+// renderer.) Also the detector's fused inference (batch norm folded into the
+// convolutions) against the trained modules on that frame.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "autonomy/perception/vision/camera_cone_perception.h"
+#include "autonomy/perception/vision/yolo_decode.h"
+#include "autonomy/perception/vision/yolo_detector.h"
+#include "render/labels.h"
+#include "render/renderer.h"
+
+namespace a = shark::autonomy;
+namespace r = shark::render;
+using shark::tracks::ConeColor;
+
+namespace {
+
+const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
+const std::string kCalibration =
+    SHARK_SOURCE_DIR "/autonomy/models/camera_default_calibration.yaml";
+
+// Records the row it is asked for; returns no boxes.
+class RowProbe final : public a::ConeDetector {
+ public:
+  int full = 0, rows = 0, last_row = -1;
+  std::vector<a::ImageDetection> detect(const a::CameraImage&) override {
+    ++full;
+    return {};
+  }
+  std::vector<a::ImageDetection> detect_rows(const a::CameraImage&, int first_row) override {
+    ++rows;
+    last_row = first_row;
+    return {};
+  }
+};
+
+// Two lines of cones 3 m apart from 3 m to 33 m (FSAC colours), a big orange
+// cone at 7 m and an orange one at 12 m: near cones fill tens of rows, the far
+// ones sit a few pixels under the horizon.
+struct Frame {
+  a::CameraImage image;
+  std::vector<r::ConeLabel> labels;
+};
+
+const Frame& frame() {
+  static const Frame f = [] {
+    r::Scene scene;
+    for (double x = 3.0; x <= 33.0; x += 3.0) {
+      for (const double y : {1.5, -1.5}) {
+        r::SceneCone k;
+        k.x_m = x;
+        k.y_m = y;
+        k.color = y > 0.0 ? ConeColor::Red : ConeColor::Blue;
+        scene.cones.push_back(k);
+      }
+    }
+    for (const auto& [x, c] : {std::pair{7.0, ConeColor::BigOrange}, {12.0, ConeColor::Orange}}) {
+      r::SceneCone k;
+      k.x_m = x;
+      k.y_m = 3.2;
+      k.color = c;
+      scene.cones.push_back(k);
+    }
+    r::OsMesaRenderer renderer(r::CameraConfig{});
+    const shark::tracks::Pose2 car{0.0, 0.0, 0.0};
+    Frame out;
+    out.image = renderer.render(scene, car, 1.0);
+    r::IdImage ids;
+    renderer.render_ids(scene, car, ids);
+    out.labels = r::label_cones(scene, renderer.camera(), car, ids);
+    return out;
+  }();
+  return f;
+}
+
+double max_edge_diff(const a::ImageDetection& p, const a::ImageDetection& q) {
+  return std::max({std::abs(p.left_px - q.left_px), std::abs(p.right_px - q.right_px),
+                   std::abs(p.top_px - q.top_px), std::abs(p.bottom_px - q.bottom_px)});
+}
+
+// The box of `ds` of the same class nearest `d` (largest IoU), or nullptr.
+const a::ImageDetection* best_match(const a::ImageDetection& d,
+                                    const std::vector<a::ImageDetection>& ds) {
+  const a::ImageDetection* best = nullptr;
+  double best_iou = 0.0;
+  for (const a::ImageDetection& e : ds)
+    if (e.cls == d.cls && a::box_iou(d, e) > best_iou) {
+      best_iou = a::box_iou(d, e);
+      best = &e;
+    }
+  return best;
+}
+
+TEST(DetectorRoi, HorizonOfTheShippedCalibration) {
+  const a::GroundHomography h = a::GroundHomography::load(kCalibration);
+  const auto horizon = h.horizon_top_px();
+  ASSERT_TRUE(horizon.has_value());
+  // Level ground, camera pitched 4 deg down: v = cy - fy tan(4 deg), within
+  // the calibration's error (a fit to four measured marks).
+  const double expect = 239.5 - 457.00736215747668 * std::tan(0.06981317007977318);
+  EXPECT_NEAR(*horizon, expect, 0.2);
+  // Just below the horizon is ground, just above is not, in every column.
+  for (double u = -0.5; u <= 639.5; u += 1.0) {
+    EXPECT_TRUE(h.image_to_ground(u, *horizon + 0.05).has_value()) << u;
+    EXPECT_FALSE(h.image_to_ground(u, *horizon - 0.05).has_value()) << u;
+  }
+  EXPECT_EQ(a::detector_roi_first_row(h, 16.0), 191);  // 207.46 - 16 lies in row 191
+  EXPECT_EQ(a::detector_roi_first_row(h, 0.0), 207);
+  EXPECT_EQ(a::detector_roi_first_row(h, 1000.0), 0);
+}
+
+// With lens distortion the horizon bends: its highest point is found over
+// the columns, and no pixel above it sees the ground.
+TEST(DetectorRoi, HorizonWithDistortionAndRoll) {
+  const a::GroundHomography level = a::GroundHomography::load(kCalibration);
+  a::HomographyCamera cam = level.camera();
+  cam.k1 = -0.12;
+  cam.k2 = 0.02;
+  // A slight roll: the horizon line tilts, so its highest point is at an edge.
+  const double roll = 0.03;
+  Eigen::Matrix3d rot;  // rotates the undistorted image about the principal point
+  rot << std::cos(roll), -std::sin(roll),
+      cam.cx_px - std::cos(roll) * cam.cx_px + std::sin(roll) * cam.cy_px, std::sin(roll),
+      std::cos(roll), cam.cy_px - std::sin(roll) * cam.cx_px - std::cos(roll) * cam.cy_px, 0.0, 0.0,
+      1.0;
+  const a::GroundHomography h(level.matrix() * rot, cam);
+  const auto horizon = h.horizon_top_px();
+  ASSERT_TRUE(horizon.has_value());
+  bool touches = false;
+  for (double u = -0.5; u <= 639.5; u += 0.5) {
+    EXPECT_FALSE(h.image_to_ground(u, *horizon - 0.02).has_value()) << u;
+    touches = touches || h.image_to_ground(u, *horizon + 0.02).has_value();
+  }
+  EXPECT_TRUE(touches);
+  EXPECT_LT(*horizon, 207.0);  // the roll lifts one end of the line
+  // Ground up to the top edge (w' = v + 1000 > 0 in the whole image): the
+  // whole frame.
+  Eigen::Matrix3d up;
+  up << 0.0, 0.0, 1.0, -1.0, 0.0, 320.0, 0.0, 1.0, 1000.0;
+  const a::GroundHomography all(up, level.camera());
+  ASSERT_TRUE(all.horizon_top_px().has_value());
+  EXPECT_EQ(*all.horizon_top_px(), -0.5);
+  EXPECT_EQ(a::detector_roi_first_row(all, 16.0), 0);
+}
+
+TEST(DetectorRoi, PerceptionGivesTheDetectorTheRowsBelowTheHorizon) {
+  const a::GroundHomography h = a::GroundHomography::load(kCalibration);
+  RowProbe probe;
+  a::CameraPerceptionConfig cfg;
+  a::CameraConePerception on(cfg, h, probe);
+  EXPECT_EQ(on.roi_first_row(), 199);  // 207.46 - 8 lies in row 199
+  on.process(frame().image);
+  EXPECT_EQ(probe.rows, 1);
+  EXPECT_EQ(probe.full, 0);
+  EXPECT_EQ(probe.last_row, 199);
+  cfg.detector_roi = false;
+  a::CameraConePerception off(cfg, h, probe);
+  EXPECT_EQ(off.roi_first_row(), 0);
+  off.process(frame().image);
+  EXPECT_EQ(probe.rows, 1);
+  EXPECT_EQ(probe.full, 1);
+  cfg.roi_margin_px = -1.0;
+  EXPECT_THROW(a::validate(cfg), std::invalid_argument);
+}
+
+// The shipped network on rows 96.. of the frame (the window the default
+// margin and context give) against the whole frame: the same cones, boxes within a
+// pixel, in full-frame pixels (they match the frame's label boxes).
+TEST(DetectorRoi, SameBoxesAsTheWholeFrame) {
+  const Frame& f = frame();
+  const a::GroundHomography h = a::GroundHomography::load(kCalibration);
+  a::YoloConeDetector det(kModel);
+  const int first_row = a::detector_roi_first_row(h, a::CameraPerceptionConfig{}.roi_margin_px);
+  // Row 199 is input row 99.5; 48 context rows above, down to a multiple of 16.
+  EXPECT_EQ(det.window_first_row(f.image.height, first_row), 96);
+  EXPECT_EQ(det.window_first_row(f.image.height, 0), 0);
+  EXPECT_EQ(det.window_first_row(f.image.height, 479), 352);
+  a::YoloDetectorConfig no_context;
+  no_context.roi_context_px = 0;
+  a::YoloConeDetector tight(kModel, no_context);
+  EXPECT_EQ(tight.window_first_row(f.image.height, 479), 416);  // at least 32 input rows
+  const std::vector<a::ImageDetection> full = det.detect(f.image);
+  const std::vector<a::ImageDetection> roi = det.detect_rows(f.image, first_row);
+  ASSERT_GE(full.size(), 12u);
+  // Boxes that clear the stack's min_score (0.5) in one are in the other.
+  std::size_t compared = 0;
+  for (const auto& [mine, other] : {std::pair{&full, &roi}, {&roi, &full}}) {
+    for (const a::ImageDetection& d : *mine) {
+      if (d.score < 0.5) continue;
+      const a::ImageDetection* m = best_match(d, *other);
+      ASSERT_NE(m, nullptr) << "box at (" << d.left_px << ", " << d.top_px << ") class " << d.cls;
+      EXPECT_LE(max_edge_diff(d, *m), 1.0) << "box at (" << d.left_px << ", " << d.top_px << ")";
+      EXPECT_NEAR(d.score, m->score, 0.1);
+      ++compared;
+    }
+  }
+  EXPECT_GE(compared, 24u);
+  // Full-frame coordinates: every labelled cone within 15 m that the whole
+  // frame's boxes find (IoU >= 0.5 with its label box) the ROI's boxes find
+  // as well (rows not shifted by the window's 96).
+  std::size_t near = 0;
+  for (const r::ConeLabel& l : f.labels) {
+    if (l.range_m > 15.0) continue;
+    a::ImageDetection t;
+    t.left_px = l.box.left;
+    t.top_px = l.box.top;
+    t.right_px = l.box.right;
+    t.bottom_px = l.box.bottom;
+    t.cls = l.cls;
+    const a::ImageDetection* in_full = best_match(t, full);
+    if (in_full == nullptr || a::box_iou(t, *in_full) < 0.5) continue;
+    ++near;
+    const a::ImageDetection* m = best_match(t, roi);
+    ASSERT_NE(m, nullptr) << "cone at " << l.range_m << " m";
+    EXPECT_GE(a::box_iou(t, *m), 0.5) << "cone at " << l.range_m << " m";
+    EXPECT_GE(m->top_px, 199.0 - 0.5);
+  }
+  EXPECT_GE(near, 8u);
+}
+
+// The whole perception (score and range cuts, homography) with and without
+// the region of interest: the same cones within a few centimetres.
+TEST(DetectorRoi, SameConesInThePerception) {
+  const a::GroundHomography h = a::GroundHomography::load(kCalibration);
+  a::YoloConeDetector det(kModel);
+  a::CameraPerceptionConfig cfg;
+  a::CameraConePerception on(cfg, h, det);
+  cfg.detector_roi = false;
+  a::CameraConePerception off(cfg, h, det);
+  const a::ConeObservations co = on.process(frame().image);
+  const a::ConeObservations cf = off.process(frame().image);
+  ASSERT_GE(cf.cones.size(), 10u);
+  EXPECT_EQ(co.cones.size(), cf.cones.size());
+  for (const a::ConeObservation& o : cf.cones) {
+    double best = 1e9;
+    for (const a::ConeObservation& p : co.cones)
+      if (p.color == o.color) best = std::min(best, std::hypot(p.x_m - o.x_m, p.y_m - o.y_m));
+    // One pixel in v at 20 m is ~0.8 m on the ground; these are ~sub-pixel.
+    EXPECT_LE(best, 0.02 * std::hypot(o.x_m, o.y_m) + 0.05) << "cone at " << o.x_m << ", " << o.y_m;
+  }
+}
+
+// Batch norm folded into the convolutions, oneDNN for all of them: the
+// same raw outputs up to float rounding and the same boxes.
+TEST(DetectorFused, SameOutputsAsTheTrainedModules) {
+  a::YoloDetectorConfig cfg;
+  a::YoloConeDetector fused(kModel, cfg);
+  cfg.fused_inference = false;
+  a::YoloConeDetector plain(kModel, cfg);
+  const std::vector<float> rf = fused.raw_output(frame().image);
+  const std::vector<float> rp = plain.raw_output(frame().image);
+  ASSERT_EQ(rf.size(), rp.size());
+  ASSERT_GT(rf.size(), 1000u);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < rf.size(); ++i)
+    worst = std::max(worst, std::abs(static_cast<double>(rf[i]) - rp[i]) /
+                                (1.0 + std::abs(static_cast<double>(rp[i]))));
+  EXPECT_LT(worst, 1e-3);
+  const std::vector<a::ImageDetection> df = fused.detect(frame().image);
+  const std::vector<a::ImageDetection> dp = plain.detect(frame().image);
+  ASSERT_EQ(df.size(), dp.size());
+  for (std::size_t i = 0; i < df.size(); ++i) {
+    EXPECT_EQ(df[i].cls, dp[i].cls);
+    EXPECT_LE(max_edge_diff(df[i], dp[i]), 0.01);
+    EXPECT_NEAR(df[i].score, dp[i].score, 1e-3);
+  }
+}
+
+}  // namespace
