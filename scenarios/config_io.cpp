@@ -1187,6 +1187,8 @@ const Table<autonomy::MapCenterlineConfig>& map_centerline_table() {
       real("min_pair_distance_m", &C::min_pair_distance_m, 0.1, 100.0, "m"),
       real("max_pair_distance_m", &C::max_pair_distance_m, 0.1, 100.0, "m"),
       real("max_step_m", &C::max_step_m, 0.1, 100.0, "m"),
+      real("bridge_step_m", &C::bridge_step_m, 0.1, 1000.0, "m",
+           "no gate within max_step_m: look this far (the start line's gap)"),
       real("first_step_max_m", &C::first_step_max_m, 0.1, 1000.0, "m"),
       real("max_turn_rad", &C::max_turn_rad, 0.01, 3.2, "rad"),
       real("pair_max_skew_rad", &C::pair_max_skew_rad, 0.01, 1.6, "rad"),

@@ -80,21 +80,28 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
   for (std::size_t step = 0; step <= mids.size(); ++step) {  // one more: the closure check
     int best = -1;
     double best_d = 1e18;
-    for (std::size_t i = 0; i < mids.size(); ++i) {
-      if (mids[i].used) continue;
-      const double dx = mids[i].x - px, dy = mids[i].y - py;
-      const double d = std::hypot(dx, dy);
-      // The start line's orange cones make no gates: the first step may reach further.
-      if (d < 1e-6 || d > (walk.empty() ? cfg.first_step_max_m : cfg.max_step_m)) continue;
-      const double dir = std::atan2(dy, dx);
-      if (std::abs(wrap_angle(dir - heading)) > cfg.max_turn_rad) continue;
-      // The gate must cross the way ahead, left cone on the left: its
-      // left-to-right vector near the right-hand normal of the walk's heading
-      // (not of this step, which an off-centre midpoint skews).
-      if (mids[i].gx * std::sin(heading) - mids[i].gy * std::cos(heading) < min_gate_cos) continue;
-      if (d < best_d) {
-        best_d = d;
-        best = static_cast<int>(i);
+    // The start line's orange cones make no gates: the first step may reach
+    // further; a gap with no gate (the start line again, a missed pair) is
+    // bridged by a second, longer look.
+    const double reach[2] = {walk.empty() ? cfg.first_step_max_m : cfg.max_step_m,
+                             std::max(cfg.bridge_step_m, cfg.max_step_m)};
+    for (int look = 0; look < 2 && best < 0; ++look) {
+      for (std::size_t i = 0; i < mids.size(); ++i) {
+        if (mids[i].used) continue;
+        const double dx = mids[i].x - px, dy = mids[i].y - py;
+        const double d = std::hypot(dx, dy);
+        if (d < 1e-6 || d > reach[look]) continue;
+        const double dir = std::atan2(dy, dx);
+        if (std::abs(wrap_angle(dir - heading)) > cfg.max_turn_rad) continue;
+        // The gate must cross the way ahead, left cone on the left: its
+        // left-to-right vector near the right-hand normal of the walk's heading
+        // (not of this step, which an off-centre midpoint skews).
+        if (mids[i].gx * std::sin(heading) - mids[i].gy * std::cos(heading) < min_gate_cos)
+          continue;
+        if (d < best_d) {
+          best_d = d;
+          best = static_cast<int>(i);
+        }
       }
     }
     if (!walk.empty() && length >= cfg.min_lap_m) {

@@ -11,6 +11,12 @@
 //      gate crosses the way ahead with its left cone on the left (within
 //      pair_max_skew_rad of the walk heading's normal: a gate made of two cones of
 //      one side, one of them miscoloured, runs along the way and is skipped).
+//      Where no gate fits within max_step_m the walk looks again up to
+//      bridge_step_m with the same tests: the start line's big orange cones
+//      make no gates and stand in a gap of up to ~8 m between boundary cones
+//      (FSO20, the stock and generated layouts), as does a missed pair. The
+//      gate test keeps a bridged step off the other leg of a hairpin, whose
+//      gates have their left cone on the wrong side.
 //   3. Lap closure: the walk is a lap when, after at least min_lap_m, its
 //      first point lies within closure_distance_m, within max_turn_rad of
 //      its heading and nearer than any unused midpoint ahead (the gap over
@@ -35,6 +41,7 @@ struct MapCenterlineConfig {
   double min_pair_distance_m = 2.0;  // [m] left-right edge length accepted as a gate
   double max_pair_distance_m = 6.5;  // [m]
   double max_step_m = 6.0;           // [m] largest gap between midpoints along the walk
+  double bridge_step_m = 12.0;       // [m] ... where no gate lies within max_step_m
   double first_step_max_m = 15.0;    // [m] from the start pose (the start line's orange
                                      // cones make no gates)
   double max_turn_rad = 1.0;         // [rad] largest heading change from one step to the next

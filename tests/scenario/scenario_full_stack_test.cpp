@@ -3,10 +3,12 @@
 // ground truth in the stack) completes FSAC clean with the map's figures;
 // the redundancy the paper claims — the LiDAR, the camera or the GNSS
 // failing mid-run, the car finishes — and, with both cone sensors lost
-// before the map has closed, a controlled stop in AS Emergency.
+// before the map has closed, a controlled stop in AS Emergency; and one
+// lap of the real competition layout FSO20 (issue 7's track sweep).
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 #include "scenarios/config_io.h"
 #include "scenarios/runner/runner.h"
@@ -15,9 +17,10 @@ namespace sc = shark::scenarios;
 
 namespace {
 
-sc::RunOutcome run(const std::string& name) {
-  const sc::Scenario s =
+sc::RunOutcome run(const std::string& name, const std::vector<std::string>& overrides = {}) {
+  sc::Scenario s =
       sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
+  for (const std::string& o : overrides) sc::apply_override(s, o);
   return sc::simulate(s, sc::make_track(s));
 }
 
@@ -77,4 +80,27 @@ TEST(FullStack, BothConeSensorsLostStopsInEmergency) {
   EXPECT_EQ(o.final_as_state, "emergency");
   EXPECT_EQ(o.metrics.cones_hit, 0);
   EXPECT_EQ(o.metrics.off_course, 0);
+}
+
+// FSO20 (the competition layout, 380 m): after the back straight the track
+// turns through ~90 deg at a 3.5 m centerline radius, first seen ~11 m
+// ahead. With braking planned at the car's 6 m/s^2 the MPC, which tracks the
+// profile's speed softly, braked ~0.5 s late, came in at 10 m/s, hit the
+// outside cone and then five more on the narrow straight after it (the
+// knocked cones in the map), and the map's lap never closed. Planned at
+// 4 m/s^2 (the scenario's max_decel_mps2) the lap is clean.
+TEST(FullStack, AutocrossOnTheCompetitionLayoutFso20IsClean) {
+  const sc::RunOutcome o =
+      run("full_stack_autocross",
+          {"track.file=" + std::string(SHARK_SHARED_DIR) + "/tracks/pacsim/FSO20.yaml"});
+  EXPECT_EQ(o.result, "pass") << o.reason;
+  ASSERT_EQ(o.laps.size(), 1u);
+  EXPECT_EQ(o.metrics.cones_hit, 0);
+  EXPECT_EQ(o.metrics.off_course, 0);
+  EXPECT_EQ(o.final_as_state, "finished");
+  // The map, after the one lap, by the issue's targets.
+  ASSERT_TRUE(o.map.enabled);
+  EXPECT_LE(o.map.score.position_rmse_m, 0.10);
+  EXPECT_LE(o.map.score.missed_fraction(), 0.01);
+  EXPECT_LE(o.map.score.ghost_fraction(), 0.005);
 }

@@ -63,6 +63,24 @@ TEST(MapCenterline, MissingAndMiscolouredConesStillCloseTheLap) {
   for (const auto& p : c->points) EXPECT_NEAR(std::hypot(p.x_m, p.y_m), R, 0.4);
 }
 
+TEST(MapCenterline, TheStartLinesGapIsBridged) {
+  // The start line a few metres ahead of the start pose: two boundary pairs
+  // replaced by big orange cones, which make no gates, so the gates either
+  // side stand ~9.8 m apart (FSO20: 7.8 m; the stock and generated layouts
+  // alike). Such a gap stopped the walk after its first gates: no lap closed.
+  const double R = 25.0;
+  auto cones = ring(R, 1.6, 48);
+  for (int k = 4; k < 8; ++k) cones[static_cast<std::size_t>(k)].color = ObservedColor::BigOrange;
+  const auto c = centerline_from_map(cones, R, 0.0, M_PI / 2);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_NEAR(c->length_m, 2.0 * M_PI * R, 0.03 * 2.0 * M_PI * R);
+  for (const auto& p : c->points) EXPECT_NEAR(std::hypot(p.x_m, p.y_m), R, 0.4);
+  // Without the second, longer look the walk stops at the gap.
+  MapCenterlineConfig no_bridge;
+  no_bridge.bridge_step_m = no_bridge.max_step_m;
+  EXPECT_FALSE(centerline_from_map(cones, R, 0.0, M_PI / 2, no_bridge).has_value());
+}
+
 TEST(MapCenterline, NoLapBeforeTheMapCloses) {
   const auto half = ring(25.0, 1.6, 48, 0.6);
   EXPECT_FALSE(centerline_from_map(half, 25.0, 0.0, M_PI / 2).has_value());
