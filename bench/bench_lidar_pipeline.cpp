@@ -4,11 +4,14 @@
 // stack runs (LidarConePerception::process: detector + the shipped colour
 // CNN, libtorch on one thread), without and with deskew (body velocity
 // 10 m/s forward, 0.3 rad/s yaw rate). Targets (issue 4): whole pipeline
-// <= 5 ms, ground removal <= 2 ms.
+// <= 5 ms, ground removal <= 2 ms. And `shark dataset colour`'s loop on one
+// core (target >= 1,000 samples/s): the first 100 samples of generated track
+// 1 (drive, cast, deskew + detect, label).
 #include <benchmark/benchmark.h>
 
 #include "autonomy/perception/lidar/lidar_cone_detector.h"
 #include "autonomy/perception/lidar/lidar_cone_perception.h"
+#include "scenarios/dataset.h"
 #include "sim/lidar.h"
 #include "sim/world.h"
 #include "tracks/stock.h"
@@ -39,7 +42,11 @@ void BM_Vlp16GroundRemovalAndClustering(benchmark::State& state) {
     cones = obs.cones.size();
     benchmark::DoNotOptimize(obs.cones.data());
   }
+  shark::autonomy::LidarDetectionDebug dbg;
+  det.detect(scan, &dbg);
   state.counters["cones"] = static_cast<double>(cones);
+  state.counters["clusters"] = static_cast<double>(dbg.clusters);
+  state.counters["non_ground"] = static_cast<double>(dbg.input_points - dbg.ground_points);
 }
 
 // Arg 0: no deskew (zero velocity); 1: deskew at (10 m/s, 0, 0.3 rad/s).
@@ -63,9 +70,25 @@ void BM_Vlp16WholePipeline(benchmark::State& state) {
   state.SetLabel(state.range(0) ? "deskew" : "no deskew");
 }
 
+void BM_ColourDatasetSamples(benchmark::State& state) {
+  shark::scenarios::ColourDatasetConfig cfg;
+  cfg.tracks = 1;
+  cfg.seed = 1;
+  cfg.samples_per_track = 100;
+  std::int64_t samples = 0;
+  for (auto _ : state) {
+    const auto out = shark::scenarios::generate_colour_dataset(cfg);
+    samples += static_cast<std::int64_t>(out.size());
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["samples_per_s"] =
+      benchmark::Counter(static_cast<double>(samples), benchmark::Counter::kIsRate);
+}
+
 BENCHMARK(BM_Vlp16GroundRemoval)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Vlp16GroundRemovalAndClustering)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Vlp16WholePipeline)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ColourDatasetSamples)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -286,9 +286,19 @@ struct LidarSim::Impl {
   // channel of a column has the same horizontal direction, so the grid walk
   // (Amanatides & Woo 1987) is done once per column, lazily as far as the
   // channels need, instead of once per ray. Distances are horizontal (rho).
+  // Only cells holding cones are kept (most are empty), each with the exit
+  // of the cell before it: a ray stops where it would have stopped walking
+  // every cell (the stop test is monotone in rho, so testing the last empty
+  // cell before a kept one stands for all of them).
+  // Each kept cell also says which of its cones come within their bound of
+  // the column's line at all: the per-ray test (dist2 > bound2) would
+  // reject the others for every channel (the margin covers the rounding of
+  // the per-ray direction), so they are skipped without changing a bit.
   struct Span {
     std::uint32_t cell;
-    double exit_rho;  // where the line leaves the cell
+    double exit_rho;       // where the line leaves the cell
+    double prev_exit_rho;  // where it left the cell before (-inf: the first cell)
+    std::uint64_t near;    // bit j: the cell's j-th cone may be hit (past 63: always tested)
   };
   struct ColumnWalk {
     bool active = false;  // false: each ray walks the grid itself
@@ -296,7 +306,9 @@ struct LidarSim::Impl {
     double entry_rho = 0.0;  // where the line enters the grid box
     int ix = 0, iy = 0, step_x = 0, step_y = 0;
     double tmx = kInf, tmy = kInf, tdx = kInf, tdy = kInf;
-    std::vector<Span> spans;
+    double last_exit = -kInf;                       // exit of the last cell walked (kept or not)
+    double ox = 0.0, oy = 0.0, ux = 0.0, uy = 0.0;  // the line
+    std::vector<Span> spans;                        // the cells with cones, in order
   };
   mutable ColumnWalk walk;
   bool level_mount = false;  // mount without roll and pitch
@@ -666,9 +678,17 @@ struct LidarSim::Impl {
       if (h0 > cone_env) return;
       if (hd > 0.0) tb = std::min(tb, (cone_env - h0) / hd);
     }
-    r.inv_d2 = r.d2 > 1e-18 ? 1.0 / r.d2 : 0.0;
-    r.inv_len2 = std::sqrt(r.inv_d2);
-    for (int i = 0; i < 3; ++i) r.inv_d[i] = 1.0 / r.d[i];
+    // The horizontal inverses now (the grid clip); the rest once a cone is
+    // in reach (most rays pass none: a divide and a root saved).
+    r.inv_d[0] = 1.0 / r.d[0];
+    r.inv_d[1] = 1.0 / r.d[1];
+    bool ready = false;
+    auto prepare = [&r, &ready]() {
+      r.inv_d2 = r.d2 > 1e-18 ? 1.0 / r.d2 : 0.0;
+      r.inv_len2 = std::sqrt(r.inv_d2);
+      r.inv_d[2] = 1.0 / r.d[2];
+      ready = true;
+    };
     const double ox = r.o[0], oy = r.o[1], dx = r.d[0], dy = r.d[1];
     // Clip to the grid's box.
     const double g0[2] = {gx0, gy0}, g1[2] = {gx1, gy1}, o[2] = {ox, oy}, d[2] = {dx, dy};
@@ -689,12 +709,21 @@ struct LidarSim::Impl {
       extend_walk(rho_b);
       for (const Span& sp : walk.spans) {
         if (sp.exit_rho <= rho_a) continue;
-        for (std::uint32_t j = cell_start[sp.cell], e = cell_start[sp.cell + 1]; j < e; ++j)
-          cone_hit(cell_cones[j], r, best);
+        // The empty cells before this one: a walk over them would have
+        // stopped at the last one entered (past rho_a).
+        const double pe = sp.prev_exit_rho;
+        if (pe > rho_a && (best.t * len <= pe || pe >= rho_b)) break;
+        if (sp.near != 0) {
+          if (!ready) prepare();
+          const std::uint32_t j0 = cell_start[sp.cell], e = cell_start[sp.cell + 1];
+          for (std::uint32_t j = j0; j < e; ++j)
+            if (j - j0 >= 63 || (sp.near >> (j - j0)) & 1u) cone_hit(cell_cones[j], r, best);
+        }
         if (best.t * len <= sp.exit_rho || sp.exit_rho >= rho_b) break;
       }
       return;
     }
+    prepare();
     int ix = std::clamp(static_cast<int>(std::floor((ox + ta * dx - gx0) * inv_cs)), 0, nx - 1);
     int iy = std::clamp(static_cast<int>(std::floor((oy + ta * dy - gy0) * inv_cs)), 0, ny - 1);
     int step_x = 0, step_y = 0;
@@ -732,6 +761,11 @@ struct LidarSim::Impl {
     ColumnWalk& w = walk;
     w.active = true;
     w.done = false;
+    w.last_exit = -kInf;
+    w.ox = ox;
+    w.oy = oy;
+    w.ux = ux;
+    w.uy = uy;
     w.spans.clear();
     double ra = 0.0, rb = kInf;
     const double g0[2] = {gx0, gy0}, g1[2] = {gx1, gy1}, o[2] = {ox, oy}, u[2] = {ux, uy};
@@ -766,13 +800,36 @@ struct LidarSim::Impl {
     }
   }
 
+  // Which cones of a cell come within their bound of the column's line
+  // (distance of the centre from the line through the origin; see Span).
+  std::uint64_t near_mask(std::uint32_t cell) const {
+    const ColumnWalk& w = walk;
+    std::uint64_t m = 0;
+    const std::uint32_t j0 = cell_start[cell], e = cell_start[cell + 1];
+    for (std::uint32_t j = j0; j < e; ++j) {
+      if (j - j0 >= 63) {
+        m |= ~std::uint64_t{0} << 63;
+        break;
+      }
+      const ConeRec& c = cell_cones[j];
+      const double px = w.ox - c.x, py = w.oy - c.y;
+      const double b = px * w.ux + py * w.uy;
+      const double cc = px * px + py * py;
+      if (cc - b * b <= shapes[c.shape].bound2 + 1e-9 * (1.0 + cc))
+        m |= std::uint64_t{1} << (j - j0);
+    }
+    return m;
+  }
+
   // Walks on until the spans reach rho (or the grid ends).
   void extend_walk(double rho) const {
     ColumnWalk& w = walk;
-    while (!w.done && (w.spans.empty() || w.spans.back().exit_rho < rho)) {
+    while (!w.done && w.last_exit < rho) {
       const double t_exit = std::min(w.tmx, w.tmy);
-      w.spans.push_back(
-          {static_cast<std::uint32_t>(static_cast<std::size_t>(w.iy) * nx + w.ix), t_exit});
+      const auto cell = static_cast<std::uint32_t>(static_cast<std::size_t>(w.iy) * nx + w.ix);
+      if (cell_start[cell] != cell_start[cell + 1])
+        w.spans.push_back({cell, t_exit, w.last_exit, near_mask(cell)});
+      w.last_exit = t_exit;
       if (w.tmx < w.tmy) {
         w.ix += w.step_x;
         if (w.ix < 0 || w.ix >= nx) w.done = true;

@@ -119,6 +119,7 @@ inline float sector_angle(float y, float x) {
 struct LidarConeDetector::Impl {
   LidarConeDetectorConfig cfg;
   Eigen::Matrix3f mount_r;
+  bool level_mount = false;  // mount_r is the identity: levelling is a copy
   Eigen::Vector3f mount_t;
   int bins = 0;
   std::vector<double> sector_cos, sector_sin;  // of each sector's middle azimuth
@@ -140,7 +141,10 @@ struct LidarConeDetector::Impl {
   Segmentation seg;
 
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree{new pcl::search::KdTree<pcl::PointXYZ>};
+  // Unsorted neighbours: the clusters are the same (PCL sorts each cluster's
+  // indices and orders the clusters by size), without sorting every radius
+  // search's result by distance.
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree{new pcl::search::KdTree<pcl::PointXYZ>(false)};
   pcl::EuclideanClusterExtraction<pcl::PointXYZ> ece;
   std::vector<pcl::PointIndices> clusters;
   std::vector<int> cloud_of;  // cloud point -> index into seg
@@ -149,6 +153,7 @@ struct LidarConeDetector::Impl {
     validate(cfg);
     const auto& m = cfg.mount;
     mount_r = mount_rotation(m);
+    level_mount = mount_r == Eigen::Matrix3f::Identity();
     mount_t = mount_translation(m);
     bins = static_cast<int>(std::ceil(cfg.ground.max_range_m / cfg.ground.bin_m));
     const int ns = cfg.ground.sectors;
@@ -187,7 +192,8 @@ struct LidarConeDetector::Impl {
       const LidarPoint& p = scan.points[i];
       const Eigen::Vector3f q(p.x_m, p.y_m, p.z_m);
       if (!q.allFinite()) continue;
-      Eigen::Vector3f l = mount_r * q;
+      // (1 x + 0 y + 0 z is x: the same numbers without the product.)
+      Eigen::Vector3f l = level_mount ? q : Eigen::Vector3f(mount_r * q);
       if (deskew && std::isfinite(p.time_offset_s) && p.time_offset_s > 0.0f) {
         if (!(p.time_offset_s == motion_t)) {
           motion_t = p.time_offset_s;
