@@ -33,6 +33,10 @@ autonomy:
   mpc:
     problem: {weight_lateral_error: 12.01262269, weight_heading_error: 26.9810622,
               weight_steer_change: 296.6840343}
+    # The profile above was tuned and swept with the pedal force leaving out
+    # the cornering resistance; with it the car holds 12 m/s^2 exactly and
+    # touches cones in lap 2 of autocross_b/c (2026-12-13 sweep).
+    cornering_feedforward: false
   localization:
     mode: ekf
     lidar_odometry: {method: icp}
