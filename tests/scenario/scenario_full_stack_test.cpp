@@ -52,9 +52,19 @@ TEST(FullStack, DefaultScenarioDrivesFsacOnSensorFramesAlone) {
   EXPECT_NEAR(o.map.centerline_m, 94.25, 1.0);  // the test field's lap
   EXPECT_LE(o.metrics.lateral_error_rms_m, 0.15);
   // From the second lap (on the map's centerline) at >= 12 m/s: the 94.25 m
-  // lap in <= 7.85 s (measured, seeds 1-3: 7.59-7.61 s).
+  // lap in <= 7.85 s (measured, seeds 1-3: 7.66 s).
   ASSERT_EQ(o.laps.size(), 2u);
   EXPECT_LE(o.laps[1].time_s, 94.25 / 12.0);
+  // Where the stack's time went: every module of this configuration was
+  // timed, and the parts add up to no more than the stack's own total.
+  const shark::autonomy::StackTiming& p = o.timing.stack_parts;
+  for (const double part :
+       {p.localization_s, p.lidar_perception_s, p.camera_perception_s, p.mapping_s, p.control_s})
+    EXPECT_GT(part, 0.0);
+  EXPECT_GE(p.planning_s, 0.0);
+  const double sum = p.localization_s + p.lidar_perception_s + p.camera_perception_s + p.mapping_s +
+                     p.planning_s + p.control_s;
+  EXPECT_LE(sum, o.timing.stack_s * (1.0 + 1e-9));
 }
 
 TEST(FullStack, LidarFailureFinishesOnCameraAndMap) {
