@@ -375,6 +375,8 @@ const Table<autonomy::SpeedProfileConfig>& speed_table() {
       real("max_lat_accel_mps2", &S::max_lat_accel_mps2, 0.1, 50.0, "m/s^2"),
       real("max_accel_mps2", &S::max_accel_mps2, 0.1, 50.0, "m/s^2"),
       real("max_decel_mps2", &S::max_decel_mps2, 0.1, 50.0, "m/s^2"),
+      real("friction_accel_mps2", &S::friction_accel_mps2, 0.0, 100.0, "m/s^2",
+           "friction ellipse: a_x shrinks with the lateral load; 0 = off"),
       real("end_speed_mps", &S::end_speed_mps, 0.0, 100.0, "m/s"),
       real("curvature_stencil_m", &S::curvature_stencil_m, 0.01, 50.0, "m"),
   };

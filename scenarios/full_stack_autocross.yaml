@@ -28,7 +28,11 @@ autonomy:
   # profile asks for it, which at 4 m/s^2 still fits before a corner first
   # seen ~11 m ahead (FSO20's 3.5 m-radius corner after the back straight:
   # at 6 m/s^2 the car came in at 10 m/s and hit 6 cones).
-  speed: {max_speed_mps: 16.0, max_lat_accel_mps2: 12.0, max_decel_mps2: 4.0}
+  # friction_accel_mps2: the planned a_x shrinks with the lateral load (the
+  # friction ellipse) — without it the car accelerated out of FSO20's 3.5 m
+  # corner at full lateral load and slid into its cones (2026-12-13).
+  speed: {max_speed_mps: 16.0, max_lat_accel_mps2: 12.0, max_decel_mps2: 4.0,
+          friction_accel_mps2: 14.0}
   # The stop after the finish is on the straight, from up to 16 m/s on the
   # map's route: at the default 5 m/s^2 (+ the controller's ~0.4 s lag) the car
   # stopped just over the 30 m the rules allow; 7 m/s^2 stops it in ~25 m.

@@ -16,6 +16,12 @@ struct SpeedProfileConfig {
   double max_decel_mps2 = 6.0;
   double end_speed_mps = 4.0;        // speed assumed at the end of a local path (unknown beyond)
   double curvature_stencil_m = 1.0;  // circumcircle through points this far either side [m]
+  // Friction ellipse (the g-g diagram): where the path's lateral demand
+  // v^2 kappa takes part of the tyres' grip, the acceleration and braking the
+  // profile plans shrink to a * sqrt(1 - (v^2 kappa / friction_accel)^2), so
+  // the car does not drive out of (or brake into) a tight corner at full
+  // lateral load. 0 = off (longitudinal and lateral limits independent).
+  double friction_accel_mps2 = 0.0;  // [m/s^2] combined grip, e.g. mu g
 };
 
 // Speeds at each path point (same length as path). closed: the path is a loop.

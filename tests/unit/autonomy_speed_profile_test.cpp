@@ -113,3 +113,38 @@ TEST(SpeedProfile, EmptyAndTinyPaths) {
   ASSERT_EQ(v.size(), 2u);
   EXPECT_DOUBLE_EQ(v[0], 3.0);
 }
+
+// The friction ellipse: on an arc the planned acceleration is what the
+// lateral load leaves of the grip, a sqrt(1 - (v^2 kappa / g)^2), so the car
+// speeds up more slowly in a corner than on a straight, and not at all once
+// the corner takes all the grip; off (0) the ramps are the same as straight.
+TEST(SpeedProfile, FrictionEllipseShrinksAccelerationInCorners) {
+  SpeedProfileConfig cfg;
+  cfg.max_speed_mps = 30.0;
+  cfg.max_lat_accel_mps2 = 12.0;
+  cfg.end_speed_mps = 30.0;
+  const double r = 10.0;
+  const auto path = circle(r, 0.25, false, 30.0);  // an open 30 m arc of radius 10 m
+  const auto off = speed_profile(path, cfg, 2.0);
+  cfg.friction_accel_mps2 = 14.0;
+  const auto on = speed_profile(path, cfg, 2.0);
+  ASSERT_EQ(off.size(), on.size());
+  for (std::size_t i = 1; i < on.size(); ++i) {
+    const double ds = dist(path[i - 1], path[i]);
+    // Off: the straight-line ramp until the lateral cap sqrt(12 * 10).
+    EXPECT_NEAR(off[i] * off[i] - off[i - 1] * off[i - 1],
+                std::min(2.0 * cfg.max_accel_mps2 * ds,
+                         cfg.max_lat_accel_mps2 * r - off[i - 1] * off[i - 1]),
+                1e-6)
+        << i;
+    EXPECT_LE(on[i], off[i] + 1e-12) << i;
+    // On: the ellipse's share at the previous point's speed (kappa ~ 1/r).
+    const double lat = on[i - 1] * on[i - 1] / r / cfg.friction_accel_mps2;
+    const double a = cfg.max_accel_mps2 * std::sqrt(std::max(0.0, 1.0 - lat * lat));
+    EXPECT_LE(on[i] * on[i] - on[i - 1] * on[i - 1], 2.0 * a * ds * 1.01 + 1e-9) << i;
+  }
+  // Halfway along, the car is measurably slower with the ellipse.
+  const std::size_t mid = on.size() / 2;
+  EXPECT_LT(on[mid], off[mid] - 0.2);
+  EXPECT_GT(on[mid], 2.0);
+}
