@@ -52,7 +52,7 @@ TEST(FullStack, DefaultScenarioDrivesFsacOnSensorFramesAlone) {
   EXPECT_NEAR(o.map.centerline_m, 94.25, 1.0);  // the test field's lap
   EXPECT_LE(o.metrics.lateral_error_rms_m, 0.15);
   // From the second lap (on the map's centerline) at >= 12 m/s: the 94.25 m
-  // lap in <= 7.85 s (measured, seeds 1-3: 7.66 s).
+  // lap in <= 7.85 s (measured, seeds 1-3: 7.75 s).
   ASSERT_EQ(o.laps.size(), 2u);
   EXPECT_LE(o.laps[1].time_s, 94.25 / 12.0);
   // Where the stack's time went: every module of this configuration was
