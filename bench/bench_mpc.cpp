@@ -148,38 +148,37 @@ void report(benchmark::State& state, const char* name, const Figures& f) {
 
 }  // namespace
 
+// One solver variant on the test field at arg 0 m/s.
+static void run_variant(benchmark::State& state, const au::MpcConfig& cfg, const char* label) {
+  Figures f;
+  for (auto _ : state) f = run(cfg, static_cast<double>(state.range(0)), 60.0);
+  report(state, label, f);
+}
+
 // arg 0: max speed [m/s]
 static void BM_MpcTestField(benchmark::State& state) {
-  Figures f;
-  for (auto _ : state) f = run(au::MpcConfig{}, static_cast<double>(state.range(0)), 60.0);
-  report(state, "test_field", f);
+  run_variant(state, au::MpcConfig{}, "test_field");
 }
 BENCHMARK(BM_MpcTestField)->Arg(10)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 
 static void BM_MpcTestFieldMonotoneMu(benchmark::State& state) {
   au::MpcConfig cfg;
   cfg.adaptive_mu = false;
-  Figures f;
-  for (auto _ : state) f = run(cfg, static_cast<double>(state.range(0)), 60.0);
-  report(state, "test_field monotone mu", f);
+  run_variant(state, cfg, "test_field monotone mu");
 }
 BENCHMARK(BM_MpcTestFieldMonotoneMu)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 
 static void BM_MpcTestFieldQualityFunctionMu(benchmark::State& state) {
   au::MpcConfig cfg;
   cfg.loqo_mu_oracle = false;
-  Figures f;
-  for (auto _ : state) f = run(cfg, static_cast<double>(state.range(0)), 60.0);
-  report(state, "test_field quality-function mu oracle", f);
+  run_variant(state, cfg, "test_field quality-function mu oracle");
 }
 BENCHMARK(BM_MpcTestFieldQualityFunctionMu)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 
 static void BM_MpcTestFieldCold(benchmark::State& state) {
   au::MpcConfig cfg;
   cfg.warm_start = false;
-  Figures f;
-  for (auto _ : state) f = run(cfg, static_cast<double>(state.range(0)), 60.0);
-  report(state, "test_field cold start", f);
+  run_variant(state, cfg, "test_field cold start");
 }
 BENCHMARK(BM_MpcTestFieldCold)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 

@@ -638,14 +638,19 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     m.draw_ground(f.cam_pos);
   }
 
-  // Ground markers: on the ground plane, pulled towards the camera in depth
-  // (polygon offset) so they win over the coplanar ground but not over cones.
-  if (!scene.markers.empty()) {
+  // The lit program (markers and cones): the view and the sun.
+  auto use_lit = [&] {
     glUseProgram(m.cone_prog);
     set_mat4(glGetUniformLocation(m.cone_prog, "u_mvp"), f.mvp);
     uniform3(m.cone_prog, "u_sun_dir", sun_dir);
     uniform3(m.cone_prog, "u_sun", sun);
     uniform3(m.cone_prog, "u_amb", amb);
+  };
+
+  // Ground markers: on the ground plane, pulled towards the camera in depth
+  // (polygon offset) so they win over the coplanar ground but not over cones.
+  if (!scene.markers.empty()) {
+    use_lit();
     glEnable(GL_POLYGON_OFFSET_FILL);
     glPolygonOffset(-1.0f, -4.0f);
     glBegin(GL_TRIANGLES);
@@ -665,11 +670,7 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   m.bind_cones(scene, camera_.config().lod_px > 0.0);
   m.cull(camera_, f.w2c, f.cam_pos);
   if (!m.frame_idx.empty()) {
-    glUseProgram(m.cone_prog);
-    set_mat4(glGetUniformLocation(m.cone_prog, "u_mvp"), f.mvp);
-    uniform3(m.cone_prog, "u_sun_dir", sun_dir);
-    uniform3(m.cone_prog, "u_sun", sun);
-    uniform3(m.cone_prog, "u_amb", amb);
+    use_lit();
     m.draw_cones(false);
   }
   glBindBuffer(GL_ARRAY_BUFFER, 0);
