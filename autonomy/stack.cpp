@@ -104,6 +104,12 @@ std::unique_ptr<CameraConePerception> make_camera_perception(
   }
 }
 
+// Pure pursuit's feed-forward mode uses the stack's one model of the car.
+PurePursuitConfig with_model(PurePursuitConfig c, const MpcVehicleModel& m) {
+  c.model = m;
+  return c;
+}
+
 }  // namespace
 
 struct Stack::Impl {
@@ -142,7 +148,11 @@ struct Stack::Impl {
 
   Impl(const StackConfig& c, std::vector<PathPoint> route,
        std::unique_ptr<ConeDetector> camera_detector)
-      : cfg(c), planner(c.planner), pp(c.pure_pursuit), as(c.mission), loc(c.localization) {
+      : cfg(c),
+        planner(c.planner),
+        pp(with_model(c.pure_pursuit, c.mpc.problem.model)),
+        as(c.mission),
+        loc(c.localization) {
     est.x_m = c.localization.initial_x_m;
     est.y_m = c.localization.initial_y_m;
     est.yaw_rad = c.localization.initial_yaw_rad;
@@ -157,7 +167,7 @@ struct Stack::Impl {
     if (c.mapping.enabled) mapper = std::make_unique<ConeMapper>(c.mapping);
     if (c.controller == ControllerKind::Mpc) {
       MpcConfig mc = c.mpc;
-      mc.fallback = c.pure_pursuit;
+      mc.fallback = with_model(c.pure_pursuit, c.mpc.problem.model);
       mpc = std::make_unique<MpcController>(mc);
       diag.mpc = &mpc->diagnostics();
     }

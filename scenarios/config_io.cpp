@@ -397,6 +397,11 @@ const Table<autonomy::PurePursuitConfig>& pure_pursuit_table() {
       real("brake_kp", &P::brake_kp, 0.0, 100.0, "1/(m/s)"),
       real("brake_deadband_mps", &P::brake_deadband_mps, 0.0, 10.0, "m/s"),
       real("speed_preview_m", &P::speed_preview_m, 0.0, 100.0, "m"),
+      flag("speed_feedforward", &P::speed_feedforward,
+           "the profile's acceleration as feed-forward through the stack's vehicle model "
+           "(autonomy.mpc.problem.model) instead of the PI speed loop"),
+      real("accel_kp_ps", &P::accel_kp_ps, 0.0, 100.0, "1/s",
+           "speed_feedforward: m/s^2 per m/s of speed error"),
   };
   return t;
 }

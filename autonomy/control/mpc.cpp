@@ -18,8 +18,6 @@ using namespace mpc;
 
 namespace {
 
-constexpr double kGravity = 9.81;  // m/s^2
-
 double sq(double v) { return v * v; }
 
 double wrap(double a) {
@@ -260,24 +258,6 @@ void MpcController::set_solver_caps(int max_iterations, double max_cpu_time_s) {
   cfg_.max_cpu_time_s = max_cpu_time_s;
   solver_->app->Options()->SetIntegerValue("max_iter", max_iterations);
   solver_->app->Options()->SetNumericValue("max_cpu_time", max_cpu_time_s);
-}
-
-void MpcController::accel_to_pedals(const MpcVehicleModel& m, double a_mps2, double u_mps,
-                                    double& throttle, double& brake, double extra_force_n) {
-  const double q = 0.5 * m.air_density_kgpm3 * u_mps * u_mps;
-  const double moving = std::clamp(u_mps / 0.1, -1.0, 1.0);  // resistances fade at rest
-  const double force =
-      m.mass_kg * a_mps2 + q * m.drag_area_m2 * (u_mps >= 0.0 ? 1.0 : -1.0) +
-      m.rolling_resistance * (m.mass_kg * kGravity + q * m.downforce_area_m2) * moving +
-      extra_force_n;
-  throttle = brake = 0.0;
-  if (force >= 0.0) {
-    const double drive = std::min(m.max_drive_force_n, m.drivetrain_efficiency * m.max_power_w /
-                                                           std::max(std::abs(u_mps), 1.0));
-    throttle = std::clamp(force / drive, 0.0, 1.0);
-  } else {
-    brake = std::clamp(-force / m.max_brake_force_n, 0.0, 1.0);
-  }
 }
 
 bool MpcController::prepare_path(const std::vector<PathPoint>& path,

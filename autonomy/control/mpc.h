@@ -18,7 +18,7 @@
 // which on the test field at 10.5 m/s costs ~0.2 m/s^2: without the last
 // term the car settles ~0.3 m/s under the reference (measured, table2_a).
 // then throttle = F / min(F_drive, eta P / max(U, 1)) for F >= 0, else
-// brake = -F / F_brake (both clamped to 0..1).
+// brake = -F / F_brake (both clamped to 0..1): accel_to_pedals (mpc_model.h).
 //
 // Failure policy (a failed solve is a status, never an exception):
 //   - success (Ipopt Solve_Succeeded or Solved_To_Acceptable_Level, finite, and
@@ -157,11 +157,6 @@ class MpcController {
   int plan_age_steps() const { return plan_age_; }
   double last_target_speed_mps() const { return last_target_speed_mps_; }
   const MpcConfig& config() const { return cfg_; }
-
-  // The throttle/brake that give acceleration a at speed u (force balance above).
-  // extra_force_n: more resistance to overcome (cornering_resistance_n).
-  static void accel_to_pedals(const MpcVehicleModel& m, double a_mps2, double u_mps,
-                              double& throttle, double& brake, double extra_force_n = 0.0);
 
  private:
   struct Solver;

@@ -34,6 +34,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <unsupported/Eigen/AutoDiff>
 
@@ -145,6 +146,30 @@ inline double cornering_resistance_n(const MpcVehicleModel& p, double u, double 
   double fyf = 0.0, fyr = 0.0;
   axle_forces(p, u, ueff, v, r, std::cos(delta), std::sin(delta), fyf, fyr);
   return fyf * std::sin(delta) - p.mass_kg * v * r;
+}
+
+// The throttle/brake that give the net acceleration a at speed u, by force
+// balance on the straight-line resistances (+ extra_force_n, e.g. the
+// cornering resistance above):
+//   F = M a + 0.5 rho CdA U|U| + c_rr (M g + 0.5 rho ClA U^2) + extra
+//   throttle = F / min(F_drive, eta P / max(|U|, 1)) for F >= 0, else brake = -F / F_brake
+// (both clamped to 0..1). Shared by the MPC and pure pursuit's feed-forward.
+inline void accel_to_pedals(const MpcVehicleModel& m, double a_mps2, double u_mps, double& throttle,
+                            double& brake, double extra_force_n = 0.0) {
+  constexpr double g = 9.81;
+  const double q = 0.5 * m.air_density_kgpm3 * u_mps * u_mps;
+  const double moving = std::clamp(u_mps / 0.1, -1.0, 1.0);  // resistances fade at rest
+  const double force = m.mass_kg * a_mps2 + q * m.drag_area_m2 * (u_mps >= 0.0 ? 1.0 : -1.0) +
+                       m.rolling_resistance * (m.mass_kg * g + q * m.downforce_area_m2) * moving +
+                       extra_force_n;
+  throttle = brake = 0.0;
+  if (force >= 0.0) {
+    const double drive = std::min(m.max_drive_force_n, m.drivetrain_efficiency * m.max_power_w /
+                                                           std::max(std::abs(u_mps), 1.0));
+    throttle = std::clamp(force / drive, 0.0, 1.0);
+  } else {
+    brake = std::clamp(-force / m.max_brake_force_n, 0.0, 1.0);
+  }
 }
 
 // The rates of the states that feed back (U, V, r, delta_f, a_x, e_y, e_psi)

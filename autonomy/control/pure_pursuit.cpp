@@ -76,6 +76,23 @@ ControlCommand PurePursuit::control(const VehicleStateEstimate& state,
     acc += norm2d(path[ip + 1].x_m - path[ip].x_m, path[ip + 1].y_m - path[ip].y_m);
   const double target = speeds[ip];
   last_target_speed_mps_ = target;
+  if (cfg_.speed_feedforward) {
+    double span = 0.0;
+    for (std::size_t i = nearest; i < ip; ++i)
+      span += norm2d(path[i + 1].x_m - path[i].x_m, path[i + 1].y_m - path[i].y_m);
+    const double vn = speeds[nearest];
+    const double a_profile = span > 1e-3 ? (target * target - vn * vn) / (2.0 * span) : 0.0;
+    const double a = a_profile + cfg_.accel_kp_ps * (vn - v);
+    const double corner = mpc::cornering_resistance_n(cfg_.model, std::max(0.0, v), state.vy_mps,
+                                                      state.yaw_rate_radps, state.steer_rad);
+    mpc::accel_to_pedals(cfg_.model, a, v, cmd.throttle, cmd.brake, corner);
+    integral_ = 0.0;
+    if (target <= 1e-3 && vn <= 1e-3 && v < 0.5) {
+      cmd.throttle = 0.0;
+      cmd.brake = 1.0;
+    }
+    return cmd;
+  }
 
   const double err = target - v;
   const double dt = std::clamp(dt_s, 0.0, 0.1);

@@ -4,12 +4,24 @@
 //   alpha = bearing of the path point at distance l_d from the rear axle
 //   delta = atan(2 L sin(alpha) / l_d)       (Snider 2009, eq. 2)
 // so on a circle of radius R through the rear axle delta = atan(L / R).
-// Speed: e = v_target - v; throttle = kp e + ki int(e) (conditional
-// integration as anti-windup); brake = brake_kp (-e) beyond a small deadband.
+// Speed, two modes:
+// - PI (default): e = v_target - v; throttle = kp e + ki int(e) (conditional
+//   integration as anti-windup); brake = brake_kp (-e) beyond a small deadband.
+// - speed_feedforward: the speed profile's own acceleration as feed-forward,
+//   a = a_profile + accel_kp (v_profile - v), with a_profile from the profile
+//   between the nearest point and the preview point,
+//   a_profile = (v_p^2 - v_n^2) / (2 d), v_profile the nearest point's speed;
+//   a goes to the pedals through the force balance of the stack's vehicle
+//   model (accel_to_pedals, plus the cornering resistance), as the MPC's
+//   planned a_x does. The car then drives the profile itself (the PI loop
+//   launches at full throttle and cruises a few tenths of m/s above it),
+//   so pure pursuit and the MPC can be compared at the same speed profile
+//   (Table II pair (a)).
 #pragma once
 
 #include <vector>
 
+#include "autonomy/control/mpc_model.h"
 #include "autonomy/io.h"
 
 namespace shark::autonomy {
@@ -27,6 +39,11 @@ struct PurePursuitConfig {
   double brake_deadband_mps = 0.3;  // over-speed tolerated before braking [m/s]
   double speed_preview_m = 1.0;     // target speed taken this far past the nearest point [m],
                                     // so a profile starting at the current speed still accelerates
+  bool speed_feedforward = false;   // the feed-forward mode above instead of the PI loop
+  double accel_kp_ps = 2.0;         // feed-forward mode: m/s^2 per m/s of speed error [1/s]
+  // The stack's vehicle model for the feed-forward mode's force balance; the
+  // stack sets it to autonomy.mpc.problem.model (one model of the car).
+  MpcVehicleModel model;
 };
 
 class PurePursuit {

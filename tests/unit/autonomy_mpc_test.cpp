@@ -627,19 +627,19 @@ TEST(MpcController, RejectsBadConfig) {
 TEST(MpcController, PedalMapInvertsForceBalance) {
   const MpcVehicleModel m;
   double th, br;
-  MpcController::accel_to_pedals(m, 2.0, 10.0, th, br);
+  accel_to_pedals(m, 2.0, 10.0, th, br);
   const double q = 0.5 * m.air_density_kgpm3 * 100.0;
   const double force = m.mass_kg * 2.0 + q * m.drag_area_m2 +
                        m.rolling_resistance * (m.mass_kg * 9.81 + q * m.downforce_area_m2);
   EXPECT_NEAR(th * m.max_drive_force_n, force, 1e-9);
   EXPECT_EQ(br, 0.0);
-  MpcController::accel_to_pedals(m, -6.0, 10.0, th, br);
+  accel_to_pedals(m, -6.0, 10.0, th, br);
   EXPECT_EQ(th, 0.0);
   EXPECT_GT(br, 0.0);
   EXPECT_LT(br, 1.0);
   // The extra force (cornering resistance) adds to the balance.
   double th2, br2;
-  MpcController::accel_to_pedals(m, 2.0, 10.0, th2, br2, 150.0);
+  accel_to_pedals(m, 2.0, 10.0, th2, br2, 150.0);
   EXPECT_NEAR(th2 * m.max_drive_force_n, force + 150.0, 1e-9);
 }
 

@@ -117,3 +117,56 @@ TEST(PurePursuit, EmptyPathBrakes) {
   EXPECT_DOUBLE_EQ(cmd.brake, 1.0);
   EXPECT_DOUBLE_EQ(cmd.throttle, 0.0);
 }
+
+// Feed-forward mode: a profile ramping at 4 m/s^2 from the car's own speed
+// asks the force balance for 4 m/s^2 (not the PI loop's full throttle), a
+// flat profile at the car's speed for just the resistances, and a speed
+// error adds accel_kp_ps per m/s.
+TEST(PurePursuit, FeedForwardDrivesTheProfilesAcceleration) {
+  PurePursuitConfig cfg;
+  cfg.speed_feedforward = true;
+  std::vector<PathPoint> path;
+  for (double x = 0.0; x <= 60.0; x += 0.5) path.push_back({x, 0.0, 1.5, 1.5});
+  VehicleStateEstimate st;
+  st.x_m = 5.0 + cfg.cg_to_rear_m;  // rear axle on a path point (index 10)
+  st.vx_mps = 5.0;
+  std::vector<double> ramp(path.size());
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    const double s = std::max(0.0, path[i].x_m - 5.0);
+    ramp[i] = std::sqrt(25.0 + 2.0 * 4.0 * s);
+  }
+  PurePursuit pp(cfg);
+  auto cmd = pp.control(st, path, ramp, 0.02);
+  double th = 0.0, br = 0.0;
+  mpc::accel_to_pedals(cfg.model, 4.0, 5.0, th, br);
+  EXPECT_NEAR(cmd.throttle, th, 1e-9);
+  EXPECT_EQ(cmd.brake, 0.0);
+  // At standstill with the profile ramping from 0, 4 m/s^2 again, where
+  // the PI loop asks for nearly full throttle (the hard launch).
+  VehicleStateEstimate rest = st;
+  rest.vx_mps = 0.0;
+  std::vector<double> launch(path.size());
+  for (std::size_t i = 0; i < path.size(); ++i)
+    launch[i] = std::sqrt(2.0 * 4.0 * std::max(0.0, path[i].x_m - 5.0));
+  mpc::accel_to_pedals(cfg.model, 4.0, 0.0, th, br);
+  EXPECT_NEAR(pp.control(rest, path, launch, 0.02).throttle, th, 1e-9);
+  PurePursuitConfig pi = cfg;
+  pi.speed_feedforward = false;
+  EXPECT_GT(PurePursuit(pi).control(rest, path, launch, 0.02).throttle, 2.0 * th);
+
+  const std::vector<double> flat(path.size(), 5.0);
+  cmd = pp.control(st, path, flat, 0.02);
+  mpc::accel_to_pedals(cfg.model, 0.0, 5.0, th, br);
+  EXPECT_NEAR(cmd.throttle, th, 1e-9);
+  const std::vector<double> faster(path.size(), 6.0);
+  cmd = pp.control(st, path, faster, 0.02);
+  mpc::accel_to_pedals(cfg.model, cfg.accel_kp_ps * 1.0, 5.0, th, br);
+  EXPECT_NEAR(cmd.throttle, th, 1e-9);
+  // Over speed brakes through the same balance (no deadband).
+  const std::vector<double> slower(path.size(), 2.0);
+  cmd = pp.control(st, path, slower, 0.02);
+  mpc::accel_to_pedals(cfg.model, -3.0 * cfg.accel_kp_ps, 5.0, th, br);
+  EXPECT_EQ(cmd.throttle, 0.0);
+  EXPECT_NEAR(cmd.brake, br, 1e-9);
+  EXPECT_GT(cmd.brake, 0.0);
+}
