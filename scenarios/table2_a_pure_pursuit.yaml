@@ -19,6 +19,11 @@ sensors:
 autonomy:
   rate_hz: 20.0
   controller: pure_pursuit
+  # The profile's acceleration as feed-forward through the stack's vehicle
+  # model, so pure pursuit drives the speed profile the MPC is given (its PI
+  # loop launched at 5-7 m/s^2 instead of the profile's 4 and cruised
+  # 0.2-0.4 m/s above it, docs/mpc.md).
+  pure_pursuit: {speed_feedforward: true}
   localization:
     mode: ekf
     lidar_odometry: {method: icp}

@@ -1,12 +1,15 @@
 # Table II pair (b), MPC side (issue 6, paper §III-C): each controller at
 # the fastest setting found that still gives 0 DOO and 0 OC on the test
-# field (table2_b_pure_pursuit.yaml is the other side). Searched (seed 1,
-# max_speed_mps 25 so the lateral limit decides): tuned weights of
-# full_stack_test_field.yaml, max_lat_accel_mps2 13/14/15/16/18/20 gave
-# 12.51/12.72/12.81/12.81/12.79/12.84 m/s (the MPC's own model and eq. 26
-# cap it near 14.3 m/s on the circle); at 20 m/s^2, weight_speed 5/10/30 gave
-# 13.12/13.30 m/s clean and 13.13 m/s with 2 cones hit. Pure pursuit is
-# faster here (13.65 m/s, docs/mpc.md): the issue's "MPC is faster" is not met.
+# field (table2_b_pure_pursuit.yaml is the other side). The stop after the
+# finish at 7 m/s^2: from 14 m/s the default 5 overran the 30 m stop zone.
+# Searched (seed 1, max_speed_mps 25 so the lateral limit decides): tuned
+# weights of full_stack_test_field.yaml; max_lat_accel_mps2 13-20 gave
+# 12.5-12.8 m/s; at 20, weight_speed 10 13.30 m/s (laps 13.569 s), 30 hit 2
+# cones; eq. 26's alpha_r,lim 0.08 -> 0.09/0.10/0.11 rad: laps 13.467/
+# 13.454/13.399 s (0.11: the stop overran); with 0.10, max_accel 6/8/10
+# m/s^2 (profile and eq. 23): 13.143 s (stop overran)/12.958 s/EBS at the
+# launch (cones hit); weight_speed 20, comfort_distance 0.5 or lateral 25
+# were no faster. This file: 12.958 s (seed 1), 13.014 (2), 12.999 (3).
 name: table2_b_mpc
 track: {stock: test_field}
 scheme: fsac
@@ -23,10 +26,12 @@ sensors:
 autonomy:
   rate_hz: 20.0
   controller: mpc
-  speed: {max_speed_mps: 25.0, max_lat_accel_mps2: 20.0}
+  speed: {max_speed_mps: 25.0, max_lat_accel_mps2: 20.0, max_accel_mps2: 8.0}
+  mission: {finish_decel_mps2: 7.0}
   mpc:
     problem: {weight_lateral_error: 12.01262269, weight_heading_error: 26.9810622,
-              weight_steer_change: 296.6840343, weight_speed: 10.0}
+              weight_steer_change: 296.6840343, weight_speed: 10.0,
+              alpha_rear_limit_rad: 0.10, max_accel_mps2: 8.0}
   localization:
     mode: ekf
     lidar_odometry: {method: icp}

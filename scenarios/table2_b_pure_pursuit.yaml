@@ -1,8 +1,15 @@
 # Table II pair (b), pure-pursuit side (issue 6, paper §III-C): the fastest
 # setting found that still gives 0 DOO and 0 OC on the test field (seed 1,
-# max_speed_mps 25): max_lat_accel_mps2 14/16/18/20 gave 13.10/13.32/13.65/
-# 13.65 m/s, all clean (from 18 on the car's grip decides: it runs wide,
-# lateral RMS 0.42 m, on the 4 m wide circle). table2_b_mpc.yaml is the MPC side.
+# max_speed_mps 25; the stop after the finish at the default 5 m/s^2: at
+# the MPC side's 7 seed 3 slid into a cone while stopping):
+# max_lat_accel_mps2 14/16/18/20 gave laps 13.10/13.32/13.58/13.58 s (from
+# 18 on the car's grip decides: it runs ~0.4 m wide on the 4 m wide circle);
+# at 18, max_accel_mps2 8 13.308 s, 10 hit 6 cones; at max_accel 8, lateral
+# 16/20 gave 13.315/13.391 s. This file: 13.308 s (seed 1), 13.354 (2),
+# 13.384 (3), all clean. The feed-forward speed mode (speed_feedforward)
+# with a 7 m/s^2 stop: 13.100 s on seed 1, but seeds 2 and 3 spin off in
+# lap 1 (EBS), so the PI loop stays.
+# table2_b_mpc.yaml is the MPC side.
 name: table2_b_pure_pursuit
 track: {stock: test_field}
 scheme: fsac
@@ -19,7 +26,7 @@ sensors:
 autonomy:
   rate_hz: 20.0
   controller: pure_pursuit
-  speed: {max_speed_mps: 25.0, max_lat_accel_mps2: 18.0}
+  speed: {max_speed_mps: 25.0, max_lat_accel_mps2: 18.0, max_accel_mps2: 8.0}
   localization:
     mode: ekf
     lidar_odometry: {method: icp}

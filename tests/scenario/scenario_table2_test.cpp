@@ -1,18 +1,20 @@
-// Table II pair (a) (issue 6, paper §III-C): on the test field, at the same
-// speed profile, same car, same localization and the same 20 Hz loop, the
-// MPC against pure pursuit (scenarios/table2_a_mpc.yaml and
-// table2_a_pure_pursuit.yaml, which differ only in the controller).
-// The issue asks for lower lateral error, lower lateral-acceleration spread
-// and lower sideslip with the MPC. Over the whole run (seed 1: a_y std 1.79
-// vs 1.72 m/s^2, mean |beta| 0.0266 vs 0.0243 rad) the last two do not
-// hold: pure pursuit's speed loop reads the profile 1 m ahead, where it
-// starts at the current speed and ramps, so it launches at 5-7 m/s^2
-// instead of the profile's 4 and cruises ~0.2-0.4 m/s above it (the lateral
-// acceleration ramp is shorter, and on a circle the sideslip falls with
-// speed). Over the last lap (steady driving, as the paper compares) the MPC
-// has the lower lateral-acceleration spread (0.20 vs 1.11 m/s^2) and
-// lateral error (0.009 vs 0.149 m); its sideslip is higher there (0.0252 vs
-// 0.0234 rad) at 0.23 m/s less speed. docs/mpc.md has the figures.
+// Table II (issue 6, paper §III-C) on the test field.
+//
+// Pair (a): at the same speed profile, same car, same localization and the
+// same 20 Hz loop, the MPC against pure pursuit (scenarios/table2_a_mpc.yaml
+// and table2_a_pure_pursuit.yaml, which differ only in the controller; pure
+// pursuit drives the profile with its feed-forward mode). The issue asks for
+// lower lateral error, lower lateral-acceleration spread and lower sideslip
+// with the MPC. Seeds 1-3: lateral RMS 0.009-0.010 vs 0.139 m, a_y std
+// 1.72-1.80 vs 2.03 m/s^2 (whole run) and 0.16-0.20 vs 0.23 (last lap) hold;
+// the sideslip does not (0.0263-0.0266 vs 0.0242 rad): on a circle the
+// steady sideslip is fixed by speed and radius and falls with speed, and the
+// MPC, reading the profile's braking for the end of the visible path over
+// its 1.5 s horizon, drives 0.44 m/s slower in the last lap. At equal speeds
+// (both capped at 9.8 m/s) it is a tie, 0.0295 vs 0.0292. docs/mpc.md.
+//
+// Pair (b): each controller at the fastest setting found that still gives
+// 0 DOO and 0 OC (table2_b_*.yaml); the MPC's two laps are shorter.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -93,9 +95,11 @@ TEST_F(Table2PairA, BothCompleteTheMissionClean) {
               0.1 * pp_->metrics.avg_speed_mps);
 }
 
-TEST_F(Table2PairA, MpcHasLowerLateralError) {
+// The whole run (launch included).
+TEST_F(Table2PairA, MpcHasLowerLateralErrorAndLateralAccelSpread) {
   EXPECT_LT(mpc_->metrics.lateral_error_rms_m, pp_->metrics.lateral_error_rms_m);
   EXPECT_LT(mpc_->metrics.lateral_error_mean_m, pp_->metrics.lateral_error_mean_m);
+  EXPECT_LT(mpc_->metrics.lat_accel_std_mps2, pp_->metrics.lat_accel_std_mps2);
 }
 
 // Steady driving (the last lap): lower lateral-acceleration spread and
@@ -107,6 +111,23 @@ TEST_F(Table2PairA, MpcHasLowerLateralAccelSpreadAndErrorOverTheLastLap) {
   EXPECT_NEAR(pp_last_.last_lap_time_s, pp_->laps.back().time_s, 0.05);
   EXPECT_LT(mpc_last_.last_lap_lat_accel_std_mps2, pp_last_.last_lap_lat_accel_std_mps2);
   EXPECT_LT(mpc_last_.last_lap_lateral_error_rms_m, pp_last_.last_lap_lateral_error_rms_m);
+}
+
+// Pair (b): both clean at their fastest settings, and the MPC's two laps
+// take less time.
+TEST(Table2PairB, MpcIsFasterAtEachOnesFastestCleanSetting) {
+  double laps[2] = {0.0, 0.0};
+  int i = 0;
+  for (const char* name : {"table2_b_mpc", "table2_b_pure_pursuit"}) {
+    const sc::Scenario s = load(name);
+    const sc::RunOutcome o = sc::simulate(s, sc::make_track(s));
+    EXPECT_EQ(o.result, "pass") << name << ": " << o.reason;
+    ASSERT_EQ(o.laps.size(), 2u) << name;
+    EXPECT_EQ(o.metrics.cones_hit, 0) << name;
+    EXPECT_EQ(o.metrics.off_course, 0) << name;
+    laps[i++] = o.laps[0].time_s + o.laps[1].time_s;
+  }
+  EXPECT_LT(laps[0], laps[1]);
 }
 
 }  // namespace
