@@ -269,12 +269,16 @@ std::vector<MappedCone> ConeGridMap::cones(double x_m, double y_m, double radius
       emit(whole);
       continue;
     }
-    // Two cones leave a valley between them; one wide cone does not.
+    // Two cones leave a valley between them; one wide cone does not. Big
+    // orange cones stand in pairs (the timing lines), and once S has reached
+    // its clamp over the pair (every cone seen for a few seconds does) no
+    // valley is left to tell them by: a wide big-orange blob is two cones.
     const float* mid =
         cell(cell_index(0.5 * (m0[0] + m1[0])), cell_index(0.5 * (m0[1] + m1[1])), nullptr);
     const double valley = mid ? *mid : 0.0;
-    if (valley >=
-        0.8 * std::min(make_cone(part[0]).peak_log_odds, make_cone(part[1]).peak_log_odds)) {
+    if (whole.color != ObservedColor::BigOrange &&
+        valley >=
+            0.8 * std::min(make_cone(part[0]).peak_log_odds, make_cone(part[1]).peak_log_odds)) {
       emit(whole);
       continue;
     }

@@ -26,7 +26,10 @@
 //   (cell^2 / 12); colour = argmax of the summed belief. A blob wider than
 //   split_extent_m is split in two by 2-means when the halves stand
 //   min_cone_separation_m apart with a valley (S below 0.8 of the lower peak)
-//   between them (the start line's big orange pairs, 0.6 m apart).
+//   between them; a big orange blob without the valley test: big orange
+//   cones stand in pairs (the timing lines' 0.6 m pairs), and S at its clamp
+//   over both leaves no valley (the pairs were one cone each, 2 of a track's
+//   cones missed).
 //
 // Memory: the grid is stored in square tiles made on first touch, so it
 // grows with the area near the cones, not with the bounding box of the track

@@ -178,3 +178,29 @@ TEST(ConeGridMap, RasterPutsCellsWhereTheyAre) {
   EXPECT_NEAR(r.log_odds[i], map.log_odds(0.35, 0.65), 1e-6);
   EXPECT_EQ(r.color_class[i], 2);
 }
+
+// The start line's big orange pair (0.6 m apart) seen for long with vague
+// (camera-like) footprints: S reaches its clamp over both and between them,
+// so no valley is left; the map still gives two cones, each near its own.
+TEST(ConeGridMap, ABigOrangePairStaysTwoConesWhenSaturated) {
+  shark::Rng rng(3);
+  const std::pair<double, double> a{10.0, 2.0}, b{10.6, 2.0};
+  ConeGridMap map;
+  for (int frame = 0; frame < 120; ++frame) {
+    std::vector<ConeObservation> z;
+    for (const auto& [x, y] : {a, b})
+      z.push_back(det(x + 0.05 * rng.normal(), y + 0.05 * rng.normal(), ObservedColor::BigOrange,
+                      0.0, 0.0, 0.2 * 0.2));
+    map.integrate(z, everywhere());
+  }
+  ConeMapConfig cfg;
+  EXPECT_NEAR(map.log_odds(10.3, 2.0), cfg.max_log_odds, 1e-3);  // no valley in S
+  const auto cones = map.cones();
+  ASSERT_EQ(cones.size(), 2u);
+  for (const auto& [x, y] : {a, b}) {
+    double best = 1e9;
+    for (const auto& c : cones) best = std::min(best, std::hypot(c.x_m - x, c.y_m - y));
+    EXPECT_LT(best, 0.15);
+  }
+  for (const auto& c : cones) EXPECT_EQ(c.color, ObservedColor::BigOrange);
+}
