@@ -43,7 +43,10 @@
 // grid with Amanatides & Woo's DDA ("A Fast Voxel Traversal Algorithm for Ray
 // Tracing", Eurographics 1987) only over the part of its path that is below
 // the tallest cone and before the ground hit; it stops at the first cell whose
-// exit lies beyond the nearest hit found. The grid is rebuilt when any cone's
+// exit lies beyond the nearest hit found. With a level mount the rays of a
+// column share one walk (see ColumnWalk). The walks only choose which cones
+// a ray is tested against (always a superset of those it can hit), so they
+// change speed, not a bit of a scan. The grid is rebuilt when any cone's
 // position differs from the stored one (checked once per step or cast).
 #include "sim/lidar.h"
 
@@ -301,7 +304,6 @@ struct LidarSim::Impl {
     std::uint64_t near;    // bit j: the cell's j-th cone may be hit (past 63: always tested)
   };
   struct ColumnWalk {
-    bool active = false;  // false: each ray walks the grid itself
     bool done = false;
     double entry_rho = 0.0;  // where the line enters the grid box
     int ix = 0, iy = 0, step_x = 0, step_y = 0;
@@ -311,6 +313,11 @@ struct LidarSim::Impl {
     std::vector<Span> spans;                        // the cells with cones, in order
   };
   mutable ColumnWalk walk;
+  // ground_hit's plane result per channel for the last (h0, hd) it saw.
+  struct PlaneMemo {
+    double h0 = std::numeric_limits<double>::quiet_NaN(), hd = 0.0, t = 0.0, cos_inc = 0.0;
+  };
+  mutable std::vector<PlaneMemo> plane_memo;
   bool level_mount = false;  // mount without roll and pitch
 
   // Revolution state.
@@ -344,6 +351,7 @@ struct LidarSim::Impl {
       ch_cos.push_back(std::cos(e));
       ch_sin.push_back(std::sin(e));
     }
+    plane_memo.resize(static_cast<std::size_t>(channels));
     for (int k = 0; k < columns; ++k) {
       const double a = kPi - 2.0 * kPi * k / static_cast<double>(columns);
       col_cos.push_back(std::cos(a));
@@ -473,15 +481,19 @@ struct LidarSim::Impl {
   // The ground hit before tmax (into best), given the ray's height above the
   // ground plane h0 + t hd.
   void ground_hit(const Ray& r, double h0, double hd, HitInfo& best) const {
-    const GroundConfig& g = scene.ground;
-    const double tmax = best.t;
     if (und_a == 0.0) {
       if (h0 < 0.0 || hd >= 0.0) return;
       const double t = h0 / -hd;
-      if (t >= tmax) return;
-      best = {t, std::abs(hd) * plane_inv_norm, g.reflectivity, 1.0};
+      if (t >= best.t) return;
+      best = {t, std::abs(hd) * plane_inv_norm, scene.ground.reflectivity, 1.0};
       return;
     }
+    wavy_ground_hit(r, h0, hd, best);
+  }
+
+  [[gnu::noinline]] void wavy_ground_hit(const Ray& r, double h0, double hd, HitInfo& best) const {
+    const GroundConfig& g = scene.ground;
+    const double tmax = best.t;
     // The part of the ray within +-A of the plane.
     double t_in = 0.0, t_out = tmax;
     if (h0 > und_a) {
@@ -530,7 +542,7 @@ struct LidarSim::Impl {
     }
   }
 
-  void box_hits(const Ray& r, HitInfo& best) const {
+  [[gnu::noinline]] void box_hits(const Ray& r, HitInfo& best) const {
     for (const BoxRec& b : boxes) {
       const double px = r.o[0] - b.x, py = r.o[1] - b.y;
       const double p[3] = {b.c * px + b.s * py, -b.s * px + b.c * py, r.o[2] - b.zg};
@@ -560,7 +572,7 @@ struct LidarSim::Impl {
   }
 
   // One cone against the ray; improves best when it is nearer.
-  void cone_hit(const ConeRec& c, const Ray& r, HitInfo& best) const {
+  [[gnu::noinline]] void cone_hit(const ConeRec& c, const Ray& r, HitInfo& best) const {
     const ShapeK& s = shapes[c.shape];
     const double dx = r.d[0], dy = r.d[1], dz = r.d[2];
     const double px = r.o[0] - c.x, py = r.o[1] - c.y, pz = r.o[2] - c.zg;
@@ -668,6 +680,45 @@ struct LidarSim::Impl {
     best = {tc, 0.0, refl, 1.0 - miss / allow};
   }
 
+  // cone_hits along the current column walk (level mount). No clip to the
+  // grid's box: the spans lie inside it, and a wider [rho_a, rho_b] only
+  // tests more cells, never fewer (the stops are conservative).
+  void walk_cone_hits(Ray& r, double h0, double hd, HitInfo& best) const {
+    double ta = 0.0, tb = best.t;
+    if (hd < 0.0) {
+      if (h0 > cone_env) ta = (h0 - cone_env) / -hd;
+    } else {
+      if (h0 > cone_env) return;
+      if (hd > 0.0) tb = std::min(tb, (cone_env - h0) / hd);
+    }
+    const double len = std::sqrt(r.d2);
+    const double rho_a = ta * len, rho_b = tb * len;
+    if (!walk.done && walk.last_exit < rho_b) extend_walk(rho_b);
+    bool ready = false;
+    for (const Span& sp : walk.spans) {
+      if (sp.exit_rho <= rho_a) continue;
+      // The empty cells before this one: a walk over them would have
+      // stopped at the last one entered (past rho_a).
+      const double pe = sp.prev_exit_rho;
+      if (pe > rho_a && (best.t * len <= pe || pe >= rho_b)) break;
+      if (sp.near != 0) {
+        if (!ready) {
+          // The inverses once a cone is in reach (most rays pass none).
+          r.inv_d[0] = 1.0 / r.d[0];
+          r.inv_d[1] = 1.0 / r.d[1];
+          r.inv_d2 = r.d2 > 1e-18 ? 1.0 / r.d2 : 0.0;
+          r.inv_len2 = std::sqrt(r.inv_d2);
+          r.inv_d[2] = 1.0 / r.d[2];
+          ready = true;
+        }
+        const std::uint32_t j0 = cell_start[sp.cell], e = cell_start[sp.cell + 1];
+        for (std::uint32_t j = j0; j < e; ++j)
+          if (j - j0 >= 63 || (sp.near >> (j - j0)) & 1u) cone_hit(cell_cones[j], r, best);
+      }
+      if (best.t * len <= sp.exit_rho || sp.exit_rho >= rho_b) break;
+    }
+  }
+
   void cone_hits(Ray& r, double h0, double hd, HitInfo& best) const {
     if (nx == 0) return;
     // Only where the ray is below the tallest cone top.
@@ -703,26 +754,6 @@ struct LidarSim::Impl {
       tb = std::min(tb, t1);
     }
     if (!(ta <= tb)) return;
-    if (walk.active) {
-      const double len = std::sqrt(r.d2);
-      const double rho_a = ta * len, rho_b = tb * len;
-      extend_walk(rho_b);
-      for (const Span& sp : walk.spans) {
-        if (sp.exit_rho <= rho_a) continue;
-        // The empty cells before this one: a walk over them would have
-        // stopped at the last one entered (past rho_a).
-        const double pe = sp.prev_exit_rho;
-        if (pe > rho_a && (best.t * len <= pe || pe >= rho_b)) break;
-        if (sp.near != 0) {
-          if (!ready) prepare();
-          const std::uint32_t j0 = cell_start[sp.cell], e = cell_start[sp.cell + 1];
-          for (std::uint32_t j = j0; j < e; ++j)
-            if (j - j0 >= 63 || (sp.near >> (j - j0)) & 1u) cone_hit(cell_cones[j], r, best);
-        }
-        if (best.t * len <= sp.exit_rho || sp.exit_rho >= rho_b) break;
-      }
-      return;
-    }
     prepare();
     int ix = std::clamp(static_cast<int>(std::floor((ox + ta * dx - gx0) * inv_cs)), 0, nx - 1);
     int iy = std::clamp(static_cast<int>(std::floor((oy + ta * dy - gy0) * inv_cs)), 0, ny - 1);
@@ -759,7 +790,6 @@ struct LidarSim::Impl {
   // Starts the column walk from (ox, oy) along the unit direction (ux, uy).
   void begin_walk(double ox, double oy, double ux, double uy) const {
     ColumnWalk& w = walk;
-    w.active = true;
     w.done = false;
     w.last_exit = -kInf;
     w.ox = ox;
@@ -822,24 +852,33 @@ struct LidarSim::Impl {
   }
 
   // Walks on until the spans reach rho (or the grid ends).
-  void extend_walk(double rho) const {
+  [[gnu::noinline]] void extend_walk(double rho) const {
     ColumnWalk& w = walk;
-    while (!w.done && w.last_exit < rho) {
-      const double t_exit = std::min(w.tmx, w.tmy);
-      const auto cell = static_cast<std::uint32_t>(static_cast<std::size_t>(w.iy) * nx + w.ix);
+    // The state in locals (the spans' push_back would make the compiler
+    // reload it from memory every step), written back at the end.
+    int ix = w.ix, iy = w.iy;
+    double tmx = w.tmx, tmy = w.tmy, last_exit = w.last_exit;
+    bool done = w.done;
+    while (!done && last_exit < rho) {
+      const auto cell = static_cast<std::uint32_t>(static_cast<std::size_t>(iy) * nx + ix);
+      const double t_exit = std::min(tmx, tmy);
       if (cell_start[cell] != cell_start[cell + 1])
-        w.spans.push_back({cell, t_exit, w.last_exit, near_mask(cell)});
-      w.last_exit = t_exit;
-      if (w.tmx < w.tmy) {
-        w.ix += w.step_x;
-        if (w.ix < 0 || w.ix >= nx) w.done = true;
-        w.tmx += w.tdx;
-      } else {
-        w.iy += w.step_y;
-        if (w.iy < 0 || w.iy >= ny) w.done = true;
-        w.tmy += w.tdy;
-      }
+        w.spans.push_back({cell, t_exit, last_exit, near_mask(cell)});
+      last_exit = t_exit;
+      // One step in x or in y, chosen without a branch (the same numbers).
+      const bool in_x = tmx < tmy;
+      ix += in_x ? w.step_x : 0;
+      iy += in_x ? 0 : w.step_y;
+      tmx += in_x ? w.tdx : 0.0;
+      tmy += in_x ? 0.0 : w.tdy;
+      done = ix < 0 || ix >= nx || iy < 0 || iy >= ny;
     }
+    w.ix = ix;
+    w.iy = iy;
+    w.tmx = tmx;
+    w.tmy = tmy;
+    w.last_exit = last_exit;
+    w.done = done;
   }
 
   // First hit of a unit-direction ray before tmax.
@@ -888,24 +927,11 @@ struct LidarSim::Impl {
     const double sa = col_sin[static_cast<std::size_t>(k)];
     const double p_drop = cfg.dropout_probability;
     HitInfo hit;
-    if (level_mount) {
-      // Level mount: the world direction of every channel is cos(e) * (ux, uy, 0) + (0, 0, sin e).
-      const double ux = rw[0] * ca + rw[1] * sa, uy = rw[3] * ca + rw[4] * sa;
-      const double n = std::sqrt(ux * ux + uy * uy);
-      begin_walk(o[0], o[1], ux / n, uy / n);
-    }
-    for (int ch = 0; ch < channels; ++ch) {
-      if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
-      const double ds[3] = {ch_cos[static_cast<std::size_t>(ch)] * ca,
-                            ch_cos[static_cast<std::size_t>(ch)] * sa,
-                            ch_sin[static_cast<std::size_t>(ch)]};
-      const double dw[3] = {rw[0] * ds[0] + rw[1] * ds[1] + rw[2] * ds[2],
-                            rw[3] * ds[0] + rw[4] * ds[1] + rw[5] * ds[2],
-                            rw[6] * ds[0] + rw[7] * ds[1] + rw[8] * ds[2]};
-      if (!cast_ray(o, dw, cfg.max_range_m, hit)) continue;
+    // One ray's return into scan (after the hit: noise, range gate).
+    auto emit = [&](int ch, const double ds[3]) {
       double range = hit.t;
       if (sigma > 0.0) range += sigma * rng.normal();
-      if (range < cfg.min_range_m || range > cfg.max_range_m) continue;
+      if (range < cfg.min_range_m || range > cfg.max_range_m) return;
       autonomy::LidarPoint p;
       p.x_m = static_cast<float>(range * ds[0]);
       p.y_m = static_cast<float>(range * ds[1]);
@@ -914,8 +940,60 @@ struct LidarSim::Impl {
       p.ring = static_cast<std::uint16_t>(ch);
       p.time_offset_s = time_offset;
       scan.points.push_back(p);
+    };
+    if (!level_mount) {
+      for (int ch = 0; ch < channels; ++ch) {
+        if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
+        const double ds[3] = {ch_cos[static_cast<std::size_t>(ch)] * ca,
+                              ch_cos[static_cast<std::size_t>(ch)] * sa,
+                              ch_sin[static_cast<std::size_t>(ch)]};
+        const double dw[3] = {rw[0] * ds[0] + rw[1] * ds[1] + rw[2] * ds[2],
+                              rw[3] * ds[0] + rw[4] * ds[1] + rw[5] * ds[2],
+                              rw[6] * ds[0] + rw[7] * ds[1] + rw[8] * ds[2]};
+        if (cast_ray(o, dw, cfg.max_range_m, hit)) emit(ch, ds);
+      }
+      return;
     }
-    walk.active = false;
+    // Level mount: the world direction of every channel is cos(e) * (ux,
+    // uy, 0) + (0, 0, sin e), so the column shares one grid walk, and the
+    // ray's height above the ground plane starts at the same h0. The numbers
+    // are those of cast_ray (same expressions, same order).
+    const double ux = rw[0] * ca + rw[1] * sa, uy = rw[3] * ca + rw[4] * sa;
+    const double n = std::sqrt(ux * ux + uy * uy);
+    begin_walk(o[0], o[1], ux / n, uy / n);
+    const GroundConfig& g = scene.ground;
+    const double h0 = o[2] - (g.slope_x * o[0] + g.slope_y * o[1]);
+    const bool no_boxes = boxes.empty();
+    const double tmax = cfg.max_range_m;
+    for (int ch = 0; ch < channels; ++ch) {
+      if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
+      const double ds[3] = {ch_cos[static_cast<std::size_t>(ch)] * ca,
+                            ch_cos[static_cast<std::size_t>(ch)] * sa,
+                            ch_sin[static_cast<std::size_t>(ch)]};
+      const double dw[3] = {rw[0] * ds[0] + rw[1] * ds[1] + rw[2] * ds[2],
+                            rw[3] * ds[0] + rw[4] * ds[1] + rw[5] * ds[2],
+                            rw[6] * ds[0] + rw[7] * ds[1] + rw[8] * ds[2]};
+      const double hd = dw[2] - (g.slope_x * dw[0] + g.slope_y * dw[1]);
+      // Rising above every cone (and the undulation): only boxes can be hit.
+      if (hd >= 0.0 && h0 > cone_env && no_boxes) continue;
+      Ray r{{o[0], o[1], o[2]}, {dw[0], dw[1], dw[2]}, dw[0] * dw[0] + dw[1] * dw[1], 0.0, 0.0, {}};
+      hit = HitInfo{};
+      hit.t = tmax;
+      if (und_a == 0.0) {
+        // The plane: on flat ground h0 and hd repeat column after column,
+        // so the last division of the channel is reused when they do.
+        if (!(h0 < 0.0 || hd >= 0.0)) {
+          auto& mm = plane_memo[static_cast<std::size_t>(ch)];
+          if (!(mm.h0 == h0 && mm.hd == hd)) mm = {h0, hd, h0 / -hd, std::abs(hd) * plane_inv_norm};
+          if (mm.t < hit.t) hit = {mm.t, mm.cos_inc, g.reflectivity, 1.0};
+        }
+      } else {
+        wavy_ground_hit(r, h0, hd, hit);
+      }
+      if (!no_boxes) box_hits(r, hit);
+      walk_cone_hits(r, h0, hd, hit);
+      if (hit.t < tmax) emit(ch, ds);
+    }
   }
 
   void finish_revolution(double t_done, std::int64_t rev) {

@@ -253,6 +253,54 @@ TEST(LidarScan, Vlp16LayoutRingsColumnsAndTimes) {
   EXPECT_LT(p0.x_m, 0.0f);  // the revolution starts looking backwards
 }
 
+// A level mount casts a column's rays along one shared grid walk (with the
+// cones near the column's line picked once, no clip to the grid's box);
+// every return must be the one the ray-by-ray path (LidarSim::cast: its own
+// grid walk per ray) gives for the same beam. Sparse cones far apart, no noise.
+TEST(LidarScan, ColumnWalkFindsWhatEachRayFinds) {
+  std::vector<tracks::Cone> cones;
+  for (int i = 0; i < 12; ++i) {
+    const double a = 2.0 * std::numbers::pi * i / 12.0 + 0.1;
+    cones.push_back({1.0 + 28.0 * std::cos(a), 28.0 * std::sin(a),
+                     i % 3 == 0 ? tracks::ConeRole::BigOrange : tracks::ConeRole::Left});
+    cones.push_back(
+        {1.0 + 9.0 * std::cos(a + 0.2), 9.0 * std::sin(a + 0.2), tracks::ConeRole::Right});
+  }
+  cones.push_back({4.0, 0.3, tracks::ConeRole::Left});
+  World w(track_with(cones), VehicleParams{}, WorldConfig{});
+  LidarConfig cfg = lidar_preset("vlp16");
+  cfg.range_noise_m = 0.0;
+  LidarSim lidar(cfg, SceneConfig{});
+  Rng rng(3);
+  const autonomy::LidarScan scan = lidar.scan_now(w, rng);
+  const int n = lidar.columns();
+  const double o[3] = {1.0, 0.0, 0.75};  // mount on the resting car at the origin
+  std::size_t expected = 0, cone_returns = 0;
+  std::size_t next = 0;
+  for (int k = 0; k < n; ++k) {
+    const double az = std::numbers::pi - 2.0 * std::numbers::pi * k / n;
+    for (int ch = 0; ch < cfg.channels; ++ch) {
+      const double e = cfg.min_elevation_rad +
+                       (cfg.max_elevation_rad - cfg.min_elevation_rad) * ch / (cfg.channels - 1.0);
+      const double d[3] = {std::cos(e) * std::cos(az), std::cos(e) * std::sin(az), std::sin(e)};
+      const auto h = lidar.cast(w, o, d);
+      if (!h || h->range_m < cfg.min_range_m) continue;
+      ++expected;
+      ASSERT_LT(next, scan.points.size());
+      const auto& p = scan.points[next++];
+      ASSERT_EQ(p.ring, ch) << "column " << k;
+      const double r =
+          std::sqrt(double(p.x_m) * p.x_m + double(p.y_m) * p.y_m + double(p.z_m) * p.z_m);
+      EXPECT_NEAR(r, h->range_m, 1e-5) << "column " << k << " ring " << ch;
+      EXPECT_NEAR(p.intensity, h->intensity, 1e-3) << "column " << k << " ring " << ch;
+      // The ground under a level sensor: 0.75 / sin(-e); anything nearer is a cone.
+      if (e < 0.0 && h->range_m < 0.75 / std::sin(-e) - 1e-3) ++cone_returns;
+    }
+  }
+  EXPECT_EQ(scan.points.size(), expected);
+  EXPECT_GT(cone_returns, 50u);  // the cones were in the beams (98 returns)
+}
+
 TEST(LidarScan, StripeBandReturnsOtherIntensity) {
   // Small cones at 3..8 m in a fan; the sensor is 1 m ahead of the CoG, 0.75 m up.
   std::vector<tracks::Cone> cones;

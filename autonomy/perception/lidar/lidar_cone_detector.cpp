@@ -175,10 +175,14 @@ struct LidarConeDetector::Impl {
     const bool deskew = vel.allFinite() && !vel.isZero();
     const GroundRemovalConfig& g = cfg.ground;
     const int ns = g.sectors;
-    s.lev.clear();
-    s.src.clear();
-    s.sector.clear();
-    s.range.clear();
+    // Sized for every point and trimmed after the loop: stores by index,
+    // without push_back's capacity test per point.
+    const std::size_t np = scan.points.size();
+    s.lev.resize(np);
+    s.src.resize(np);
+    s.sector.resize(np);
+    s.range.resize(np);
+    std::size_t nv = 0;
     s.bin_z.assign(static_cast<std::size_t>(ns) * bins, std::numeric_limits<float>::infinity());
     s.bin_r.assign(s.bin_z.size(), 0.0f);
     const auto rmax = static_cast<float>(g.max_range_m);
@@ -215,15 +219,21 @@ struct LidarConeDetector::Impl {
       sec = std::clamp(sec, 0, ns - 1);
       const int bin = std::min(static_cast<int>(r * inv_bin), bins - 1);
       const std::size_t cell = static_cast<std::size_t>(sec) * bins + bin;
-      if (l.z() < s.bin_z[cell]) {
-        s.bin_z[cell] = l.z();
-        s.bin_r[cell] = r;
-      }
-      s.lev.push_back(l);
-      s.src.push_back(static_cast<int>(i));
-      s.sector.push_back(sec);
-      s.range.push_back(r);
+      // The bin's lowest point, without a branch (ground and cone points
+      // alternate unpredictably).
+      const bool lower = l.z() < s.bin_z[cell];
+      s.bin_r[cell] = lower ? r : s.bin_r[cell];
+      s.bin_z[cell] = lower ? l.z() : s.bin_z[cell];
+      s.lev[nv] = l;
+      s.src[nv] = static_cast<int>(i);
+      s.sector[nv] = sec;
+      s.range[nv] = r;
+      ++nv;
     }
+    s.lev.resize(nv);
+    s.src.resize(nv);
+    s.sector.resize(nv);
+    s.range.resize(nv);
 
     fit_plane(s);
 
