@@ -379,6 +379,10 @@ const Table<autonomy::SpeedProfileConfig>& speed_table() {
            "friction ellipse: a_x shrinks with the lateral load; 0 = off"),
       real("end_speed_mps", &S::end_speed_mps, 0.0, 100.0, "m/s"),
       real("curvature_stencil_m", &S::curvature_stencil_m, 0.01, 50.0, "m"),
+      real("max_steer_rad", &S::max_steer_rad, 0.0, 1.5, "rad",
+           "steering headroom: a_lat shrinks in bends that need most of it; 0 = off"),
+      real("wheelbase_m", &S::wheelbase_m, 0.1, 10.0, "m"),
+      real("steer_reserve", &S::steer_reserve, 0.01, 1.0, "share of max_steer_rad"),
   };
   return t;
 }

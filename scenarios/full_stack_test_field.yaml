@@ -34,8 +34,13 @@ autonomy:
   # friction_accel_mps2: the planned a_x shrinks with the lateral load (the
   # friction ellipse) — without it the car accelerated out of FSO20's 3.5 m
   # corner at full lateral load and slid into its cones (2026-12-13).
+  # max_steer_rad (the car's 0.45 rad): bends whose kinematic steer angle
+  # leaves less than 60 % of it plan a lower lateral limit (FSO20's 4.6 m bend
+  # 5.7 m/s^2 instead of 12), keeping steering to correct running wide: without
+  # it trackdrive touched cones on FSO20 and autocross_b (2026-12-13). Bends of
+  # 8.6 m radius and more (the test field's 15 m) are unchanged.
   speed: {max_speed_mps: 16.0, max_lat_accel_mps2: 12.0, max_decel_mps2: 4.0,
-          friction_accel_mps2: 14.0}
+          friction_accel_mps2: 14.0, max_steer_rad: 0.45}
   # The stop after the finish is on the straight, from up to 16 m/s on the
   # map's route: at the default 5 m/s^2 (+ the controller's ~0.4 s lag) the car
   # stopped just over the 30 m the rules allow; 7 m/s^2 stops it in ~25 m.

@@ -51,7 +51,13 @@ void speed_profile(const std::vector<PathPoint>& path, const SpeedProfileConfig&
       const std::size_t ic = closed ? (i + k) % n : ib + k;
       const double kappa = std::abs(circumcircle_curvature(path[ia], path[ib], path[ic]));
       kappa_abs[i] = kappa;
-      if (kappa > 1e-9) v[i] = std::min(v[i], std::sqrt(cfg.max_lat_accel_mps2 / kappa));
+      double a_lat = cfg.max_lat_accel_mps2;
+      if (cfg.max_steer_rad > 0.0) {
+        const double left = (cfg.max_steer_rad - std::atan(cfg.wheelbase_m * kappa)) /
+                            (std::max(1e-6, cfg.steer_reserve) * cfg.max_steer_rad);
+        a_lat *= std::clamp(left, 0.1, 1.0);
+      }
+      if (kappa > 1e-9) v[i] = std::min(v[i], std::sqrt(a_lat / kappa));
     }
   }
 

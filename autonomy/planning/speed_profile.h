@@ -22,6 +22,17 @@ struct SpeedProfileConfig {
   // the car does not drive out of (or brake into) a tight corner at full
   // lateral load. 0 = off (longitudinal and lateral limits independent).
   double friction_accel_mps2 = 0.0;  // [m/s^2] combined grip, e.g. mu g
+  // Steering headroom: in a bend whose kinematic steer angle atan(L |kappa|)
+  // takes most of the steering's range, the car has little left to correct
+  // running wide (FSO20's 4.6 m bend takes 71 % of 0.45 rad; the whole-stack
+  // car slid out there with the steering at its stop and touched cones on the
+  // way out). There the lateral limit shrinks with the steering left:
+  //   a_lat * clamp((delta_max - atan(L |kappa|)) / (steer_reserve delta_max), 0.1, 1)
+  // (no change while steer_reserve of the range is left; 0.1: a floor so that
+  // a bend tighter than the steering allows still gets a crawl speed).
+  double max_steer_rad = 0.0;  // [rad] front-wheel steering limit; 0 = off
+  double wheelbase_m = 1.53;   // [m]
+  double steer_reserve = 0.6;  // [-] share of max_steer_rad below which a_lat shrinks
 };
 
 // Speeds at each path point (same length as path). closed: the path is a loop.

@@ -148,3 +148,32 @@ TEST(SpeedProfile, FrictionEllipseShrinksAccelerationInCorners) {
   EXPECT_LT(on[mid], off[mid] - 0.2);
   EXPECT_GT(on[mid], 2.0);
 }
+
+TEST(SpeedProfile, SteeringHeadroomSlowsOnlyBendsThatNeedMostOfTheSteering) {
+  SpeedProfileConfig cfg;
+  cfg.max_speed_mps = 30.0;
+  cfg.max_lat_accel_mps2 = 12.0;
+  SpeedProfileConfig capped = cfg;
+  capped.max_steer_rad = 0.45;
+  capped.wheelbase_m = 1.53;
+  capped.steer_reserve = 0.6;
+  // 15 m radius (the test field): atan(L / R) takes 23 % of the range, 77 %
+  // is left, above the 60 % reserve: no change.
+  for (const double v : speed_profile(circle(15.0, 0.5, true), capped, 0.0, true))
+    EXPECT_NEAR(v, std::sqrt(12.0 * 15.0), 0.05);
+  // 4.6 m (FSO20's tightest): 29 % left, so a_lat * 0.29 / 0.6.
+  const double R = 4.6;
+  const double share = (0.45 - std::atan(1.53 / R)) / (0.6 * 0.45);
+  ASSERT_LT(share, 1.0);
+  const auto free_v = speed_profile(circle(R, 0.25, true), cfg, 0.0, true);
+  const auto cap_v = speed_profile(circle(R, 0.25, true), capped, 0.0, true);
+  for (std::size_t i = 0; i < cap_v.size(); ++i) {
+    EXPECT_NEAR(free_v[i], std::sqrt(12.0 * R), 0.05);
+    EXPECT_NEAR(cap_v[i], std::sqrt(12.0 * share * R), 0.05);
+  }
+  // Tighter than the steering allows: a crawl, not zero.
+  for (const double v : speed_profile(circle(2.5, 0.1, true), capped, 0.0, true)) {
+    EXPECT_GT(v, 0.5);
+    EXPECT_LT(v, 2.0);
+  }
+}
