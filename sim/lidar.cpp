@@ -941,15 +941,20 @@ struct LidarSim::Impl {
       p.time_offset_s = time_offset;
       scan.points.push_back(p);
     };
+    // Channel ch's direction in the sensor frame (ds) and the world (dw).
+    auto directions = [&](int ch, double* ds, double* dw) {
+      ds[0] = ch_cos[static_cast<std::size_t>(ch)] * ca;
+      ds[1] = ch_cos[static_cast<std::size_t>(ch)] * sa;
+      ds[2] = ch_sin[static_cast<std::size_t>(ch)];
+      dw[0] = rw[0] * ds[0] + rw[1] * ds[1] + rw[2] * ds[2];
+      dw[1] = rw[3] * ds[0] + rw[4] * ds[1] + rw[5] * ds[2];
+      dw[2] = rw[6] * ds[0] + rw[7] * ds[1] + rw[8] * ds[2];
+    };
     if (!level_mount) {
       for (int ch = 0; ch < channels; ++ch) {
         if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
-        const double ds[3] = {ch_cos[static_cast<std::size_t>(ch)] * ca,
-                              ch_cos[static_cast<std::size_t>(ch)] * sa,
-                              ch_sin[static_cast<std::size_t>(ch)]};
-        const double dw[3] = {rw[0] * ds[0] + rw[1] * ds[1] + rw[2] * ds[2],
-                              rw[3] * ds[0] + rw[4] * ds[1] + rw[5] * ds[2],
-                              rw[6] * ds[0] + rw[7] * ds[1] + rw[8] * ds[2]};
+        double ds[3], dw[3];
+        directions(ch, ds, dw);
         if (cast_ray(o, dw, cfg.max_range_m, hit)) emit(ch, ds);
       }
       return;
@@ -967,12 +972,8 @@ struct LidarSim::Impl {
     const double tmax = cfg.max_range_m;
     for (int ch = 0; ch < channels; ++ch) {
       if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
-      const double ds[3] = {ch_cos[static_cast<std::size_t>(ch)] * ca,
-                            ch_cos[static_cast<std::size_t>(ch)] * sa,
-                            ch_sin[static_cast<std::size_t>(ch)]};
-      const double dw[3] = {rw[0] * ds[0] + rw[1] * ds[1] + rw[2] * ds[2],
-                            rw[3] * ds[0] + rw[4] * ds[1] + rw[5] * ds[2],
-                            rw[6] * ds[0] + rw[7] * ds[1] + rw[8] * ds[2]};
+      double ds[3], dw[3];
+      directions(ch, ds, dw);
       const double hd = dw[2] - (g.slope_x * dw[0] + g.slope_y * dw[1]);
       // Rising above every cone (and the undulation): only boxes can be hit.
       if (hd >= 0.0 && h0 > cone_env && no_boxes) continue;
