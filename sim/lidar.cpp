@@ -680,17 +680,25 @@ struct LidarSim::Impl {
     best = {tc, 0.0, refl, 1.0 - miss / allow};
   }
 
+  // The part [ta, tb] of a ray (height h0 + hd t above the ground plane)
+  // below the tallest cone top; false when there is none. tb comes in as the
+  // ray's end.
+  bool below_cone_tops(double h0, double hd, double& ta, double& tb) const {
+    if (hd < 0.0) {
+      if (h0 > cone_env) ta = (h0 - cone_env) / -hd;
+    } else {
+      if (h0 > cone_env) return false;
+      if (hd > 0.0) tb = std::min(tb, (cone_env - h0) / hd);
+    }
+    return true;
+  }
+
   // cone_hits along the current column walk (level mount). No clip to the
   // grid's box: the spans lie inside it, and a wider [rho_a, rho_b] only
   // tests more cells, never fewer (the stops are conservative).
   void walk_cone_hits(Ray& r, double h0, double hd, HitInfo& best) const {
     double ta = 0.0, tb = best.t;
-    if (hd < 0.0) {
-      if (h0 > cone_env) ta = (h0 - cone_env) / -hd;
-    } else {
-      if (h0 > cone_env) return;
-      if (hd > 0.0) tb = std::min(tb, (cone_env - h0) / hd);
-    }
+    if (!below_cone_tops(h0, hd, ta, tb)) return;
     const double len = std::sqrt(r.d2);
     const double rho_a = ta * len, rho_b = tb * len;
     if (!walk.done && walk.last_exit < rho_b) extend_walk(rho_b);
@@ -723,12 +731,7 @@ struct LidarSim::Impl {
     if (nx == 0) return;
     // Only where the ray is below the tallest cone top.
     double ta = 0.0, tb = best.t;
-    if (hd < 0.0) {
-      if (h0 > cone_env) ta = (h0 - cone_env) / -hd;
-    } else {
-      if (h0 > cone_env) return;
-      if (hd > 0.0) tb = std::min(tb, (cone_env - h0) / hd);
-    }
+    if (!below_cone_tops(h0, hd, ta, tb)) return;
     // The horizontal inverses now (the grid clip); the rest once a cone is
     // in reach (most rays pass none: a divide and a root saved).
     r.inv_d[0] = 1.0 / r.d[0];
