@@ -72,14 +72,12 @@ ControlCommand PurePursuit::control(const VehicleStateEstimate& state,
 
   // Speed target a short preview past the nearest point.
   std::size_t ip = nearest;
-  for (double acc = 0.0; ip + 1 < n && acc < cfg_.speed_preview_m; ++ip)
-    acc += norm2d(path[ip + 1].x_m - path[ip].x_m, path[ip + 1].y_m - path[ip].y_m);
+  double span = 0.0;  // path length from the nearest point to ip
+  for (; ip + 1 < n && span < cfg_.speed_preview_m; ++ip)
+    span += norm2d(path[ip + 1].x_m - path[ip].x_m, path[ip + 1].y_m - path[ip].y_m);
   const double target = speeds[ip];
   last_target_speed_mps_ = target;
   if (cfg_.speed_feedforward) {
-    double span = 0.0;
-    for (std::size_t i = nearest; i < ip; ++i)
-      span += norm2d(path[i + 1].x_m - path[i].x_m, path[i + 1].y_m - path[i].y_m);
     const double vn = speeds[nearest];
     const double a_profile = span > 1e-3 ? (target * target - vn * vn) / (2.0 * span) : 0.0;
     const double a = a_profile + cfg_.accel_kp_ps * (vn - v);
