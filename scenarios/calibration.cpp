@@ -361,7 +361,7 @@ HomographyEval evaluate_homography(const autonomy::GroundHomography& h,
   };
   for (int b = 0; b < nbins; ++b) {
     const auto i = static_cast<std::size_t>(b);
-    RangeBin r;
+    HomographyRangeBin r;
     r.lo_m = b * cfg.bin_m;
     r.hi_m = std::min(cfg.max_range_m, (b + 1) * cfg.bin_m);
     r.cones = err[i].size();

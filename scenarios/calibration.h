@@ -114,7 +114,8 @@ struct HomographyEvalConfig {
   bool correct_base = true;
 };
 
-struct RangeBin {
+// One range bin of the homography evaluation.
+struct HomographyRangeBin {
   double lo_m = 0.0, hi_m = 0.0;
   std::size_t cones = 0;
   double mean_error_m = 0.0, p95_error_m = 0.0;
@@ -124,7 +125,7 @@ struct RangeBin {
 };
 
 struct HomographyEval {
-  std::vector<RangeBin> bins;
+  std::vector<HomographyRangeBin> bins;
   std::size_t frames = 0, cones = 0;
   std::size_t skipped = 0;  // labels left out: truncated, bottom hidden, knocked over
   // At 10 m (the cones 9-11 m): the figure.

@@ -116,7 +116,7 @@ TEST(Calibration, ConeErrorAgainstRange) {
   const sc::HomographyEval ev = sc::evaluate_homography(res.homography, r::CameraConfig{}, cfg);
   ASSERT_EQ(ev.bins.size(), 4u);
   EXPECT_GT(ev.cones, 40u);
-  for (const sc::RangeBin& b : ev.bins) {
+  for (const sc::HomographyRangeBin& b : ev.bins) {
     if (b.cones == 0) continue;
     EXPECT_LT(b.mean_pct, 2.0) << b.lo_m << "-" << b.hi_m;
     // Without the base correction the point is half a plate near.
