@@ -34,4 +34,12 @@ inline double to_double(const std::string& opt, const std::string& v) {
   return d;
 }
 
+// "A:B" (or "A" for A:A) as two numbers.
+inline void to_range(const std::string& opt, const std::string& v, double& lo, double& hi) {
+  const std::size_t colon = v.find(':');
+  lo = to_double(opt, v.substr(0, colon));
+  hi = colon == std::string::npos ? lo : to_double(opt, v.substr(colon + 1));
+  if (!(hi >= lo)) throw std::runtime_error(opt + ": '" + v + "' must be MIN:MAX with MIN <= MAX");
+}
+
 }  // namespace shark::cli

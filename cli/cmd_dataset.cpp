@@ -33,7 +33,9 @@ const char* kHelp =
     "  --samples-per-track K  at most K samples per track (default 0: the whole lap)\n"
     "  --scan-every k         take every k-th LiDAR revolution (default 1)\n"
     "  --max-range R          cones up to R m from the car (default 20)\n"
-    "  --lidar vlp16|hdl32|os64  sensor preset (default vlp16)\n";
+    "  --lidar vlp16|hdl32|os64  sensor preset (default vlp16)\n"
+    "  --width A:B            each track's width from A..B m (default 3:5; A alone fixes it)\n"
+    "  --cone-spacing A:B     each track's cone spacing from A..B m (default 3:5)\n";
 
 }  // namespace
 
@@ -80,6 +82,10 @@ int cmd_dataset(int argc, char** argv) {
         cfg.max_range_m = to_double(k, v);
       else if (k == "--lidar")
         cfg.drive.lidar_preset = v;
+      else if (k == "--width")
+        to_range(k, v, cfg.width_min_m, cfg.width_max_m);
+      else if (k == "--cone-spacing")
+        to_range(k, v, cfg.spacing_min_m, cfg.spacing_max_m);
       else
         throw std::runtime_error("dataset colour: unknown option " + k +
                                  " (see shark dataset colour --help)");
@@ -122,6 +128,9 @@ int cmd_dataset(int argc, char** argv) {
            << cfg.seed + static_cast<std::uint64_t>(cfg.tracks) - 1 << ", scheme "
            << tracks::to_string(cfg.scheme) << "), LiDAR " << cfg.drive.lidar_preset << ", every "
            << cfg.drive.scan_every << ". revolution, max range " << cfg.max_range_m << " m\n"
+           << "Layout per track (uniform from its seed): width " << cfg.width_min_m << " .. "
+           << cfg.width_max_m << " m, cone spacing " << cfg.spacing_min_m << " .. "
+           << cfg.spacing_max_m << " m\n"
            << "Samples: " << st.samples << " (" << st.cones << " cones: " << st.left
            << " left/label 1, " << st.right << " right/label 2, " << st.unmatched
            << " unmatched false positives labelled by their side of the centerline)\n"

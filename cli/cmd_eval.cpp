@@ -76,6 +76,8 @@ const char* kColourHelp =
     "  --scheme fsac|fsg   cone colours (default fsac)\n"
     "  --scan-every k      take every k-th LiDAR revolution (default 1)\n"
     "  --lidar PRESET      vlp16|hdl32|os64 (default vlp16)\n"
+    "  --width A:B         each track's width from A..B m (default 3:5; A alone fixes it)\n"
+    "  --cone-spacing A:B  each track's cone spacing from A..B m (default 3:5)\n"
     "  --csv FILE          also write the table as CSV\n";
 
 const char* kLidarHelp =
@@ -155,6 +157,10 @@ int eval_colour(int argc, char** argv) {
         throw std::runtime_error("--scheme must be fsac or fsg, got '" + v + "'");
     } else if (k == "--lidar") {
       cfg.drive.lidar_preset = v;
+    } else if (k == "--width") {
+      to_range(k, v, cfg.width_min_m, cfg.width_max_m);
+    } else if (k == "--cone-spacing") {
+      to_range(k, v, cfg.spacing_min_m, cfg.spacing_max_m);
     } else {
       throw std::runtime_error("eval colour: unknown option " + k +
                                " (see shark eval colour --help)");

@@ -167,6 +167,25 @@ bool make_colour_sample(const std::vector<autonomy::ConeObservation>& detections
   return true;
 }
 
+tracks::GeneratorConfig dataset_track_generator(const ColourDatasetConfig& cfg,
+                                                std::uint64_t seed) {
+  auto check = [](double lo, double hi, const char* what) {
+    if (!(lo > 0.0) || !(hi >= lo) || !std::isfinite(hi))
+      throw std::invalid_argument(std::string("dataset: ") + what +
+                                  " range must be 0 < min <= max, got " + std::to_string(lo) +
+                                  " .. " + std::to_string(hi));
+  };
+  check(cfg.width_min_m, cfg.width_max_m, "track width");
+  check(cfg.spacing_min_m, cfg.spacing_max_m, "cone spacing");
+  tracks::GeneratorConfig g = cfg.generator;
+  g.scheme = cfg.scheme;
+  // Its own stream: the layout does not shift the track's noise draws.
+  Rng layout(seed ^ 0x1A7047D5EEDull);
+  g.width_m = layout.uniform(cfg.width_min_m, cfg.width_max_m);
+  g.cone_spacing_m = layout.uniform(cfg.spacing_min_m, cfg.spacing_max_m);
+  return g;
+}
+
 std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetConfig& cfg,
                                                             const DatasetProgress& progress,
                                                             ColourDatasetStats* stats) {
@@ -176,6 +195,7 @@ std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetC
   if (!(cfg.max_range_m > 0.0)) throw std::invalid_argument("dataset: max_range_m must be > 0");
   if (!(cfg.match_radius_m > 0.0))
     throw std::invalid_argument("dataset: match_radius_m must be > 0");
+  dataset_track_generator(cfg, cfg.seed);  // checks the layout ranges before any work
   const auto wall0 = std::chrono::steady_clock::now();
   ColourDatasetStats st;
   std::vector<autonomy::ColourSample> samples;
@@ -184,9 +204,7 @@ std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetC
   const autonomy::LidarConeDetectorConfig& det_cfg = lcfg.detector;
   for (int i = 0; i < cfg.tracks; ++i) {
     const std::uint64_t seed = cfg.seed + static_cast<std::uint64_t>(i);
-    tracks::GeneratorConfig g = cfg.generator;
-    g.scheme = cfg.scheme;
-    const tracks::Track track = tracks::generate_track(seed, g);
+    const tracks::Track track = tracks::generate_track(seed, dataset_track_generator(cfg, seed));
     // The noise of a track depends on its seed only, so a track's samples do
     // not change with how many tracks come before it.
     Rng rng(seed ^ 0xC0105DA7A5E7ull);

@@ -12,6 +12,7 @@
 //   of the centerline they stand on (+ lateral: left);
 //   unmatched (false positives): by the side of the centerline the detection
 //   is on, so the network learns the layout, not the detector's mistakes.
+// Each track gets its own width and cone spacing (ColourDatasetConfig).
 // Seeded: same config, same samples (bit for bit).
 #pragma once
 
@@ -81,7 +82,14 @@ PoseAt pose_at_firing(const PoseAt& pose0, const PoseAt& pose1, const autonomy::
 struct ColourDatasetConfig {
   int tracks = 10;                    // generated tracks, seeds seed .. seed + tracks - 1
   std::uint64_t seed = 1;             // first track seed (also seeds the noise)
-  tracks::GeneratorConfig generator;  // its scheme is set from `scheme`
+  tracks::GeneratorConfig generator;  // its scheme, width and cone spacing are set per track
+  // Each track's width and cone spacing are drawn uniformly from these ranges
+  // (from the track's seed; equal ends fix them). A network trained on one
+  // layout (3.5 m wide, 4.5 m spacing) learns that layout: it coloured the
+  // paper's test field (4 m, 4.96 m) badly. The defaults span the rules: width
+  // >= 3 m, cone gap <= 5 m (FS rules D 7.1, D 8.2).
+  double width_min_m = 3.0, width_max_m = 5.0;      // [m]
+  double spacing_min_m = 3.0, spacing_max_m = 5.0;  // along each boundary [m]
   tracks::ColorScheme scheme = tracks::ColorScheme::FSAC;
   int samples_per_track = 0;    // cap per track (0: every taken scan of one lap)
   double max_range_m = 20.0;    // cones farther from the car are left out [m]
@@ -102,6 +110,10 @@ struct ColourDatasetStats {
 
 // progress(track index done, tracks, samples so far); may be empty.
 using DatasetProgress = std::function<void(int, int, std::size_t)>;
+// The generator settings of the dataset's i-th track (seed cfg.seed + i):
+// cfg.generator with the scheme and that track's drawn width and spacing.
+// Throws std::invalid_argument on an empty or reversed range.
+tracks::GeneratorConfig dataset_track_generator(const ColourDatasetConfig& cfg, std::uint64_t seed);
 std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetConfig& cfg,
                                                             const DatasetProgress& progress = {},
                                                             ColourDatasetStats* stats = nullptr);

@@ -7,6 +7,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <stdexcept>
+
+#include "tracks/generator.h"
 
 #include "scenarios/dataset.h"
 #include "scenarios/eval.h"
@@ -114,6 +117,42 @@ TEST_F(ColourDataset, SameSeedSameBytesAndTheFileReadsBack) {
   ASSERT_FALSE(o.empty());
   EXPECT_NE(std::memcmp(o[0].xy.data(), (*samples_)[0].xy.data(), sizeof o[0].xy), 0);
   std::filesystem::remove_all(dir);
+}
+
+// Each track its own layout within the ranges, from its seed alone; equal
+// ends fix it; a bad range is refused before any work.
+TEST(ColourDatasetLayout, EachTrackDrawsItsWidthAndSpacingWithinTheRanges) {
+  ColourDatasetConfig cfg;
+  double wlo = 1e9, whi = 0.0, slo = 1e9, shi = 0.0;
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    const tracks::GeneratorConfig g = dataset_track_generator(cfg, seed);
+    EXPECT_GE(g.width_m, cfg.width_min_m);
+    EXPECT_LE(g.width_m, cfg.width_max_m);
+    EXPECT_GE(g.cone_spacing_m, cfg.spacing_min_m);
+    EXPECT_LE(g.cone_spacing_m, cfg.spacing_max_m);
+    EXPECT_EQ(g.width_m, dataset_track_generator(cfg, seed).width_m);
+    wlo = std::min(wlo, g.width_m), whi = std::max(whi, g.width_m);
+    slo = std::min(slo, g.cone_spacing_m), shi = std::max(shi, g.cone_spacing_m);
+  }
+  // 40 draws cover most of each 2 m range.
+  EXPECT_GT(whi - wlo, 1.5);
+  EXPECT_GT(shi - slo, 1.5);
+  // Generated tracks with the drawn layouts pass the rules (generate_track checks them).
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    const tracks::GeneratorConfig g = dataset_track_generator(cfg, seed);
+    const tracks::Track t = tracks::generate_track(seed, g);
+    EXPECT_NEAR(t.centerline.front().width_left_m + t.centerline.front().width_right_m, g.width_m,
+                1e-9);
+  }
+  cfg.width_min_m = cfg.width_max_m = 4.0;
+  cfg.spacing_min_m = cfg.spacing_max_m = 4.96;
+  const tracks::GeneratorConfig fixed = dataset_track_generator(cfg, 7);
+  EXPECT_EQ(fixed.width_m, 4.0);
+  EXPECT_EQ(fixed.cone_spacing_m, 4.96);
+  cfg.width_max_m = 3.0;  // below the min
+  EXPECT_THROW(dataset_track_generator(cfg, 1), std::invalid_argument);
+  cfg.tracks = 1;
+  EXPECT_THROW(generate_colour_dataset(cfg), std::invalid_argument);
 }
 
 TEST(ColourSampleLabels, NearestTrueConeOrTheSideOfTheCenterline) {
