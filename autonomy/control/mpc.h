@@ -9,8 +9,9 @@
 // previous solution shifted by one step (primal and dual).
 //
 // Actuation. Steering: the planned delta_f at steer_lead_s ahead (covers the
-// actuator's delay and lag). Longitudinal: the planned a_x averaged over the
-// next step, turned into a force by force balance
+// actuator's delay, its lag and the command's hold). Longitudinal: the
+// planned a_x averaged over the next step, turned into a force by force
+// balance
 //   F = M a_x + 0.5 rho CdA U|U| + c_rr (M g + 0.5 rho ClA U^2)
 //       [+ F_yf sin delta - M V r   (cornering_feedforward)]
 // The model's U' = a_x (eq. 18) is the net rate of U; in a corner the front
@@ -51,9 +52,17 @@ namespace shark::autonomy {
 struct MpcConfig {
   // Model, bounds (eq. 21-27) and weights (eq. 28): see mpc_transcription.h.
   MpcProblemSettings problem;
-  double curvature_stencil_m =
-      1.5;                     // kappa from the circle through points this far either side [m]
-  double steer_lead_s = 0.05;  // steering command taken this far ahead in the plan [s]
+  // kappa from the circle through points this far either side [m]
+  double curvature_stencil_m = 1.5;
+  // Steering command taken this far ahead in the plan [s]: what the car's
+  // wheel angle lags a command by, so that it turns when the plan does: the
+  // actuation delay (20 ms) + the steering's first-order lag (50 ms, the lag
+  // behind a ramp) + half the command's hold at the 20 Hz control rate
+  // (25 ms). At 50 ms (the lag alone) the wheel angle trailed the plan by
+  // 45 ms, which in a direction change at 11 m/s (autocross_c's S, 12 m/s^2
+  // each way) put the car 0.2-0.7 m wide of the second bend, at the tyres'
+  // limit, and in trackdrive lap 4 it spun (2026-12-13).
+  double steer_lead_s = 0.095;
   // The path's first metres and what lies behind it are replaced by the arc
   // through the path points at offset, offset + span and offset + 2 span:
   // a local path starts at the first cone pair ahead (the car up to a pair

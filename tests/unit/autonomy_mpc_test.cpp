@@ -505,6 +505,116 @@ TEST(MpcClosedLoop, TracksSpeedProfileFromStandstill) {
   EXPECT_LT(mean_abs_tail(r.ey, 40), 0.02);
 }
 
+// An S as on stock autocross_c: straight, 8 m of a right arc (R = 10 m), at
+// once 8 m of a left arc, straight, driven at 11 m/s (12 m/s^2 in each arc).
+// The plant's steering is the car's (sim::VehicleParams): the command acts
+// 20 ms late through a 50 ms first-order lag, held for the 50 ms control
+// period. The steering the car gets has to be what the plan asked for at the
+// same instant, or the car lags the plan through the change of direction.
+struct SBendResult {
+  double steer_rms_rad = 0.0;  // actual wheel angle - the current plan's, over the S
+  double max_abs_ey_m = 0.0;   // over the S and 10 m after it
+  double max_abs_epsi_rad = 0.0;
+  int failed_solves = 0;  // iteration caps: the car drives on the shifted plan
+};
+
+SBendResult drive_s_bend(const MpcConfig& cfg) {
+  const double ds = 0.25, v = 11.0;
+  auto kappa_at = [](double s) { return s < 20.0 ? 0.0 : s < 28.0 ? -0.1 : s < 36.0 ? 0.1 : 0.0; };
+  std::vector<PathPoint> path;
+  std::vector<double> speeds;
+  double px = 0.0, py = 0.0, th = 0.0;
+  for (int i = 0; i <= 320; ++i) {
+    PathPoint p;
+    p.x_m = px, p.y_m = py;
+    p.width_left_m = p.width_right_m = 1.5;
+    path.push_back(p);
+    speeds.push_back(v);
+    const double k = kappa_at((i + 0.5) * ds);  // exact arc per step (chord)
+    px += ds * std::cos(th + 0.5 * k * ds) *
+          (k == 0.0 ? 1.0 : std::sin(0.5 * k * ds) / (0.5 * k * ds));
+    py += ds * std::sin(th + 0.5 * k * ds) *
+          (k == 0.0 ? 1.0 : std::sin(0.5 * k * ds) / (0.5 * k * ds));
+    th += k * ds;
+  }
+  // Signed lateral and heading error of the plant against the polyline.
+  auto errors = [&](const Plant& c, double& s_out, double& ey, double& epsi) {
+    double best = 1e9;
+    for (std::size_t i = 0; i + 1 < path.size(); ++i) {
+      const double dx = path[i + 1].x_m - path[i].x_m, dy = path[i + 1].y_m - path[i].y_m;
+      const double l2 = dx * dx + dy * dy;
+      const double a =
+          std::clamp(((c.x - path[i].x_m) * dx + (c.y - path[i].y_m) * dy) / l2, 0.0, 1.0);
+      const double ex = c.x - (path[i].x_m + a * dx), ey_ = c.y - (path[i].y_m + a * dy);
+      const double d = std::hypot(ex, ey_);
+      if (d < best) {
+        best = d;
+        s_out = (i + a) * ds;
+        ey = (dx * ey_ - dy * ex) >= 0.0 ? d : -d;
+        epsi = std::remainder(c.yaw - std::atan2(dy, dx), 2.0 * std::numbers::pi);
+      }
+    }
+  };
+  MpcController mpc{cfg};
+  Plant car;
+  car.steer_tau_s = 0.05;
+  car.x = 5.0;
+  car.u = v;
+  const double dt_ctrl = 0.05, dt_phys = 0.001, delay_s = 0.02;
+  const int sub = static_cast<int>(std::lround(dt_ctrl / dt_phys));
+  const int delay_steps = static_cast<int>(std::lround(delay_s / dt_phys));
+  SBendResult out;
+  double sq = 0.0;
+  int n = 0;
+  ControlCommand applied;
+  for (int i = 0; i < 80; ++i) {
+    const ControlCommand cmd = mpc.control(car.estimate(i * dt_ctrl), path, speeds, dt_ctrl);
+    const MpcStatus st = mpc.diagnostics().status;
+    if (st != MpcStatus::Solved && st != MpcStatus::Acceptable) ++out.failed_solves;
+    const std::vector<MpcPlanPoint>& plan = mpc.plan();
+    for (int j = 0; j < sub; ++j) {
+      if (j == delay_steps) applied = cmd;
+      car.steer_cmd = applied.steer_rad;
+      car.throttle = applied.throttle;
+      car.brake = applied.brake;
+      car.step(dt_phys);
+      double s = 0.0, ey = 0.0, epsi = 0.0;
+      errors(car, s, ey, epsi);
+      if (s < 18.0 || s > 46.0) continue;
+      // The plan this step made, at the same instant.
+      const double t = (j + 1) * dt_phys;
+      const std::size_t k = std::min(plan.size() - 2, static_cast<std::size_t>(t / dt_ctrl));
+      const double f = (t - plan[k].t_s) / (plan[k + 1].t_s - plan[k].t_s);
+      const double planned = plan[k].steer_rad + f * (plan[k + 1].steer_rad - plan[k].steer_rad);
+      sq += (car.steer - planned) * (car.steer - planned);
+      ++n;
+      out.max_abs_ey_m = std::max(out.max_abs_ey_m, std::abs(ey));
+      out.max_abs_epsi_rad = std::max(out.max_abs_epsi_rad, std::abs(epsi));
+    }
+  }
+  EXPECT_GT(n, 1000);  // the car got through the S
+  out.steer_rms_rad = std::sqrt(sq / std::max(1, n));
+  return out;
+}
+
+TEST(MpcClosedLoop, SteersThroughAnSBendOnTimeDespiteTheActuatorsDelayAndLag) {
+  // The default lead: the wheel angle within a few mrad of the plan, the car
+  // within 0.15 m of the line (measured 2.2 mrad, 0.09 m, 0.10 rad).
+  const SBendResult r = drive_s_bend(MpcConfig{});
+  EXPECT_LT(r.steer_rms_rad, 0.005);
+  EXPECT_LT(r.max_abs_ey_m, 0.15);
+  EXPECT_LT(r.max_abs_epsi_rad, 0.12);
+  EXPECT_EQ(r.failed_solves, 0);
+  // A lead covering the steering lag alone (the old 50 ms): the wheel angle
+  // trails the plan by the delay and the hold, and the car runs wide of the
+  // second bend (measured 18 mrad, 0.54 m).
+  MpcConfig lag_only;
+  lag_only.steer_lead_s = 0.05;
+  const SBendResult late = drive_s_bend(lag_only);
+  EXPECT_GT(late.steer_rms_rad, 3.0 * r.steer_rms_rad);
+  EXPECT_GT(late.max_abs_ey_m, 2.0 * r.max_abs_ey_m);
+}
+
 // ---- Failure policy ------------------------------------------------------
 
 TEST(MpcFailurePolicy, ShiftedPlanThenPurePursuitThenEmergency) {
@@ -551,9 +661,12 @@ TEST(MpcFailurePolicy, ShiftedPlanThenPurePursuitThenEmergency) {
       EXPECT_TRUE(d.used_shifted_plan) << i;
       EXPECT_FALSE(d.fallen_back) << i;
       EXPECT_EQ(mpc.plan_age_steps(), i);
-      const double t = 0.05 * i + cfg.steer_lead_s;
-      const int k = static_cast<int>(std::lround(t / 0.05));
-      EXPECT_NEAR(cmd.steer_rad, good[k].steer_rad, 1e-9) << i;
+      // The good plan's steering at steer_lead_s ahead, between its nodes.
+      const double f = (0.05 * i + cfg.steer_lead_s) / 0.05;
+      const int k = static_cast<int>(std::floor(f));
+      const double expect =
+          good[k].steer_rad + (f - k) * (good[k + 1].steer_rad - good[k].steer_rad);
+      EXPECT_NEAR(cmd.steer_rad, expect, 1e-9) << i;
     } else {
       EXPECT_TRUE(d.fallen_back) << i;
       EXPECT_FALSE(d.used_shifted_plan) << i;
