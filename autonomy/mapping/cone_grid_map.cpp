@@ -69,8 +69,60 @@ double ConeGridMap::log_odds(double x_m, double y_m) const {
 
 void ConeGridMap::integrate(const std::vector<ConeObservation>& world, const MapView& view) {
   const double lo = cfg_.min_log_odds, hi = cfg_.max_log_odds;
+  // Each detection's footprint: its covariance, floored and capped per axis,
+  // and the height of its evidence (eq. 17's lomeas at its centre).
+  const double smin2 = cfg_.footprint_sigma_min_m * cfg_.footprint_sigma_min_m;
+  const double smax2 = cfg_.footprint_sigma_max_m * cfg_.footprint_sigma_max_m;
+  const double cut2 = cfg_.footprint_cutoff_sigma * cfg_.footprint_cutoff_sigma;
+  footprints_.clear();
+  for (const auto& c : world) {
+    if (!std::isfinite(c.x_m) || !std::isfinite(c.y_m)) continue;
+    Footprint f;
+    f.x = c.x_m;
+    f.y = c.y_m;
+    double a = std::clamp(c.var_x_m2, smin2, smax2), d = std::clamp(c.var_y_m2, smin2, smax2);
+    double b = c.cov_xy_m2;
+    const double lim = 0.95 * std::sqrt(a * d);
+    b = std::clamp(b, -lim, lim);
+    const double det = a * d - b * b;
+    f.ia = d / det;
+    f.ib = -b / det;
+    f.id = a / det;
+    f.radius = cfg_.footprint_cutoff_sigma * std::sqrt(std::max(a, d));
+    // A principal axis wider than the cap: the footprint is cut to the cap,
+    // its height scaled by cap / sigma (a vague detection is less sure of
+    // each cell it covers than a sharp one).
+    double thin = 1.0;
+    if (std::isfinite(c.var_x_m2) && std::isfinite(c.var_y_m2) && std::isfinite(c.cov_xy_m2)) {
+      const double mean = 0.5 * (c.var_x_m2 + c.var_y_m2);
+      const double half = std::hypot(0.5 * (c.var_x_m2 - c.var_y_m2), c.cov_xy_m2);
+      for (const double l : {mean + half, mean - half})
+        if (l > smax2) thin *= cfg_.footprint_sigma_max_m / std::sqrt(l);
+    }
+    f.height = std::clamp(c.confidence, 0.0, 1.0) * cfg_.hit_log_odds * thin;
+    // Colour evidence of the detection.
+    switch (c.color) {
+      case ObservedColor::SmallOrange:
+        f.colour[2] = 1.0f;
+        break;
+      case ObservedColor::BigOrange:
+        f.colour[3] = 1.0f;
+        break;
+      default:
+        if (c.p_left > 0.0 || c.p_right > 0.0) {
+          f.colour[0] = static_cast<float>(c.p_left);
+          f.colour[1] = static_cast<float>(c.p_right);
+        } else if (c.color == ObservedColor::Left) {
+          f.colour[0] = 1.0f;
+        } else if (c.color == ObservedColor::Right) {
+          f.colour[1] = 1.0f;
+        }
+    }
+    footprints_.push_back(f);
+  }
   // Negative evidence first, against this frame's detections: occupied cells
-  // in view with no detection near them.
+  // in view that no detection explains (none within the clearing radius, none
+  // whose footprint covers them).
   scratch_.clear();
   const double clear2 = cfg_.miss_clear_radius_m * cfg_.miss_clear_radius_m;
   for (const Key k : active_) {
@@ -79,15 +131,16 @@ void ConeGridMap::integrate(const std::vector<ConeObservation>& world, const Map
     const double r = std::hypot(dx, dy);
     if (r < view.min_range_m || r > view.max_range_m) continue;
     if (std::abs(wrap_angle(std::atan2(dy, dx) - view.yaw_rad)) > view.half_fov_rad) continue;
-    bool near = false;
-    for (const auto& c : world) {
-      const double ex = c.x_m - x, ey = c.y_m - y;
-      if (ex * ex + ey * ey <= clear2) {
-        near = true;
+    bool explained = false;
+    for (const Footprint& f : footprints_) {
+      const double ex = x - f.x, ey = y - f.y;
+      if (ex * ex + ey * ey <= clear2 ||
+          f.ia * ex * ex + 2.0 * f.ib * ex * ey + f.id * ey * ey <= cut2) {
+        explained = true;
         break;
       }
     }
-    if (!near) scratch_.push_back(k);
+    if (!explained) scratch_.push_back(k);
   }
   for (const Key k : scratch_) {
     float* s = cell(unpack_x(k), unpack_y(k), nullptr);
@@ -95,49 +148,19 @@ void ConeGridMap::integrate(const std::vector<ConeObservation>& world, const Map
     if (*s <= 0.0f) active_.erase(k);
   }
   // Positive evidence: each detection's Gaussian footprint (eq. 17).
-  const double smin2 = cfg_.footprint_sigma_min_m * cfg_.footprint_sigma_min_m;
-  const double smax2 = cfg_.footprint_sigma_max_m * cfg_.footprint_sigma_max_m;
-  for (const auto& c : world) {
-    if (!std::isfinite(c.x_m) || !std::isfinite(c.y_m)) continue;
-    double a = std::clamp(c.var_x_m2, smin2, smax2), d = std::clamp(c.var_y_m2, smin2, smax2);
-    double b = c.cov_xy_m2;
-    const double lim = 0.95 * std::sqrt(a * d);
-    b = std::clamp(b, -lim, lim);
-    const double det = a * d - b * b;
-    const double ia = d / det, ib = -b / det, id = a / det;
-    const double rad = cfg_.footprint_cutoff_sigma * std::sqrt(std::max(a, d));
-    const std::int32_t x0 = cell_index(c.x_m - rad), x1 = cell_index(c.x_m + rad);
-    const std::int32_t y0 = cell_index(c.y_m - rad), y1 = cell_index(c.y_m + rad);
-    // Colour evidence of the detection.
-    std::array<float, kClasses> ev{};
-    switch (c.color) {
-      case ObservedColor::SmallOrange:
-        ev[2] = 1.0f;
-        break;
-      case ObservedColor::BigOrange:
-        ev[3] = 1.0f;
-        break;
-      default:
-        if (c.p_left > 0.0 || c.p_right > 0.0) {
-          ev[0] = static_cast<float>(c.p_left);
-          ev[1] = static_cast<float>(c.p_right);
-        } else if (c.color == ObservedColor::Left) {
-          ev[0] = 1.0f;
-        } else if (c.color == ObservedColor::Right) {
-          ev[1] = 1.0f;
-        }
-    }
-    const double conf = std::clamp(c.confidence, 0.0, 1.0);
+  for (const Footprint& f : footprints_) {
+    const std::int32_t x0 = cell_index(f.x - f.radius), x1 = cell_index(f.x + f.radius);
+    const std::int32_t y0 = cell_index(f.y - f.radius), y1 = cell_index(f.y + f.radius);
     for (std::int32_t cy = y0; cy <= y1; ++cy) {
       for (std::int32_t cx = x0; cx <= x1; ++cx) {
-        const double ex = (cx + 0.5) * cfg_.cell_m - c.x_m, ey = (cy + 0.5) * cfg_.cell_m - c.y_m;
-        const double m = ia * ex * ex + 2.0 * ib * ex * ey + id * ey * ey;
-        if (m > cfg_.footprint_cutoff_sigma * cfg_.footprint_cutoff_sigma) continue;
+        const double ex = (cx + 0.5) * cfg_.cell_m - f.x, ey = (cy + 0.5) * cfg_.cell_m - f.y;
+        const double m = f.ia * ex * ex + 2.0 * f.ib * ex * ey + f.id * ey * ey;
+        if (m > cut2) continue;
         const double g = std::exp(-0.5 * m);
         std::array<float, kClasses>* col = nullptr;
         float* s = cell(cx, cy, &col);
-        *s = static_cast<float>(std::clamp(*s + conf * cfg_.hit_log_odds * g, lo, hi));
-        for (int k = 0; k < kClasses; ++k) (*col)[k] += static_cast<float>(g) * ev[k];
+        *s = static_cast<float>(std::clamp(*s + f.height * g, lo, hi));
+        for (int k = 0; k < kClasses; ++k) (*col)[k] += static_cast<float>(g) * f.colour[k];
         if (*s > 0.0f) active_.insert(key(cx, cy));
       }
     }
@@ -276,9 +299,13 @@ std::vector<MappedCone> ConeGridMap::cones(double x_m, double y_m, double radius
     const float* mid =
         cell(cell_index(0.5 * (m0[0] + m1[0])), cell_index(0.5 * (m0[1] + m1[1])), nullptr);
     const double valley = mid ? *mid : 0.0;
+    // A half whose peak is under half the other's is the other's tail (a
+    // cone's camera footprints smeared along the rays), bumpy enough to show
+    // a "valley": generated track 9 (autocross) split a cone of peak 8 into
+    // it and a ghost of peak 1.3 0.5 m short of it.
+    const double pa = make_cone(part[0]).peak_log_odds, pb = make_cone(part[1]).peak_log_odds;
     if (whole.color != ObservedColor::BigOrange &&
-        valley >=
-            0.8 * std::min(make_cone(part[0]).peak_log_odds, make_cone(part[1]).peak_log_odds)) {
+        (valley >= 0.8 * std::min(pa, pb) || std::min(pa, pb) < 0.5 * std::max(pa, pb))) {
       emit(whole);
       continue;
     }

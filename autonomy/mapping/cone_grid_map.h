@@ -10,10 +10,23 @@
 //   lomeas = hit_log_odds × g(cell) to the cells around it, g the Gaussian
 //   footprint exp(-d^T P^-1 d / 2) (P floored at footprint_sigma_min_m and
 //   capped at footprint_sigma_max_m), so a sharp detection counts in one or
-//   two cells and a vague one spreads out.
+//   two cells and a vague one spreads out. Along an axis whose std sigma
+//   exceeds the cap the footprint is cut to the cap and its height scaled by
+//   cap / sigma (the density a Gaussian that wide has at its centre, relative
+//   to one at the cap): a camera box 19 m ahead (0.8 m std along the ray) is
+//   not as sure of its cells as one at 12 m. Without that, a car crawling to
+//   its stop ~19 m short of a cone (generated track 18, FSAC) put five frames
+//   of the same one-pixel-off box 0.75 m short of the cone, where no sensor
+//   misses cells (the camera beyond 15 m, the LiDAR beyond 12 m): a ghost.
 // - Negative evidence (lomeas = miss_log_odds < 0): an occupied cell inside
-//   the sensor's view (range, bearing) that this frame saw no detection near
-//   (within miss_clear_radius_m) loses log-odds, so a ghost fades.
+//   the sensor's view (range, bearing) that no detection of this frame can
+//   explain loses log-odds, so a ghost fades. A detection explains the cells
+//   of its own footprint (within footprint_cutoff_sigma) and those within
+//   miss_clear_radius_m of it (a cone's own cells, the position noise). A
+//   fixed 0.6 m radius, as before, kept the tails of a cone's vague camera
+//   footprints 0.4-0.75 m along the ray from ever being missed by the
+//   LiDAR frames that saw the cone sharp: generated track 18's one ghost,
+//   0.75 m beside a true cone (2026-12-13).
 // - S is clamped to [min_log_odds, max_log_odds] so the map stays able to
 //   change its mind.
 // - Colour: each cell sums, weighted by its footprint, the evidence of the
@@ -26,10 +39,11 @@
 //   (cell^2 / 12); colour = argmax of the summed belief. A blob wider than
 //   split_extent_m is split in two by 2-means when the halves stand
 //   min_cone_separation_m apart with a valley (S below 0.8 of the lower peak)
-//   between them; a big orange blob without the valley test: big orange
-//   cones stand in pairs (the timing lines' 0.6 m pairs), and S at its clamp
-//   over both leaves no valley (the pairs were one cone each, 2 of a track's
-//   cones missed).
+//   between them and the lower peak at least half the higher (a weaker half
+//   is the other's bumpy tail); a big orange blob without these tests: big
+//   orange cones stand in pairs (the timing lines' 0.6 m pairs), and S at its
+//   clamp over both leaves no valley (the pairs were one cone each, 2 of a
+//   track's cones missed).
 //
 // Memory: the grid is stored in square tiles made on first touch, so it
 // grows with the area near the cones, not with the bounding box of the track
@@ -59,7 +73,8 @@ struct ConeMapConfig {
   double footprint_sigma_min_m = 0.06;  // [m] detection footprint std floor
   double footprint_sigma_max_m = 0.4;   // [m] ... and cap
   double footprint_cutoff_sigma = 2.5;  // footprint radius in std
-  double miss_clear_radius_m = 0.6;     // [m] a detection this close keeps a cell from a miss
+  double miss_clear_radius_m = 0.3;     // [m] a detection this close (or whose footprint covers
+                                        // the cell) keeps a cell from a miss
   double split_extent_m = 0.55;         // [m] a blob wider than this may be two cones ...
   double min_cone_separation_m = 0.35;  // [m] ... split when its halves stand this far apart
 };
@@ -134,6 +149,16 @@ class ConeGridMap {
   // Cells with S > 0 (world cell keys), for the miss update and extraction.
   std::unordered_set<Key> active_;
   std::vector<Key> scratch_;
+  // One detection's footprint (integrate()): centre, inverse covariance,
+  // reach, height and colour evidence.
+  struct Footprint {
+    double x = 0.0, y = 0.0;
+    double ia = 0.0, ib = 0.0, id = 0.0;
+    double radius = 0.0;
+    double height = 0.0;
+    std::array<float, kClasses> colour{};
+  };
+  std::vector<Footprint> footprints_;
 };
 
 }  // namespace shark::autonomy

@@ -2,12 +2,24 @@
 
 #include <cmath>
 
+#include "common/math.h"
+
 namespace shark::autonomy {
 
 ConeMapper::ConeMapper(const MappingConfig& cfg) : cfg_(cfg), grid_(cfg.grid) {}
 
 void ConeMapper::add(const ConeObservations& frame, const VehicleStateEstimate& pose,
                      MapSensor sensor) {
+  if (sensor == MapSensor::Camera) {
+    if (have_camera_pose_ &&
+        std::hypot(pose.x_m - camera_x_, pose.y_m - camera_y_) < cfg_.camera_keyframe_m &&
+        std::abs(wrap_angle(pose.yaw_rad - camera_yaw_)) < cfg_.camera_keyframe_rad)
+      return;
+    have_camera_pose_ = true;
+    camera_x_ = pose.x_m;
+    camera_y_ = pose.y_m;
+    camera_yaw_ = pose.yaw_rad;
+  }
   const double c = std::cos(pose.yaw_rad), s = std::sin(pose.yaw_rad);
   world_.clear();
   for (const ConeObservation& o : frame.cones) {

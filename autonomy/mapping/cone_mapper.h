@@ -26,7 +26,19 @@ struct MappingConfig {
   // Evidence per detection, relative to the LiDAR's (camera positions come from the
   // ground homography: ~0.5-0.7 % of range, several cm at 10 m).
   double camera_weight = 0.3;
-  double planner_range_m = 25.0;  // [m] mapped cones this near go to the planner
+  // A camera frame goes into the map once the car has moved this far or
+  // turned this much since the last one that did. Frames from one viewpoint
+  // show a cone on the same pixels, so a box whose bottom edge is a pixel or
+  // two off is off the same way in each (two: 0.7 m at 14 m): not independent
+  // evidence. A car crawling to its stop 14 m short of a cone (generated
+  // track 16, autocross) mapped five such frames 0.74 m short of it, inside
+  // the camera's view but beyond the LiDAR's 12 m: a ghost. 0.3 m moves the
+  // box's bottom edge of a cone 14 m ahead by about a pixel; at 10 Hz every
+  // frame counts from 3 m/s up (at 0.5 m, i.e. below 5 m/s, generated track
+  // 13 touched a cone in FSAC lap 1).
+  double camera_keyframe_m = 0.3;     // [m]
+  double camera_keyframe_rad = 0.05;  // [rad]
+  double planner_range_m = 25.0;      // [m] mapped cones this near go to the planner
   MapCenterlineConfig centerline;
   double closure_every_m = 5.0;  // [m] after a lap's length, try closing every this far
 };
@@ -37,7 +49,9 @@ class ConeMapper {
  public:
   explicit ConeMapper(const MappingConfig& cfg);
 
-  // A cone frame in the body frame of `pose` (the step it arrived in).
+  // A cone frame in the body frame of `pose` (the step it arrived in). A
+  // camera frame from (nearly) the last mapped camera frame's pose is left
+  // out (camera_keyframe_m).
   void add(const ConeObservations& body_frame, const VehicleStateEstimate& pose, MapSensor sensor);
   // The mapped cones within planner_range_m, in the body frame of `pose`.
   const ConeObservations& planner_cones(const VehicleStateEstimate& pose);
@@ -60,6 +74,8 @@ class ConeMapper {
   double start_x_ = 0.0, start_y_ = 0.0, start_yaw_ = 0.0;
   double last_x_ = 0.0, last_y_ = 0.0, driven_m_ = 0.0, next_try_m_ = 0.0;
   std::size_t frames_ = 0;
+  bool have_camera_pose_ = false;
+  double camera_x_ = 0.0, camera_y_ = 0.0, camera_yaw_ = 0.0;  // the last camera frame mapped
 };
 
 }  // namespace shark::autonomy

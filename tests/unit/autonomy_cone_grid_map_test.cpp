@@ -204,3 +204,81 @@ TEST(ConeGridMap, ABigOrangePairStaysTwoConesWhenSaturated) {
   }
   for (const auto& c : cones) EXPECT_EQ(c.color, ObservedColor::BigOrange);
 }
+
+// The ghost of generated track 18 (FSAC, 2026-12-13): camera detections of a
+// cone ~19 m ahead are one pixel off at the box's bottom edge, 0.7 m along the
+// ray, with a 0.8 m std along it (the footprint capped at 0.4 m). Their cells
+// 0.4-0.75 m from the cone were later missed by no LiDAR frame, as they lay
+// within the fixed 0.6 m clearing radius of the cone's sharp detections, and
+// stayed a second cone beside it. A cell a frame's detection cannot explain
+// (outside its footprint and the small clearing radius) is missed.
+TEST(ConeGridMap, AVagueDetectionsTailBesideAConeIsClearedBySharpFrames) {
+  const double cx = 20.0, cy = 2.0;
+  ConeObservation far = det(cx - 0.7, cy);  // one pixel short at 19 m
+  far.var_x_m2 = 0.8 * 0.8;
+  far.var_y_m2 = 0.1 * 0.1;
+  far.confidence = 0.3 * 0.75;  // camera weight x detector score
+  ConeGridMap map;
+  for (int i = 0; i < 4; ++i) map.integrate({far}, nowhere());  // beyond the camera's miss range
+  // The car drives up to the cone and past it; the LiDAR sees it sharp.
+  for (double x = 6.0; x <= 26.0; x += 1.0) {
+    MapView lidar;
+    lidar.x_m = x;
+    map.integrate({det(cx, cy, ObservedColor::Unknown, 0.0, 0.0, 0.06 * 0.06)}, lidar);
+  }
+  const auto cones = map.cones();
+  ASSERT_EQ(cones.size(), 1u);
+  EXPECT_NEAR(cones[0].x_m, cx, 0.05);
+  EXPECT_NEAR(cones[0].y_m, cy, 0.05);
+  EXPECT_LE(map.log_odds(cx - 0.5, cy), 0.0);
+}
+
+// Beyond the footprint's cap the evidence thins as cap / sigma per axis: the
+// camera box of a cone 19 m ahead (0.8 m std along the ray) is half as sure
+// of its centre cell as one whose std is at the cap (0.4 m). Generated track
+// 18's car crawled to its stop ~19 m short of a cone and put five frames of
+// the same one-pixel-off box 0.75 m short of it, beyond any sensor's miss
+// range: before, they made a cone there.
+TEST(ConeGridMap, AVagueDetectionCountsLessThanASharpOne) {
+  ConeMapConfig cfg;
+  auto camera = [](double sd_along) {
+    ConeObservation o = det(19.35, 2.05);  // a cell centre
+    o.var_x_m2 = sd_along * sd_along;
+    o.var_y_m2 = 0.115 * 0.115;
+    o.confidence = 0.3 * 0.75;
+    return o;
+  };
+  ConeGridMap at_cap, vague;
+  at_cap.integrate({camera(cfg.footprint_sigma_max_m)}, nowhere());
+  vague.integrate({camera(0.8)}, nowhere());
+  EXPECT_NEAR(at_cap.log_odds(19.35, 2.05), 0.225 * cfg.hit_log_odds, 1e-6);
+  EXPECT_NEAR(vague.log_odds(19.35, 2.05), 0.225 * cfg.hit_log_odds * 0.4 / 0.8, 1e-6);
+  // Both footprints reach as far (the cap).
+  EXPECT_GT(vague.log_odds(19.35 + 0.9, 2.05), 0.0);
+  EXPECT_EQ(vague.log_odds(19.35 + 1.1, 2.05), 0.0);
+  for (int i = 0; i < 4; ++i) vague.integrate({camera(0.8)}, nowhere());
+  EXPECT_TRUE(vague.cones().empty());
+}
+
+// A saturated cone with a weak, bumpy tail beside it (its camera footprints
+// smeared along the rays; generated track 9, autocross: peak 8 and 1.3, 0.5 m
+// apart, S 0.9 between them) is one cone: a half whose peak is under half
+// the other's is not split off, valley or not.
+TEST(ConeGridMap, AWeakTailIsNotSplitOffASaturatedCone) {
+  ConeGridMap map;
+  ConeObservation strong = det(10.05, 0.05, ObservedColor::Left, 1.0, 0.0, 0.06 * 0.06);
+  ConeObservation bridge = det(9.8, 0.05, ObservedColor::Left, 1.0, 0.0, 0.08 * 0.08);
+  ConeObservation tail = det(9.45, 0.05, ObservedColor::Left, 1.0, 0.0, 0.15 * 0.15);
+  bridge.confidence = 0.8;
+  tail.confidence = 0.55;
+  for (int i = 0; i < 10; ++i) map.integrate({strong}, nowhere());
+  map.integrate({bridge}, nowhere());
+  for (int i = 0; i < 2; ++i) map.integrate({tail}, nowhere());
+  ASSERT_GT(map.log_odds(9.45, 0.05), 1.0);                             // the tail's peak ...
+  ASSERT_LT(map.log_odds(9.75, 0.05), 0.8 * map.log_odds(9.45, 0.05));  // ... and a "valley"
+  for (const double x : {9.75, 9.85})                                   // one blob
+    ASSERT_GE(map.log_odds(x, 0.05), map.config().occupied_log_odds);
+  const auto cones = map.cones();
+  ASSERT_EQ(cones.size(), 1u);
+  EXPECT_NEAR(cones[0].x_m, 10.0, 0.15);
+}

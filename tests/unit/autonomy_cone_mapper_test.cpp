@@ -97,3 +97,41 @@ TEST(ConeMapper, MapsFramesAndClosesTheLap) {
     EXPECT_GT(o.var_x_m2, 0.0);
   }
 }
+
+// Camera frames from one viewpoint repeat one box's pixel error (generated
+// track 16, autocross: the car crawling to its stop 14 m short of a cone put
+// five frames of a box two pixels low 0.74 m short of it, a ghost): the map
+// takes a camera frame only once the car has moved camera_keyframe_m or
+// turned camera_keyframe_rad since the last one it took. LiDAR frames all count.
+TEST(ConeMapper, CameraFramesFromOneViewpointCountOnce) {
+  MappingConfig cfg;
+  cfg.enabled = true;
+  ConeObservations f;
+  ConeObservation o;
+  o.x_m = 13.95;  // body frame; the pose below is the origin: a cell centre
+  o.y_m = -1.85;
+  o.var_x_m2 = 0.46 * 0.46;
+  o.var_y_m2 = 0.09 * 0.09;
+  o.confidence = 0.75;
+  f.cones.push_back(o);
+  VehicleStateEstimate stopped;
+  ConeMapper still(cfg);
+  for (int i = 0; i < 5; ++i) still.add(f, stopped, MapSensor::Camera);
+  ConeMapper once(cfg);
+  once.add(f, stopped, MapSensor::Camera);
+  EXPECT_EQ(still.frames(), 1u);
+  EXPECT_GT(once.grid().log_odds(13.95, -1.85), 0.0);
+  EXPECT_DOUBLE_EQ(still.grid().log_odds(13.95, -1.85), once.grid().log_odds(13.95, -1.85));
+  EXPECT_TRUE(still.grid().cones().empty());
+  // Moved far enough, or turned, the next frame counts.
+  VehicleStateEstimate moved = stopped, turned = stopped;
+  moved.x_m = cfg.camera_keyframe_m;
+  turned.yaw_rad = cfg.camera_keyframe_rad;
+  still.add(f, moved, MapSensor::Camera);
+  still.add(f, turned, MapSensor::Camera);
+  EXPECT_EQ(still.frames(), 3u);
+  // LiDAR frames from one place each count.
+  ConeMapper lidar(cfg);
+  for (int i = 0; i < 3; ++i) lidar.add(f, stopped, MapSensor::Lidar);
+  EXPECT_EQ(lidar.frames(), 3u);
+}
