@@ -531,10 +531,9 @@ SBendResult drive_s_bend(const MpcConfig& cfg) {
     path.push_back(p);
     speeds.push_back(v);
     const double k = kappa_at((i + 0.5) * ds);  // exact arc per step (chord)
-    px += ds * std::cos(th + 0.5 * k * ds) *
-          (k == 0.0 ? 1.0 : std::sin(0.5 * k * ds) / (0.5 * k * ds));
-    py += ds * std::sin(th + 0.5 * k * ds) *
-          (k == 0.0 ? 1.0 : std::sin(0.5 * k * ds) / (0.5 * k * ds));
+    const double chord = ds * (k == 0.0 ? 1.0 : std::sin(0.5 * k * ds) / (0.5 * k * ds));
+    px += chord * std::cos(th + 0.5 * k * ds);
+    py += chord * std::sin(th + 0.5 * k * ds);
     th += k * ds;
   }
   // Signed lateral and heading error of the plant against the polyline.
