@@ -52,6 +52,7 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET GLOBAL osmesa)
 # NLopt (derivative-free optimisers for `shark tune`).
 pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET GLOBAL nlopt)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
+find_package(PNG REQUIRED)  # render/image_io.cpp writes PNGs with libpng itself
 add_library(opencv_deps INTERFACE)
 target_include_directories(opencv_deps SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(opencv_deps INTERFACE ${OpenCV_LIBS})
@@ -89,7 +90,7 @@ target_link_libraries(shark_sim PUBLIC shark::common shark::tracks box2d::box2d 
 # labels; like sim it produces autonomy's input types without linking the stack.
 shark_library(render render)
 target_link_libraries(shark_render PUBLIC shark::common shark::tracks Eigen3::Eigen PRIVATE
-                      PkgConfig::OSMESA opencv_deps)
+                      PkgConfig::OSMESA opencv_deps PNG::PNG)
 
 shark_library(scenarios scenarios)
 target_link_libraries(shark_scenarios PUBLIC shark::tracks shark::sim shark::render shark::autonomy yaml-cpp

@@ -1,5 +1,6 @@
-// PNG files of camera frames (OpenCV imgcodecs, kept inside render) and an
-// overlay of label boxes for a person to check them.
+// PNG files of camera frames (written with libpng, read with OpenCV
+// imgcodecs, both kept inside render) and an overlay of label boxes for a
+// person to check them.
 #pragma once
 
 #include <string>
@@ -10,11 +11,12 @@
 
 namespace shark::render {
 
-// compression: zlib level 0..9. huffman_only: zlib's Z_HUFFMAN_ONLY strategy
-// (no string matching, which finds little in sensor noise): about 40 %
-// faster than the default strategy at level 1 with smaller files on noisy
-// frames (measured here), the dataset's choice. Throws std::runtime_error if
-// the file cannot be written.
+// compression: zlib level 0..9 (rows Sub-filtered). huffman_only: zlib's
+// Z_HUFFMAN_ONLY strategy (no string matching, which finds little in sensor
+// noise): 7.7 ms CPU for a noisy 640 x 480 frame against 13.0 ms with the
+// default strategy at level 1, and 8 % smaller (bench_render), the
+// dataset's choice. Throws std::invalid_argument on a level outside 0..9,
+// std::runtime_error on an empty image or a file that cannot be written.
 void write_png(const std::string& path, const autonomy::CameraImage& img, int compression = 1,
                bool huffman_only = false);
 // Throws std::runtime_error if the file cannot be read as an image.

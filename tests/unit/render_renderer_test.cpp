@@ -341,12 +341,19 @@ TEST(Yolo, RoundTrip) {
   EXPECT_THROW(render::read_yolo((dir / "bad.txt").string()), std::runtime_error);
   std::ofstream(dir / "bad2.txt") << "9 0.5 0.5 0.1 0.1\n";
   EXPECT_THROW(render::read_yolo((dir / "bad2.txt").string()), std::runtime_error);
-  // PNG round trip keeps the pixels.
+  // PNG round trip keeps the pixels, at every level and strategy the verbs
+  // use (stored, fast, the dataset's Huffman-only, the frames' level 6).
   const auto img = r.render(s, kCar, 0.0);
-  render::write_png((dir / "frame.png").string(), img);
-  const auto png = render::read_png((dir / "frame.png").string());
-  EXPECT_EQ(png.width, img.width);
-  EXPECT_EQ(png.rgb, img.rgb);
+  for (const int level : {0, 1, 6})
+    for (const bool huffman : {false, true}) {
+      render::write_png((dir / "frame.png").string(), img, level, huffman);
+      const auto png = render::read_png((dir / "frame.png").string());
+      EXPECT_EQ(png.width, img.width) << level << " " << huffman;
+      EXPECT_EQ(png.height, img.height) << level << " " << huffman;
+      EXPECT_EQ(png.rgb, img.rgb) << level << " " << huffman;
+    }
+  EXPECT_THROW(render::encode_png(img, 10), std::invalid_argument);
+  EXPECT_THROW(render::encode_png(autonomy::CameraImage{}), std::runtime_error);
   std::filesystem::remove_all(dir);
 }
 
