@@ -17,24 +17,13 @@
 #include "autonomy/stack.h"
 #include "scenarios/config_io.h"
 #include "scenarios/runner/runner.h"
+#include "tests/scenario/scenario_support.h"
 
 namespace sc = shark::scenarios;
+using namespace shark::scenarios::test;
 namespace a = shark::autonomy;
 
 namespace {
-
-sc::Scenario load(const std::string& name) {
-  return sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
-}
-
-// Both FSAC laps, no cone hit, no off-course, stopped and Finished.
-void expect_clean_fsac(const sc::RunOutcome& o) {
-  EXPECT_EQ(o.result, "pass") << o.reason;
-  EXPECT_EQ(o.laps.size(), 2u);
-  EXPECT_EQ(o.metrics.cones_hit, 0);
-  EXPECT_EQ(o.metrics.off_course, 0);
-  EXPECT_EQ(o.final_as_state, "finished");
-}
 
 // Gives the same boxes for every frame and counts its calls.
 class FixedBoxes final : public a::ConeDetector {
@@ -157,7 +146,7 @@ TEST(StackCamera, MissingCalibrationOrModelIsAnError) {
 }
 
 TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
-  const sc::Scenario s = load("camera_cones_test_field");
+  const sc::Scenario s = library_scenario("camera_cones_test_field");
   EXPECT_EQ(s.autonomy.perception.cones, a::ConeSource::Camera);
   EXPECT_TRUE(s.sensors.camera.enabled);
   EXPECT_FALSE(s.sensors.camera.label_boxes);
@@ -177,7 +166,7 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
               std::string::npos)
         << e.what();
   }
-  sc::Scenario boxes = load("fsac_test_field");
+  sc::Scenario boxes = library_scenario("fsac_test_field");
   boxes.sensors.camera.enabled = true;
   boxes.sensors.camera.label_boxes = true;  // with ground-truth cones: means nothing
   EXPECT_THROW(sc::validate(boxes), std::exception);
@@ -186,7 +175,7 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
   small.sensors.camera.config.width_px = 320;
   small.sensors.camera.config.height_px = 240;
   try {
-    sc::simulate(small, sc::make_track(small));
+    run_scenario(small);
     ADD_FAILURE() << "calibration of the wrong size accepted";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("is for 640 x 480 px frames"), std::string::npos)
@@ -199,10 +188,10 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
 // homography to the planner. Seed 1 gave 6.2 cones a frame, 0 false
 // positives, RMSE 0.089 m, all colours right.
 TEST(CameraScenario, LabelBoxesCompleteFsacWithoutPenalties) {
-  sc::Scenario s = load("camera_cones_test_field");
+  sc::Scenario s = library_scenario("camera_cones_test_field");
   s.sensors.camera.label_boxes = true;
-  const sc::RunOutcome o = sc::simulate(s, sc::make_track(s));
-  expect_clean_fsac(o);
+  const sc::RunOutcome o = run_scenario(s);
+  expect_clean_finish(o);
   const sc::PerceptionSummary& p = o.perception;
   EXPECT_EQ(p.cones, "camera");
   EXPECT_GT(p.frames, 200u);  // 10 Hz over ~27 s
@@ -217,10 +206,10 @@ TEST(CameraScenario, LabelBoxesCompleteFsacWithoutPenalties) {
 // its cones are the same bit for bit); a camera that only watches
 // (ground-truth cones) changes nothing of the run.
 TEST(CameraScenario, DeterministicAndAWatchingCameraChangesNothing) {
-  sc::Scenario s = load("camera_cones_test_field");
+  sc::Scenario s = library_scenario("camera_cones_test_field");
   s.time_limit_s = 7.0;
-  const sc::RunOutcome x = sc::simulate(s, sc::make_track(s));
-  const sc::RunOutcome y = sc::simulate(s, sc::make_track(s));
+  const sc::RunOutcome x = run_scenario(s);
+  const sc::RunOutcome y = run_scenario(s);
   EXPECT_EQ(x.state_hash, y.state_hash);
   EXPECT_EQ(x.perception.frames, 69u);  // 10 Hz for 6.9 s: the first frame comes at 0.1 s
   EXPECT_GT(x.perception.matched, 0u);
@@ -229,11 +218,11 @@ TEST(CameraScenario, DeterministicAndAWatchingCameraChangesNothing) {
   EXPECT_EQ(x.perception.position_rmse_m, y.perception.position_rmse_m);
   EXPECT_EQ(x.perception.colour_correct, y.perception.colour_correct);
 
-  sc::Scenario g = load("fsac_test_field");
+  sc::Scenario g = library_scenario("fsac_test_field");
   g.time_limit_s = 8.0;
-  const sc::RunOutcome without = sc::simulate(g, sc::make_track(g));
+  const sc::RunOutcome without = run_scenario(g);
   g.sensors.camera.enabled = true;
-  const sc::RunOutcome with = sc::simulate(g, sc::make_track(g));
+  const sc::RunOutcome with = run_scenario(g);
   EXPECT_EQ(without.state_hash, with.state_hash);
   EXPECT_EQ(with.perception.cones, "ground_truth");
   EXPECT_EQ(with.perception.frames, 0u);
@@ -244,16 +233,16 @@ TEST(CameraScenario, DeterministicAndAWatchingCameraChangesNothing) {
 class CameraConesTestField : public ::testing::TestWithParam<int> {};
 
 TEST_P(CameraConesTestField, CompletesFsacWithoutPenalties) {
-  sc::Scenario s = load("camera_cones_test_field");
+  sc::Scenario s = library_scenario("camera_cones_test_field");
   s.seed = static_cast<std::uint64_t>(GetParam());
-  const sc::RunOutcome o = sc::simulate(s, sc::make_track(s));
+  const sc::RunOutcome o = run_scenario(s);
   const sc::PerceptionSummary& p = o.perception;
   SCOPED_TRACE(testing::Message() << "camera cones: " << p.frames << " frames, "
                                   << p.mean_detections << " a frame, " << p.matched << " matched, "
                                   << p.false_positives << " false positives, RMSE "
                                   << p.position_rmse_m << " m, colour " << p.colour_accuracy()
                                   << " (" << p.colour_accuracy_10m() << " within 10 m)");
-  expect_clean_fsac(o);
+  expect_clean_finish(o);
   EXPECT_EQ(p.cones, "camera");
   EXPECT_GT(p.frames, 200u);
   EXPECT_GT(p.mean_detections, 4.0);

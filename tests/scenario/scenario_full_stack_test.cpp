@@ -12,30 +12,13 @@
 
 #include "scenarios/config_io.h"
 #include "scenarios/runner/runner.h"
+#include "tests/scenario/scenario_support.h"
 
 namespace sc = shark::scenarios;
-
-namespace {
-
-sc::RunOutcome run(const std::string& name, const std::vector<std::string>& overrides = {}) {
-  sc::Scenario s =
-      sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
-  for (const std::string& o : overrides) sc::apply_override(s, o);
-  return sc::simulate(s, sc::make_track(s));
-}
-
-void expect_clean_finish(const sc::RunOutcome& o) {
-  EXPECT_EQ(o.result, "pass") << o.reason;
-  EXPECT_EQ(o.laps.size(), 2u);
-  EXPECT_EQ(o.metrics.cones_hit, 0);
-  EXPECT_EQ(o.metrics.off_course, 0);
-  EXPECT_EQ(o.final_as_state, "finished");
-}
-
-}  // namespace
+using namespace shark::scenarios::test;
 
 TEST(FullStack, DefaultScenarioDrivesFsacOnSensorFramesAlone) {
-  const sc::RunOutcome o = run("full_stack_test_field");
+  const sc::RunOutcome o = run_library("full_stack_test_field");
   expect_clean_finish(o);
   EXPECT_EQ(o.perception.cones, "lidar_camera");
   EXPECT_GT(o.perception.frames, 400u);  // LiDAR and camera frames at 10 Hz each
@@ -68,7 +51,7 @@ TEST(FullStack, DefaultScenarioDrivesFsacOnSensorFramesAlone) {
 }
 
 TEST(FullStack, LidarFailureFinishesOnCameraAndMap) {
-  const sc::RunOutcome o = run("full_stack_lidar_failure");
+  const sc::RunOutcome o = run_library("full_stack_lidar_failure");
   expect_clean_finish(o);
   double lidar_timeout_s = -1.0;  // the stack noticed the LiDAR had gone
   for (const auto& c : o.localization.channels)
@@ -78,13 +61,13 @@ TEST(FullStack, LidarFailureFinishesOnCameraAndMap) {
 }
 
 TEST(FullStack, CameraFailureFinishesOnLidarAndMap) {
-  expect_clean_finish(run("full_stack_camera_failure"));
+  expect_clean_finish(run_library("full_stack_camera_failure"));
 }
 
-TEST(FullStack, GnssOutageFinishes) { expect_clean_finish(run("full_stack_gnss_outage")); }
+TEST(FullStack, GnssOutageFinishes) { expect_clean_finish(run_library("full_stack_gnss_outage")); }
 
 TEST(FullStack, BothConeSensorsLostStopsInEmergency) {
-  const sc::RunOutcome o = run("full_stack_sensors_lost");
+  const sc::RunOutcome o = run_library("full_stack_sensors_lost");
   EXPECT_EQ(o.result, "fail");
   EXPECT_NE(o.reason.find("ebs"), std::string::npos) << o.reason;
   EXPECT_EQ(o.final_as_state, "emergency");
@@ -101,8 +84,8 @@ TEST(FullStack, BothConeSensorsLostStopsInEmergency) {
 // 4 m/s^2 (the scenario's max_decel_mps2) the lap is clean.
 TEST(FullStack, AutocrossOnTheCompetitionLayoutFso20IsClean) {
   const sc::RunOutcome o =
-      run("full_stack_autocross",
-          {"track.file=" + std::string(SHARK_SHARED_DIR) + "/tracks/pacsim/FSO20.yaml"});
+      run_library("full_stack_autocross",
+                  {"track.file=" + std::string(SHARK_SHARED_DIR) + "/tracks/pacsim/FSO20.yaml"});
   EXPECT_EQ(o.result, "pass") << o.reason;
   ASSERT_EQ(o.laps.size(), 1u);
   EXPECT_EQ(o.metrics.cones_hit, 0);

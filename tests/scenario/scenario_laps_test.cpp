@@ -14,29 +14,25 @@
 #include "scenarios/config_io.h"
 #include "scenarios/runner/report.h"
 #include "scenarios/runner/runner.h"
+#include "tests/scenario/scenario_support.h"
 
 namespace sc = shark::scenarios;
+using namespace shark::scenarios::test;
 
 namespace {
 
-sc::Scenario library_as_is(const std::string& name) {
-  return sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
-}
-
 // The scenario with the ground-truth pose (no sensors simulated).
 sc::Scenario library(const std::string& name) {
-  sc::Scenario s = library_as_is(name);
+  sc::Scenario s = library_scenario(name);
   s.autonomy.localization.mode = shark::autonomy::LocalizationMode::GroundTruth;
   s.criteria.max_localization_rmse_m = 0.0;
   s.criteria.max_heading_rmse_rad = 0.0;
   return s;
 }
 
-sc::RunOutcome run(const sc::Scenario& s) { return sc::simulate(s, sc::make_track(s)); }
-
 void expect_clean_pass(const std::string& name, int laps) {
   SCOPED_TRACE(name);
-  const sc::RunOutcome o = run(library(name));
+  const sc::RunOutcome o = run_scenario(library(name));
   EXPECT_EQ(o.result, "pass") << o.reason;
   EXPECT_EQ(o.reason, "ok");
   EXPECT_EQ(static_cast<int>(o.laps.size()), laps);
@@ -62,7 +58,7 @@ TEST(ScenarioLaps, AutocrossA) { expect_clean_pass("autocross_a", 1); }
 TEST(ScenarioLaps, AutocrossB) {
   auto s = library("trackdrive_b");
   s.mission = shark::autonomy::MissionKind::Autocross;
-  const auto o = run(s);
+  const auto o = run_scenario(s);
   EXPECT_EQ(o.result, "pass") << o.reason;
   EXPECT_EQ(o.laps.size(), 1u);
 }
@@ -71,7 +67,7 @@ TEST(ScenarioLaps, AutocrossC) { expect_clean_pass("autocross_c", 1); }
 TEST(ScenarioLaps, GeneratedTrack) { expect_clean_pass("autocross_generated", 1); }
 
 TEST(ScenarioLaps, ResStopEndsInEmergencyAndFails) {
-  const auto o = run(library("res_stop_test_field"));
+  const auto o = run_scenario(library("res_stop_test_field"));
   EXPECT_EQ(o.result, "fail");
   // The first reason is the DNF; a cone the braking car slides into may follow.
   EXPECT_EQ(o.reason.rfind("res_stop", 0), 0u) << o.reason;
@@ -83,7 +79,7 @@ TEST(ScenarioLaps, ResStopEndsInEmergencyAndFails) {
 TEST(ScenarioLaps, TimeLimitIsDnfTimeout) {
   auto s = library("fsac_test_field");
   s.time_limit_s = 8.0;
-  const auto o = run(s);
+  const auto o = run_scenario(s);
   EXPECT_EQ(o.result, "fail");
   EXPECT_EQ(o.reason, "timeout");
   EXPECT_NEAR(o.sim_time_s, 8.0, 1e-9);
@@ -93,7 +89,7 @@ TEST(ScenarioLaps, NoGoIsTimeoutNotStuck) {
   auto s = library("fsac_test_field");
   s.res_go_time_s = -1.0;  // RES go never comes: waiting in Ready is not "stuck" (only Driving is)
   s.time_limit_s = 20.0;
-  const auto o = run(s);
+  const auto o = run_scenario(s);
   EXPECT_EQ(o.result, "fail");
   EXPECT_EQ(o.reason, "timeout");
   EXPECT_TRUE(o.laps.empty());
@@ -102,17 +98,17 @@ TEST(ScenarioLaps, NoGoIsTimeoutNotStuck) {
 TEST(ScenarioLaps, CriteriaFailGivesReason) {
   auto s = library("fsac_test_field");
   s.criteria.max_lap_time_s = 1.0;  // no car laps the test field in a second
-  const auto o = run(s);
+  const auto o = run_scenario(s);
   EXPECT_EQ(o.result, "fail");
   EXPECT_NE(o.reason.find("lap_time"), std::string::npos) << o.reason;
 }
 
 TEST(ScenarioDeterminism, SameScenarioSameHashAndBytes) {
   // All sensors on: LiDAR, GNSS, IMU, wheels, steering, EKF localization.
-  const auto s = library_as_is("fsac_test_field");
+  const auto s = library_scenario("fsac_test_field");
   ASSERT_EQ(s.autonomy.localization.mode, shark::autonomy::LocalizationMode::Ekf);
-  const auto a = run(s);
-  const auto b = run(s);
+  const auto a = run_scenario(s);
+  const auto b = run_scenario(s);
   EXPECT_EQ(a.state_hash, b.state_hash);
   EXPECT_EQ(sc::telemetry_csv(a.telemetry), sc::telemetry_csv(b.telemetry));
   // report.json: identical except the wall-clock fields.
@@ -152,8 +148,8 @@ TEST(ScenarioDeterminism, SeedChangesNoisyRun) {
   auto s = library("fsac_test_field");
   s.sensor.position_noise_m = 0.05;
   s.time_limit_s = 10.0;
-  const auto a = run(s);
+  const auto a = run_scenario(s);
   s.seed = 2;
-  const auto b = run(s);
+  const auto b = run_scenario(s);
   EXPECT_NE(a.state_hash, b.state_hash);
 }

@@ -15,16 +15,17 @@
 #include "scenarios/config_io.h"
 #include "scenarios/runner/report.h"
 #include "scenarios/runner/runner.h"
+#include "tests/scenario/scenario_support.h"
 
 namespace sc = shark::scenarios;
+using namespace shark::scenarios::test;
 
 namespace {
 
 sc::RunOutcome run_file(const std::string& name) {
-  const sc::Scenario s =
-      sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
+  const sc::Scenario s = library_scenario(name);
   EXPECT_EQ(s.autonomy.localization.mode, shark::autonomy::LocalizationMode::Ekf);
-  const sc::RunOutcome o = sc::simulate(s, sc::make_track(s));
+  const sc::RunOutcome o = run_scenario(s);
   const auto& L = o.localization;
   std::printf(
       "  %-28s %s: rmse %.4f m, max %.4f m, heading rmse %.5f rad, NEES mean %.2f (band "
@@ -51,14 +52,6 @@ const sc::ChannelReport& channel(const sc::RunOutcome& o, const std::string& nam
   static const sc::ChannelReport none;
   ADD_FAILURE() << "no channel " << name;
   return none;
-}
-
-void expect_clean_finish(const sc::RunOutcome& o, int laps) {
-  EXPECT_EQ(o.result, "pass") << o.reason;
-  EXPECT_EQ(o.final_as_state, "finished");
-  EXPECT_EQ(static_cast<int>(o.laps.size()), laps);
-  EXPECT_EQ(o.metrics.cones_hit, 0);
-  EXPECT_EQ(o.metrics.off_course, 0);
 }
 
 }  // namespace
@@ -118,8 +111,7 @@ TEST(LocalizationScenarios, FrozenImuDetected) {
 // default tuning of ekf.h: seeds 11-18 2.78 +- 0.35, seeds 1-8 3.24 +- 0.60;
 // an earlier, more conservative tuning gave 1.63 +- 0.12, which it rejects.)
 TEST(LocalizationScenarios, EkfConsistencyOverSeeds) {
-  sc::Scenario s = sc::load_scenario(std::string(SHARK_SOURCE_DIR) +
-                                     "/scenarios/ekf_consistency_test_field.yaml");
+  sc::Scenario s = library_scenario("ekf_consistency_test_field");
   const shark::tracks::Track track = sc::make_track(s);
   std::vector<double> means;
   for (std::uint64_t seed = 11; seed <= 18; ++seed) {
@@ -146,11 +138,10 @@ TEST(LocalizationScenarios, EkfConsistencyOverSeeds) {
 }
 
 TEST(LocalizationScenarios, GroundTruthModeSimulatesNoSensors) {
-  sc::Scenario s =
-      sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/fsac_test_field.yaml");
+  sc::Scenario s = library_scenario("fsac_test_field");
   s.autonomy.localization.mode = shark::autonomy::LocalizationMode::GroundTruth;
   s.time_limit_s = 12.0;
-  const auto o = sc::simulate(s, sc::make_track(s));
+  const auto o = run_scenario(s);
   EXPECT_EQ(o.localization.mode, "ground_truth");
   EXPECT_DOUBLE_EQ(o.localization.max_error_m, 0.0);
   for (const auto& c : o.localization.channels) EXPECT_EQ(c.accepted, 0u) << c.name;

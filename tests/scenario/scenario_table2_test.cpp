@@ -24,14 +24,12 @@
 #include "scenarios/compare.h"
 #include "scenarios/config_io.h"
 #include "scenarios/runner/runner.h"
+#include "tests/scenario/scenario_support.h"
 
 namespace sc = shark::scenarios;
+using namespace shark::scenarios::test;
 
 namespace {
-
-sc::Scenario load(const std::string& name) {
-  return sc::load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/" + name + ".yaml");
-}
 
 class Table2PairA : public ::testing::Test {
  protected:
@@ -45,7 +43,7 @@ class Table2PairA : public ::testing::Test {
     mpc_ = pp_ = nullptr;
   }
   static sc::RunOutcome run(const std::string& name) {
-    const sc::Scenario s = load(name);
+    const sc::Scenario s = library_scenario(name);
     const shark::tracks::Track track = sc::make_track(s);
     sc::RunOutcome o = sc::simulate(s, track);
     // The last lap's rows (scenarios/compare.h), as `shark compare` shows them.
@@ -70,7 +68,8 @@ sc::RunSummary Table2PairA::mpc_last_;
 sc::RunSummary Table2PairA::pp_last_;
 
 TEST(Table2PairAFiles, DifferOnlyInTheController) {
-  const sc::Scenario m = load("table2_a_mpc"), p = load("table2_a_pure_pursuit");
+  const sc::Scenario m = library_scenario("table2_a_mpc"),
+                     p = library_scenario("table2_a_pure_pursuit");
   EXPECT_EQ(m.autonomy.controller, shark::autonomy::ControllerKind::Mpc);
   EXPECT_EQ(p.autonomy.controller, shark::autonomy::ControllerKind::PurePursuit);
   EXPECT_EQ(m.track.stock, p.track.stock);
@@ -119,8 +118,8 @@ TEST(Table2PairB, MpcIsFasterAtEachOnesFastestCleanSetting) {
   double laps[2] = {0.0, 0.0};
   int i = 0;
   for (const char* name : {"table2_b_mpc", "table2_b_pure_pursuit"}) {
-    const sc::Scenario s = load(name);
-    const sc::RunOutcome o = sc::simulate(s, sc::make_track(s));
+    const sc::Scenario s = library_scenario(name);
+    const sc::RunOutcome o = run_scenario(s);
     EXPECT_EQ(o.result, "pass") << name << ": " << o.reason;
     ASSERT_EQ(o.laps.size(), 2u) << name;
     EXPECT_EQ(o.metrics.cones_hit, 0) << name;
