@@ -52,43 +52,42 @@ int cmd_dataset(int argc, char** argv) {
     scenarios::ColourDatasetConfig cfg;
     long long tracks = -1, seed = 1, spt = 0, every = 1;
     std::string out;
-    for (int i = 1; i < argc; ++i) {
-      const std::string k = argv[i];
-      if (k == "--help" || k == "-h") {
+    for (ArgWalker a(argc - 1, argv + 1, "dataset colour"); a.next();) {
+      const std::string& k = a.arg();
+      if (a.is_help()) {
         std::printf("%s", kHelp);
         return 0;
       }
-      if (k.rfind("--", 0) != 0) throw std::runtime_error("dataset colour: unexpected '" + k + "'");
-      if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
-      const std::string v = argv[++i];
-      if (k == "--tracks")
-        tracks = to_int(k, v);
-      else if (k == "--out")
-        out = v;
-      else if (k == "--seed")
-        seed = to_int(k, v);
-      else if (k == "--scheme") {
+      if (!a.is_option()) throw std::runtime_error("dataset colour: unexpected '" + k + "'");
+      if (k == "--tracks") {
+        tracks = to_int(k, a.value());
+      } else if (k == "--out") {
+        out = a.value();
+      } else if (k == "--seed") {
+        seed = to_int(k, a.value());
+      } else if (k == "--scheme") {
+        const std::string v = a.value();
         if (v == "fsac")
           cfg.scheme = tracks::ColorScheme::FSAC;
         else if (v == "fsg")
           cfg.scheme = tracks::ColorScheme::FSG;
         else
           throw std::runtime_error("--scheme must be fsac or fsg, got '" + v + "'");
-      } else if (k == "--samples-per-track")
-        spt = to_int(k, v);
-      else if (k == "--scan-every")
-        every = to_int(k, v);
-      else if (k == "--max-range")
-        cfg.max_range_m = to_double(k, v);
-      else if (k == "--lidar")
-        cfg.drive.lidar_preset = v;
-      else if (k == "--width")
-        to_range(k, v, cfg.width_min_m, cfg.width_max_m);
-      else if (k == "--cone-spacing")
-        to_range(k, v, cfg.spacing_min_m, cfg.spacing_max_m);
-      else
-        throw std::runtime_error("dataset colour: unknown option " + k +
-                                 " (see shark dataset colour --help)");
+      } else if (k == "--samples-per-track") {
+        spt = to_int(k, a.value());
+      } else if (k == "--scan-every") {
+        every = to_int(k, a.value());
+      } else if (k == "--max-range") {
+        cfg.max_range_m = to_double(k, a.value());
+      } else if (k == "--lidar") {
+        cfg.drive.lidar_preset = a.value();
+      } else if (k == "--width") {
+        to_range(k, a.value(), cfg.width_min_m, cfg.width_max_m);
+      } else if (k == "--cone-spacing") {
+        to_range(k, a.value(), cfg.spacing_min_m, cfg.spacing_max_m);
+      } else {
+        a.unknown();
+      }
     }
     if (tracks < 1) throw std::runtime_error("dataset colour: --tracks N (N >= 1) is required");
     if (out.empty()) throw std::runtime_error("dataset colour: --out DIR is required");

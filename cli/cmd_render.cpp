@@ -77,29 +77,25 @@ int cmd_render_scenario(int argc, char** argv) {
     std::string out;
     bool labels = false;
     render::CameraConfig cam;
-    for (int i = 1; i < argc; ++i) {
-      const std::string k = argv[i];
-      if (k == "--help" || k == "-h") {
+    for (ArgWalker a(argc - 1, argv + 1, "render"); a.next();) {
+      const std::string& k = a.arg();
+      if (a.is_help()) {
         std::printf("%s", kRenderHelp);
         return 0;
       }
-      if (k == "--labels") {
+      if (!a.is_option()) throw std::runtime_error("render: unexpected '" + k + "'");
+      if (k == "--labels")
         labels = true;
-        continue;
-      }
-      if (k.rfind("--", 0) != 0) throw std::runtime_error("render: unexpected '" + k + "'");
-      if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
-      const std::string v = argv[++i];
-      if (k == "--at")
-        at = to_double(k, v);
+      else if (k == "--at")
+        at = to_double(k, a.value());
       else if (k == "--out")
-        out = v;
+        out = a.value();
       else if (k == "--width")
-        cam.width_px = checked_int(k, v, 16, 8192);
+        cam.width_px = checked_int(k, a.value(), 16, 8192);
       else if (k == "--height")
-        cam.height_px = checked_int(k, v, 16, 8192);
+        cam.height_px = checked_int(k, a.value(), 16, 8192);
       else
-        throw std::runtime_error("render: unknown option " + k + " (see shark render --help)");
+        a.unknown();
     }
     if (!(at >= 0.0)) throw std::runtime_error("render: --at T (T >= 0) is required");
     if (out.empty()) throw std::runtime_error("render: --out FILE.png is required");
@@ -139,38 +135,35 @@ int cmd_dataset_camera(int argc, char** argv) {
     scenarios::CameraDatasetConfig cfg;
     long long tracks = -1, frames = -1, seed = 1;
     std::string out;
-    for (int i = 0; i < argc; ++i) {
-      const std::string k = argv[i];
-      if (k == "--help" || k == "-h") {
+    for (ArgWalker a(argc, argv, "dataset camera"); a.next();) {
+      const std::string& k = a.arg();
+      if (a.is_help()) {
         std::printf("%s", kDatasetHelp);
         return 0;
       }
-      if (k.rfind("--", 0) != 0) throw std::runtime_error("dataset camera: unexpected '" + k + "'");
-      if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
-      const std::string v = argv[++i];
+      if (!a.is_option()) throw std::runtime_error("dataset camera: unexpected '" + k + "'");
       if (k == "--tracks")
-        tracks = to_int(k, v);
+        tracks = to_int(k, a.value());
       else if (k == "--frames-per-track")
-        frames = to_int(k, v);
+        frames = to_int(k, a.value());
       else if (k == "--out")
-        out = v;
+        out = a.value();
       else if (k == "--seed")
-        seed = to_int(k, v);
+        seed = to_int(k, a.value());
       else if (k == "--scheme")
-        cfg.scheme = parse_scheme(v);
+        cfg.scheme = parse_scheme(a.value());
       else if (k == "--width")
-        cfg.camera.width_px = checked_int(k, v, 16, 8192);
+        cfg.camera.width_px = checked_int(k, a.value(), 16, 8192);
       else if (k == "--height")
-        cfg.camera.height_px = checked_int(k, v, 16, 8192);
+        cfg.camera.height_px = checked_int(k, a.value(), 16, 8192);
       else if (k == "--val-tracks")
-        cfg.val_tracks = checked_int(k, v, 0, 1000000);
+        cfg.val_tracks = checked_int(k, a.value(), 0, 1000000);
       else if (k == "--min-visible-px")
-        cfg.labels.min_visible_px = checked_int(k, v, 1, 1000000);
+        cfg.labels.min_visible_px = checked_int(k, a.value(), 1, 1000000);
       else if (k == "--png-compression")
-        cfg.png_compression = checked_int(k, v, 0, 9);
+        cfg.png_compression = checked_int(k, a.value(), 0, 9);
       else
-        throw std::runtime_error("dataset camera: unknown option " + k +
-                                 " (see shark dataset camera --help)");
+        a.unknown();
     }
     if (tracks < 1 || tracks > 1000000)
       throw std::runtime_error("dataset camera: --tracks N (1..1000000) is required");

@@ -33,54 +33,40 @@ const char* kUsage =
     "Prints the mean train loss and validation accuracy per epoch (every 10th epoch when\n"
     "stdout is not a terminal), then the test accuracy over cones and within 10 m.\n";
 
-int positive_int(const std::string& opt, const std::string& v) {
-  const long long d = to_int(opt, v);
-  if (d < 1 || d > 1'000'000'000) throw std::runtime_error(opt + " must be >= 1, got " + v);
-  return static_cast<int>(d);
-}
-
 int train_colour(int argc, char** argv) {
   std::string data, out;
   autonomy::ColourTrainConfig cfg;
-  for (int i = 0; i < argc; ++i) {
-    const std::string s = argv[i];
-    if (s == "--help" || s == "-h") {
+  for (ArgWalker a(argc, argv, "train colour"); a.next();) {
+    const std::string& s = a.arg();
+    if (a.is_help()) {
       std::printf("%s", kUsage);
       return 0;
     }
-    if (s.rfind("--", 0) == 0) {
-      if (i + 1 >= argc) throw std::runtime_error("option " + s + " needs a value");
-      const std::string v = argv[++i];
-      if (s == "--out") {
-        out = v;
-      } else if (s == "--train") {
-        cfg.train = positive_int(s, v);
-      } else if (s == "--validation") {
-        cfg.validation = positive_int(s, v);
-      } else if (s == "--test") {
-        cfg.test = positive_int(s, v);
-      } else if (s == "--epochs") {
-        cfg.epochs = positive_int(s, v);
-      } else if (s == "--batch") {
-        cfg.batch = positive_int(s, v);
-      } else if (s == "--threads") {
-        cfg.threads = positive_int(s, v);
-      } else if (s == "--lr") {
-        cfg.learning_rate = to_double(s, v);
-        if (!(cfg.learning_rate > 0.0)) throw std::runtime_error("--lr must be > 0, got " + v);
-      } else if (s == "--seed") {
-        const long long seed = to_int(s, v);
-        if (seed < 0) throw std::runtime_error("--seed must be >= 0, got " + v);
-        cfg.seed = static_cast<std::uint64_t>(seed);
-      } else {
-        throw std::runtime_error("train colour: unknown option " + s +
-                                 " (see shark train colour --help)");
-      }
-    } else if (data.empty()) {
+    if (!a.is_option()) {
+      if (!data.empty())
+        throw std::runtime_error("train colour: one DATA file expected, got '" + data + "' and '" +
+                                 s + "'");
       data = s;
+    } else if (s == "--out") {
+      out = a.value();
+    } else if (s == "--train") {
+      cfg.train = positive_int(s, a.value());
+    } else if (s == "--validation") {
+      cfg.validation = positive_int(s, a.value());
+    } else if (s == "--test") {
+      cfg.test = positive_int(s, a.value());
+    } else if (s == "--epochs") {
+      cfg.epochs = positive_int(s, a.value());
+    } else if (s == "--batch") {
+      cfg.batch = positive_int(s, a.value());
+    } else if (s == "--threads") {
+      cfg.threads = positive_int(s, a.value());
+    } else if (s == "--lr") {
+      cfg.learning_rate = positive_double(s, a.value());
+    } else if (s == "--seed") {
+      cfg.seed = to_seed(s, a.value());
     } else {
-      throw std::runtime_error("train colour: one DATA file expected, got '" + data + "' and '" +
-                               s + "'");
+      a.unknown();
     }
   }
   if (data.empty()) throw std::runtime_error("train colour: DATA file missing (see --help)");
@@ -128,58 +114,53 @@ int train_detector(int argc, char** argv, const std::string& command) {
   std::string data, out;
   autonomy::YoloTrainConfig cfg;
   cfg.command = command;
-  for (int i = 0; i < argc; ++i) {
-    const std::string s = argv[i];
-    if (s == "--help" || s == "-h") {
+  for (ArgWalker a(argc, argv, "train detector"); a.next();) {
+    const std::string& s = a.arg();
+    if (a.is_help()) {
       std::printf("%s", kDetectorUsage);
       return 0;
     }
-    if (s.rfind("--", 0) == 0) {
-      if (i + 1 >= argc) throw std::runtime_error("option " + s + " needs a value");
-      const std::string v = argv[++i];
-      if (s == "--out") {
-        out = v;
-      } else if (s == "--epochs") {
-        cfg.epochs = positive_int(s, v);
-      } else if (s == "--batch") {
-        cfg.batch = positive_int(s, v);
-      } else if (s == "--threads") {
-        cfg.threads = positive_int(s, v);
-      } else if (s == "--channels") {
-        cfg.base_channels = positive_int(s, v);
-      } else if (s == "--max-images") {
-        cfg.max_images = positive_int(s, v);
-      } else if (s == "--val-images") {
-        const long long d = to_int(s, v);
-        if (d < 0 || d > 1'000'000'000) throw std::runtime_error(s + " must be >= 0, got " + v);
-        cfg.max_val_images = static_cast<int>(d);
-      } else if (s == "--val-every") {
-        cfg.val_every = positive_int(s, v);
-      } else if (s == "--flip") {
-        if (v != "0" && v != "1") throw std::runtime_error("--flip takes 0 or 1, got " + v);
-        cfg.flip = v == "1";
-      } else if (s == "--input") {
-        const auto x = v.find('x');
-        if (x == std::string::npos)
-          throw std::runtime_error("--input must be WxH (e.g. 320x240), got " + v);
-        cfg.input_w = positive_int(s, v.substr(0, x));
-        cfg.input_h = positive_int(s, v.substr(x + 1));
-      } else if (s == "--lr") {
-        cfg.learning_rate = to_double(s, v);
-        if (!(cfg.learning_rate > 0.0)) throw std::runtime_error("--lr must be > 0, got " + v);
-      } else if (s == "--seed") {
-        const long long seed = to_int(s, v);
-        if (seed < 0) throw std::runtime_error("--seed must be >= 0, got " + v);
-        cfg.seed = static_cast<std::uint64_t>(seed);
-      } else {
-        throw std::runtime_error("train detector: unknown option " + s +
-                                 " (see shark train detector --help)");
-      }
-    } else if (data.empty()) {
+    if (!a.is_option()) {
+      if (!data.empty())
+        throw std::runtime_error("train detector: one DATA folder expected, got '" + data +
+                                 "' and '" + s + "'");
       data = s;
+    } else if (s == "--out") {
+      out = a.value();
+    } else if (s == "--epochs") {
+      cfg.epochs = positive_int(s, a.value());
+    } else if (s == "--batch") {
+      cfg.batch = positive_int(s, a.value());
+    } else if (s == "--threads") {
+      cfg.threads = positive_int(s, a.value());
+    } else if (s == "--channels") {
+      cfg.base_channels = positive_int(s, a.value());
+    } else if (s == "--max-images") {
+      cfg.max_images = positive_int(s, a.value());
+    } else if (s == "--val-images") {
+      const std::string v = a.value();
+      const long long d = to_int(s, v);
+      if (d < 0 || d > 1'000'000'000) throw std::runtime_error(s + " must be >= 0, got " + v);
+      cfg.max_val_images = static_cast<int>(d);
+    } else if (s == "--val-every") {
+      cfg.val_every = positive_int(s, a.value());
+    } else if (s == "--flip") {
+      const std::string v = a.value();
+      if (v != "0" && v != "1") throw std::runtime_error("--flip takes 0 or 1, got " + v);
+      cfg.flip = v == "1";
+    } else if (s == "--input") {
+      const std::string v = a.value();
+      const auto x = v.find('x');
+      if (x == std::string::npos)
+        throw std::runtime_error("--input must be WxH (e.g. 320x240), got " + v);
+      cfg.input_w = positive_int(s, v.substr(0, x));
+      cfg.input_h = positive_int(s, v.substr(x + 1));
+    } else if (s == "--lr") {
+      cfg.learning_rate = positive_double(s, a.value());
+    } else if (s == "--seed") {
+      cfg.seed = to_seed(s, a.value());
     } else {
-      throw std::runtime_error("train detector: one DATA folder expected, got '" + data +
-                               "' and '" + s + "'");
+      a.unknown();
     }
   }
   if (data.empty()) throw std::runtime_error("train detector: DATA folder missing (see --help)");
