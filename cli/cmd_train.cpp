@@ -33,6 +33,28 @@ const char* kUsage =
     "Prints the mean train loss and validation accuracy per epoch (every 10th epoch when\n"
     "stdout is not a terminal), then the test accuracy over cones and within 10 m.\n";
 
+// The options both trainings take (their configs share the field names);
+// false when `a` is none of them.
+template <class Config>
+bool common_train_option(ArgWalker& a, Config& cfg, std::string& out) {
+  const std::string& s = a.arg();
+  if (s == "--out")
+    out = a.value();
+  else if (s == "--epochs")
+    cfg.epochs = positive_int(s, a.value());
+  else if (s == "--batch")
+    cfg.batch = positive_int(s, a.value());
+  else if (s == "--threads")
+    cfg.threads = positive_int(s, a.value());
+  else if (s == "--lr")
+    cfg.learning_rate = positive_double(s, a.value());
+  else if (s == "--seed")
+    cfg.seed = to_seed(s, a.value());
+  else
+    return false;
+  return true;
+}
+
 int train_colour(int argc, char** argv) {
   std::string data, out;
   autonomy::ColourTrainConfig cfg;
@@ -47,24 +69,13 @@ int train_colour(int argc, char** argv) {
         throw std::runtime_error("train colour: one DATA file expected, got '" + data + "' and '" +
                                  s + "'");
       data = s;
-    } else if (s == "--out") {
-      out = a.value();
+    } else if (common_train_option(a, cfg, out)) {  // --out --epochs --batch --threads --lr --seed
     } else if (s == "--train") {
       cfg.train = positive_int(s, a.value());
     } else if (s == "--validation") {
       cfg.validation = positive_int(s, a.value());
     } else if (s == "--test") {
       cfg.test = positive_int(s, a.value());
-    } else if (s == "--epochs") {
-      cfg.epochs = positive_int(s, a.value());
-    } else if (s == "--batch") {
-      cfg.batch = positive_int(s, a.value());
-    } else if (s == "--threads") {
-      cfg.threads = positive_int(s, a.value());
-    } else if (s == "--lr") {
-      cfg.learning_rate = positive_double(s, a.value());
-    } else if (s == "--seed") {
-      cfg.seed = to_seed(s, a.value());
     } else {
       a.unknown();
     }
@@ -125,14 +136,7 @@ int train_detector(int argc, char** argv, const std::string& command) {
         throw std::runtime_error("train detector: one DATA folder expected, got '" + data +
                                  "' and '" + s + "'");
       data = s;
-    } else if (s == "--out") {
-      out = a.value();
-    } else if (s == "--epochs") {
-      cfg.epochs = positive_int(s, a.value());
-    } else if (s == "--batch") {
-      cfg.batch = positive_int(s, a.value());
-    } else if (s == "--threads") {
-      cfg.threads = positive_int(s, a.value());
+    } else if (common_train_option(a, cfg, out)) {  // --out --epochs --batch --threads --lr --seed
     } else if (s == "--channels") {
       cfg.base_channels = positive_int(s, a.value());
     } else if (s == "--max-images") {
@@ -155,10 +159,6 @@ int train_detector(int argc, char** argv, const std::string& command) {
         throw std::runtime_error("--input must be WxH (e.g. 320x240), got " + v);
       cfg.input_w = positive_int(s, v.substr(0, x));
       cfg.input_h = positive_int(s, v.substr(x + 1));
-    } else if (s == "--lr") {
-      cfg.learning_rate = positive_double(s, a.value());
-    } else if (s == "--seed") {
-      cfg.seed = to_seed(s, a.value());
     } else {
       a.unknown();
     }
