@@ -363,6 +363,8 @@ const Table<autonomy::PlannerConfig>& planner_table() {
       real("max_turn_rad", &P::max_turn_rad, 0.0, 3.2, "rad", "between successive walk steps"),
       real("max_range_m", &P::max_range_m, 0.5, 500.0, "m"),
       real("merge_radius_m", &P::merge_radius_m, 0.0, 10.0, "m"),
+      real("orange_boundary_span_m", &P::orange_boundary_span_m, 0.0, 100.0, "m",
+           "boundary gap an orange cone's side is judged across"),
       integer("max_points", &P::max_points, 2, 10000, "midpoints in a walk"),
   };
   return t;

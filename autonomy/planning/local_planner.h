@@ -6,7 +6,9 @@
 //      updated by this frame) updates its entry: seen
 //      orange once it stays orange, and a boundary cone whose classified side
 //      flips keeps the side with more summed evidence (p_left - p_right);
-//      orange cones take the side of the nearest boundary cone.
+//      orange cones take the side whose boundary passes nearest (cones and
+//      the lines through cones of one side up to orange_boundary_span_m
+//      apart, a chord past either end).
 //   2. each Left cone pairs with its nearest Right cone (and vice versa) when
 //      min_pair_distance <= d <= max_pair_distance and the pair is not skewed
 //      (pair_max_skew_rad from the boundary normal); midpoints, deduplicated.
@@ -36,7 +38,11 @@ struct PlannerConfig {
   double max_turn_rad = 1.0;          // max heading change between successive walk steps
   double max_range_m = 30.0;          // ignore cones farther than this from the car
   double merge_radius_m = 0.7;        // a re-seen cone within this of a remembered one updates it
-  int max_points = 40;                // walk length cap (midpoints)
+  // An orange cone joins the side whose boundary (its cones, and the lines
+  // through cones of one side up to this far apart, a chord past either
+  // end: a start gate's gap) passes nearest.
+  double orange_boundary_span_m = 12.0;  // [m]
+  int max_points = 40;                   // walk length cap (midpoints)
 };
 
 class LocalPlanner {
@@ -66,6 +72,7 @@ class LocalPlanner {
     bool used;
   };
   std::vector<WorkCone> cones_;
+  std::vector<WorkCone> sides_;  // remembered boundary cones, for the orange cones' sides
   std::vector<Node> mids_;
   std::vector<Node> walk_;
   std::vector<PathPoint> fine_;

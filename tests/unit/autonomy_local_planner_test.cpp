@@ -178,6 +178,45 @@ TEST(LocalPlanner, OrangeStartConesBridgeTheGap) {
   for (const auto& p : planner.path()) EXPECT_NEAR(p.y_m, 0.0, 1e-6);
 }
 
+// The planner's cones at the start gate of camera_cones_test_field seed 9
+// (lap 2, t = 16.2 s; memory dumped from the run), the car 4.4 m before the
+// gate. The true gate: big orange cones at (+-0.3, +-2.0); boundary cones
+// left (-4.2, 2.7), (4.2, 2.7), right (-5.5, -1.1), (5.5, -1.1). The camera
+// added a red cone at (2.31, 2.34), blue ones at (6.51, 1.62) and (9.22,
+// 1.61), and orange ones around the true four. The red one stands nearer the
+// right gate cones (4.8 m) than any blue cone (5.2 m): an orange cone taking
+// the side of the nearest boundary cone made the right gate cones left ones,
+// the walk paired them with the right boundary and the path ran through them
+// (2 cones hit). The right boundary passes 1 m from them, the left 4.4 m.
+TEST(LocalPlanner, GateConesJoinTheBoundaryThatPassesNearest) {
+  const std::vector<WorldCone> cones = {
+      {-5.55, -1.06, ObservedColor::Right},     {-8.13, 4.72, ObservedColor::Left},
+      {0.34, -2.03, ObservedColor::BigOrange},  {-0.35, -2.00, ObservedColor::BigOrange},
+      {0.01, -2.15, ObservedColor::BigOrange},  {-4.43, 2.67, ObservedColor::Left},
+      {5.48, -1.08, ObservedColor::Right},      {-0.23, 1.93, ObservedColor::BigOrange},
+      {-0.45, -1.69, ObservedColor::BigOrange}, {10.11, 1.54, ObservedColor::Right},
+      {6.51, 1.62, ObservedColor::Right},       {4.34, 2.74, ObservedColor::Left},
+      {9.22, 1.61, ObservedColor::Right},       {0.97, 2.28, ObservedColor::BigOrange},
+      {1.34, 2.04, ObservedColor::BigOrange},   {14.14, 5.66, ObservedColor::Right},
+      {2.31, 2.34, ObservedColor::Left}};
+  const auto st = pose(-4.35, 0.59, -0.301);
+  // One frame holding them all (some stand beside or behind the car: seen before).
+  ConeObservations frame;
+  const double c = std::cos(st.yaw_rad), s = std::sin(st.yaw_rad);
+  for (const WorldCone& k : cones)
+    frame.cones.push_back({c * (k.x - st.x_m) + s * (k.y - st.y_m),
+                           -s * (k.x - st.x_m) + c * (k.y - st.y_m), k.color, 1.0});
+  LocalPlanner planner({});
+  ASSERT_TRUE(planner.update(st, frame));
+  bool through_gate = false;
+  for (const auto& p : planner.path()) {
+    if (std::abs(p.x_m) > 0.6) continue;
+    through_gate = true;
+    EXPECT_LT(std::abs(p.y_m), 1.2) << "at x " << p.x_m;  // between the gate's orange cones
+  }
+  EXPECT_TRUE(through_gate);
+}
+
 TEST(LocalPlanner, MemoryBridgesAnEmptyFrameAndForgets) {
   PlannerConfig cfg;
   LocalPlanner planner(cfg);
