@@ -5,7 +5,8 @@
 // both with the default fused inference (YoloDetectorConfig::fused_inference).
 // BM_DetectorFrameRoi: detect_rows() on the rows below the horizon as the
 // stack runs it (CameraPerceptionConfig::detector_roi with the shipped
-// calibration). The model: $SHARK_DETECTOR_MODEL, else
+// calibration), /1 with the far band pass (YoloDetectorConfig::far_band_rows
+// 40), /0 without (the default). The model: $SHARK_DETECTOR_MODEL, else
 // autonomy/models/cone_detector.pt.
 #include <benchmark/benchmark.h>
 
@@ -50,9 +51,13 @@ void BM_DetectorFrame(benchmark::State& state) {
   state.counters["input_h"] = det.arch().input_h;
 }
 
+// state.range(0): 1 = with the far band (far_band_rows 40, the measured
+// best), 0 = without (the default).
 void BM_DetectorFrameRoi(benchmark::State& state) {
   const shark::autonomy::CameraImage img = frame();
-  shark::autonomy::YoloConeDetector det(model_path());
+  shark::autonomy::YoloDetectorConfig cfg;
+  cfg.far_band_rows = state.range(0) == 1 ? 40 : 0;
+  shark::autonomy::YoloConeDetector det(model_path(), cfg);
   const shark::autonomy::GroundHomography h = shark::autonomy::GroundHomography::load(
       SHARK_SOURCE_DIR "/autonomy/models/camera_default_calibration.yaml");
   const int first_row = shark::autonomy::detector_roi_first_row(
@@ -65,6 +70,8 @@ void BM_DetectorFrameRoi(benchmark::State& state) {
   }
   state.counters["boxes"] = static_cast<double>(boxes);
   state.counters["first_row"] = det.window_first_row(img.height, first_row);
+  state.counters["band_rows"] = det.band_rows(img.width, img.height, first_row).second -
+                                det.band_rows(img.width, img.height, first_row).first;
 }
 
 void BM_DetectorForwardOnly(benchmark::State& state) {
@@ -79,6 +86,6 @@ void BM_DetectorForwardOnly(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_DetectorFrame)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_DetectorFrameRoi)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_DetectorFrameRoi)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DetectorForwardOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_MAIN();

@@ -63,7 +63,22 @@ const char* kDetectorHelp =
     "  --frames-per-track K  frames per track (default 20)\n"
     "  --score T             operating score threshold of the range table (default 0.3)\n"
     "  --scheme fsac|fsg     cone colours (default fsac)\n"
-    "  --csv FILE            also write the range table as CSV\n";
+    "  --band-rows N         far band of the detector (YoloDetectorConfig::far_band_rows,\n"
+    "                        frame px below the ROI's first row; 0: off; default: the\n"
+    "                        stack's, 0; 40 measured best)\n"
+    "  --band-context N      its context rows above and below (frame px; default: the\n"
+    "                        stack's)\n"
+    "  --band-blur S         Gaussian blur of the band, sigma in frame px (0: none)\n"
+    "  --band-score-scale F  the band's scores times F (0 < F <= 1)\n"
+    "  --band-union          every box of both passes, NMS alone merges them\n"
+    "  --strict              a detection on a cone too small to label (< 12 visible px)\n"
+    "                        is a false positive (default: left out, as VOC's difficult\n"
+    "                        objects; the strict mAP is printed either way)\n"
+    "  --csv FILE            also write the range table as CSV\n"
+    "The detector runs as the closed loop runs it (the rows below the horizon, and the\n"
+    "far band). Also printed: the error breakdown per class at the operating threshold\n"
+    "(scenarios/detector_eval.h: truth boxes found, taken for another class, mislocated\n"
+    "or missed; false positives on another class, duplicates, mislocated, background).\n";
 
 const char* kColourHelp =
     "usage: shark eval colour MODEL --tracks N [options]\n"
@@ -260,6 +275,7 @@ int eval_detector(int argc, char** argv) {
   Common c;
   std::string model;
   scenarios::DetectorEvalConfig cfg;
+  autonomy::YoloDetectorConfig dc;  // the stack's, but for the score threshold below
   for (int i = 0; i < argc; ++i) {
     const std::string k = argv[i];
     if (k == "--help" || k == "-h") {
@@ -269,6 +285,14 @@ int eval_detector(int argc, char** argv) {
     if (k.rfind("--", 0) != 0) {
       if (!model.empty()) throw std::runtime_error("eval detector: unexpected '" + k + "'");
       model = k;
+      continue;
+    }
+    if (k == "--strict") {
+      cfg.ignore_unlabelled_cones = false;
+      continue;
+    }
+    if (k == "--band-union") {
+      dc.far_band_union = true;
       continue;
     }
     if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
@@ -283,6 +307,18 @@ int eval_detector(int argc, char** argv) {
       cfg.score_threshold = to_double(k, v);
       if (!(cfg.score_threshold >= 0.01 && cfg.score_threshold <= 1.0))
         throw std::runtime_error("--score must be in [0.01, 1], got " + v);
+    } else if (k == "--band-rows" || k == "--band-context") {
+      const long long n = to_int(k, v);
+      if (n < 0 || n > 480) throw std::runtime_error(k + " must be in 0..480, got " + v);
+      (k == "--band-rows" ? dc.far_band_rows : dc.far_band_context_px) = static_cast<int>(n);
+    } else if (k == "--band-score-scale") {
+      dc.far_band_score_scale = to_double(k, v);
+      if (!(dc.far_band_score_scale > 0.0 && dc.far_band_score_scale <= 1.0))
+        throw std::runtime_error("--band-score-scale must be in (0, 1], got " + v);
+    } else if (k == "--band-blur") {
+      dc.far_band_blur_sigma_px = to_double(k, v);
+      if (!(dc.far_band_blur_sigma_px >= 0.0 && dc.far_band_blur_sigma_px <= 10.0))
+        throw std::runtime_error("--band-blur must be in [0, 10], got " + v);
     } else if (k == "--scheme") {
       if (v == "fsac")
         cfg.frames.scheme = tracks::ColorScheme::FSAC;
@@ -300,7 +336,6 @@ int eval_detector(int argc, char** argv) {
   cfg.tracks = static_cast<int>(c.tracks);
   cfg.seed = static_cast<std::uint64_t>(c.seed);
   // Low threshold: the whole precision-recall curve for the AP.
-  autonomy::YoloDetectorConfig dc;
   dc.score_threshold = 0.01;
   dc.max_detections = 300;
   autonomy::YoloConeDetector det(model, dc);
@@ -315,13 +350,31 @@ int eval_detector(int argc, char** argv) {
       "%lld..%lld), %zu boxes\n",
       model.c_str(), det.arch().input_w, det.arch().input_h, r.images, cfg.tracks, c.seed,
       c.seed + c.tracks - 1, r.boxes);
+  if (dc.far_band_rows > 0)
+    std::printf(
+        "far band: %d rows below the first row %d, context %d px, blur %.2f px, scores x %.2f, "
+        "%s\n",
+        dc.far_band_rows, r.roi_first_row, dc.far_band_context_px, dc.far_band_blur_sigma_px,
+        dc.far_band_score_scale,
+        dc.far_band_union ? "union of both passes" : "far contacts from the band");
+  else
+    std::printf("far band: off\n");
   static const char* kNames[] = {"blue", "yellow", "red", "orange", "big_orange"};
   for (int k = 0; k < autonomy::kConeClasses; ++k)
     if (r.truth_per_class[static_cast<std::size_t>(k)] > 0)
       std::printf("  AP@0.5 %-10s %.4f  (%zu boxes)\n", kNames[k],
                   r.ap[static_cast<std::size_t>(k)],
                   r.truth_per_class[static_cast<std::size_t>(k)]);
-  std::printf("mAP@0.5 %.4f (target >= 0.95)\n", r.map);
+  std::printf(
+      "mAP@0.5 %.4f (target >= 0.95)%s\n", r.map,
+      cfg.ignore_unlabelled_cones ? ", detections on cones too small to label ignored" : "");
+  std::printf("strict (every detection off a labelled cone false): mAP@0.5 %.4f, AP", r.map_strict);
+  for (int k = 0; k < autonomy::kConeClasses; ++k)
+    if (r.truth_per_class[static_cast<std::size_t>(k)] > 0)
+      std::printf(" %s %.4f", kNames[k], r.ap_strict[static_cast<std::size_t>(k)]);
+  std::printf("\n%zu visible cones too small to label (< %d px), %zu detections on them%s\n",
+              r.unlabelled_cones, cfg.frames.labels.min_visible_px, r.ignored,
+              cfg.ignore_unlabelled_cones ? " (ignored)" : "");
   std::printf("at score >= %.2f:\n%-10s %8s %8s %9s %10s\n", cfg.score_threshold, "range", "truth",
               "detected", "recall", "precision");
   std::ofstream csv;
@@ -346,6 +399,25 @@ int eval_detector(int argc, char** argv) {
     row(name, b);
   }
   row("all", r.all);
+  std::printf(
+      "errors at score >= %.2f (truth: found / as another class / mislocated / missed;\n"
+      "false positives: on another class / duplicate / mislocated / background):\n",
+      cfg.score_threshold);
+  for (std::size_t k = 0; k < autonomy::kConeClasses; ++k) {
+    if (r.truth_per_class[k] == 0) continue;
+    std::size_t other = 0;
+    std::string as;
+    for (std::size_t d = 0; d < autonomy::kConeClasses; ++d) {
+      if (d == k || r.confusion[k][d] == 0) continue;
+      other += r.confusion[k][d];
+      as +=
+          std::string(as.empty() ? "" : ", ") + kNames[d] + " " + std::to_string(r.confusion[k][d]);
+    }
+    std::printf("  %-10s truth %4zu / %3zu%s / %3zu / %3zu; fp %3zu / %3zu / %3zu / %3zu\n",
+                kNames[k], r.confusion[k][k], other, as.empty() ? "" : (" (" + as + ")").c_str(),
+                r.mislocated[k], r.missed[k], r.fp_other_class[k], r.fp_duplicate[k],
+                r.fp_mislocated[k], r.fp_background[k]);
+  }
   std::printf("detect() %.2f ms per frame (wall, this run; see bench_detector)\n",
               r.mean_detect_ms);
   return 0;

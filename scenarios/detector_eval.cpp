@@ -1,11 +1,13 @@
 #include "scenarios/detector_eval.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 
 #include "autonomy/perception/vision/detector_metrics.h"
+#include "autonomy/perception/vision/yolo_decode.h"
 #include "render/renderer.h"
 
 namespace shark::scenarios {
@@ -38,6 +40,74 @@ autonomy::GroundHomography exact_homography(const render::CameraModel& cam) {
   return autonomy::GroundHomography::fit(pairs, homography_camera(cam), "exact projections");
 }
 
+// d has at least half its area inside one of the boxes.
+bool on_any(const autonomy::ImageDetection& d, const std::vector<autonomy::TruthBox>& boxes) {
+  const double area = (d.right_px - d.left_px) * (d.bottom_px - d.top_px);
+  if (!(area > 0.0)) return false;
+  for (const autonomy::TruthBox& b : boxes) {
+    const double w = std::min(d.right_px, b.right_px) - std::max(d.left_px, b.left_px);
+    const double h = std::min(d.bottom_px, b.bottom_px) - std::max(d.top_px, b.top_px);
+    if (w > 0.0 && h > 0.0 && w * h >= 0.5 * area) return true;
+  }
+  return false;
+}
+
+// The error breakdown of one frame (DetectorEvalResult::confusion etc.).
+void tally_errors(const std::vector<autonomy::ImageDetection>& op,
+                  const std::vector<autonomy::TruthBox>& truth, const std::vector<int>& match,
+                  const std::vector<bool>& found, double iou_threshold, DetectorEvalResult& r) {
+  constexpr double kLocIou = 0.1;
+  auto iou = [](const autonomy::ImageDetection& d, const autonomy::TruthBox& t) {
+    autonomy::ImageDetection b;
+    b.left_px = t.left_px;
+    b.top_px = t.top_px;
+    b.right_px = t.right_px;
+    b.bottom_px = t.bottom_px;
+    return autonomy::box_iou(d, b);
+  };
+  for (std::size_t j = 0; j < truth.size(); ++j) {
+    const auto t = static_cast<std::size_t>(truth[j].cls);
+    if (found[j]) {
+      ++r.confusion[t][t];
+      continue;
+    }
+    double best_other = 0.0, best_same = 0.0;
+    int other_cls = -1;
+    for (const autonomy::ImageDetection& d : op) {
+      const double v = iou(d, truth[j]);
+      if (d.cls == truth[j].cls) {
+        best_same = std::max(best_same, v);
+      } else if (v > best_other) {
+        best_other = v;
+        other_cls = d.cls;
+      }
+    }
+    if (best_other >= iou_threshold)
+      ++r.confusion[t][static_cast<std::size_t>(other_cls)];
+    else if (best_same >= kLocIou)
+      ++r.mislocated[t];
+    else
+      ++r.missed[t];
+  }
+  for (std::size_t i = 0; i < op.size(); ++i) {
+    if (match[i] >= 0) continue;
+    const auto c = static_cast<std::size_t>(op[i].cls);
+    double best_other = 0.0, best_same = 0.0;
+    for (const autonomy::TruthBox& t : truth) {
+      double& best = t.cls == op[i].cls ? best_same : best_other;
+      best = std::max(best, iou(op[i], t));
+    }
+    if (best_same >= iou_threshold)
+      ++r.fp_duplicate[c];
+    else if (best_other >= iou_threshold)
+      ++r.fp_other_class[c];
+    else if (std::max(best_same, best_other) >= kLocIou)
+      ++r.fp_mislocated[c];
+    else
+      ++r.fp_background[c];
+  }
+}
+
 }  // namespace
 
 DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const DetectorEvalConfig& cfg,
@@ -62,7 +132,9 @@ DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const Detecto
   }
   r.all.lo_m = 0.0;
   r.all.hi_m = inf;
-  autonomy::ApAccumulator acc(cfg.iou_threshold);
+  autonomy::ApAccumulator acc(cfg.iou_threshold), strict(cfg.iou_threshold);
+  render::LabelConfig any_px = cfg.frames.labels;
+  any_px.min_visible_px = 1;
   render::OsMesaRenderer renderer(cfg.frames.camera);
   const render::CameraModel& cam = renderer.camera();
   if (cfg.roi) {
@@ -94,15 +166,38 @@ DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const Detecto
       renderer.render_ids(scene, pose.car, ids);
       const std::vector<render::ConeLabel> labels =
           render::label_cones(scene, cam, pose.car, ids, cfg.frames.labels);
+      // Every cone with a visible pixel; those not labelled above are too small.
+      std::vector<autonomy::TruthBox> unlabelled;
+      for (const render::ConeLabel& l : render::label_cones(scene, cam, pose.car, ids, any_px)) {
+        bool labelled = false;
+        for (const render::ConeLabel& m : labels) labelled = labelled || m.cone == l.cone;
+        if (!labelled)
+          unlabelled.push_back(
+              {l.box.left - 1.0, l.box.top - 1.0, l.box.right + 1.0, l.box.bottom + 1.0, l.cls});
+      }
+      r.unlabelled_cones += unlabelled.size();
 
       const auto t0 = std::chrono::steady_clock::now();
-      const std::vector<autonomy::ImageDetection> dets =
+      const std::vector<autonomy::ImageDetection> all_dets =
           r.roi_first_row > 0 ? detector.detect_rows(img, r.roi_first_row) : detector.detect(img);
       detect_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
       std::vector<autonomy::TruthBox> truth;
       for (const render::ConeLabel& l : labels)
         truth.push_back({l.box.left, l.box.top, l.box.right, l.box.bottom, l.cls});
+      strict.add_image(all_dets, truth);
+      // Removing unmatched detections leaves the greedy matches of the others
+      // as they are.
+      std::vector<autonomy::ImageDetection> dets;
+      const std::vector<int> all_match =
+          autonomy::match_detections(all_dets, truth, cfg.iou_threshold);
+      for (std::size_t i = 0; i < all_dets.size(); ++i) {
+        if (all_match[i] < 0 && on_any(all_dets[i], unlabelled)) {
+          ++r.ignored;
+          if (cfg.ignore_unlabelled_cones) continue;
+        }
+        dets.push_back(all_dets[i]);
+      }
       acc.add_image(dets, truth);
       ++r.images;
       r.boxes += labels.size();
@@ -131,6 +226,7 @@ DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const Detecto
           x->correct += match[i] >= 0 ? 1 : 0;
         }
       }
+      tally_errors(op, truth, match, found, cfg.iou_threshold, r);
       for (std::size_t j = 0; j < labels.size(); ++j)
         for (DetectorRangeBin* x : {&r.bins[bin_of(r.bins, labels[j].range_m)], &r.all}) {
           ++x->truth;
@@ -143,7 +239,9 @@ DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const Detecto
   for (int c = 0; c < autonomy::kConeClasses; ++c) {
     r.ap[static_cast<std::size_t>(c)] = acc.ap(c);
     r.truth_per_class[static_cast<std::size_t>(c)] = acc.truth_count(c);
+    r.ap_strict[static_cast<std::size_t>(c)] = strict.ap(c);
   }
+  r.map_strict = strict.map();
   r.mean_detect_ms = r.images > 0 ? 1000.0 * detect_s / static_cast<double>(r.images) : 0.0;
   return r;
 }

@@ -40,6 +40,14 @@ struct DetectorEvalConfig {
   // ground homography) or, false, the whole frame.
   bool roi = true;
   double roi_margin_px = autonomy::CameraPerceptionConfig{}.roi_margin_px;  // [px]
+  // Cones in view but too small to label (fewer than frames.labels.
+  // min_visible_px visible pixels: far ones a few pixels wide) are, as PASCAL
+  // VOC's "difficult" objects and KITTI's "DontCare" regions, left out: a
+  // detection that matches no labelled cone and lies on such a cone (its area
+  // at least half inside the cone's visible box grown by 1 px) counts neither
+  // as a true nor as a false positive. false: it is a false positive (the
+  // strict figures are computed either way).
+  bool ignore_unlabelled_cones = true;
 };
 
 struct DetectorRangeBin {
@@ -54,11 +62,33 @@ struct DetectorRangeBin {
 
 struct DetectorEvalResult {
   std::size_t images = 0, boxes = 0;
-  double map = 0.0;
+  double map = 0.0;  // with the config's ignore_unlabelled_cones
   std::array<double, autonomy::kConeClasses> ap{};
+  // Every detection off a labelled cone a false positive.
+  double map_strict = 0.0;
+  std::array<double, autonomy::kConeClasses> ap_strict{};
+  std::size_t unlabelled_cones = 0;  // visible cones too small to label
+  std::size_t ignored = 0;  // detections (any score) on them, out of the figures when ignored
   std::array<std::size_t, autonomy::kConeClasses> truth_per_class{};
   std::vector<DetectorRangeBin> bins;  // 0-5, 5-10, 10-15, 15-20, 20+ m
   DetectorRangeBin all;
+  // Where the errors are, at the operating threshold (score_threshold),
+  // after the one-to-one class-aware matching; best IoU over the frame's
+  // boxes of any class:
+  //   confusion[t][d]: truth boxes of class t found (d == t) or, unmatched,
+  //     overlapped at IoU >= iou_threshold by a detection of class d != t
+  //     (the wrong class; the most overlapping one);
+  //   mislocated[t]: unmatched, no such detection, but one of class t at
+  //     0.1 <= IoU < iou_threshold (a box off by a pixel or two);
+  //   missed[t]: the rest (nothing there);
+  //   fp_*[d]: unmatched detections of class d: on a cone of another class
+  //     (IoU >= iou_threshold), a second box of an already matched cone of
+  //     its class, a poorly placed box (0.1 <= IoU < iou_threshold), or
+  //     background.
+  using ClassCounts = std::array<std::size_t, autonomy::kConeClasses>;
+  std::array<ClassCounts, autonomy::kConeClasses> confusion{};
+  ClassCounts mislocated{}, missed{};
+  ClassCounts fp_other_class{}, fp_duplicate{}, fp_mislocated{}, fp_background{};
   double mean_detect_ms = 0.0;  // wall time of detect() per frame (load-dependent)
   int roi_first_row = 0;        // the first row given to the detector (0: whole frame)
 };

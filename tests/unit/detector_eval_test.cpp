@@ -16,9 +16,10 @@ namespace {
 
 const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
 // Thresholds of the shipped-model check, well below what the shipped weights
-// give: on these 10 frames mAP@0.5 0.875, recall < 10 m 100 % (34 boxes),
-// precision 89 % at score 0.3; on the README's 200 frames of 10 held-out
-// tracks mAP@0.5 0.749, recall < 10 m 99.6 %, precision 88 %.
+// give: on these 10 frames mAP@0.5 0.878 (0.875 counting detections of cones
+// too small to label as false), recall < 10 m 100 % (34 boxes), precision
+// 90 % at score 0.3; on the README's 200 frames of 10 held-out tracks mAP@0.5
+// 0.752 (strict 0.749), recall < 10 m 99.6 %, precision 90 % (88 % strict).
 constexpr double kMinMap = 0.6;
 constexpr double kMinNearRecall = 0.9;
 constexpr double kMinPrecision = 0.75;
@@ -90,6 +91,17 @@ TEST(DetectorEval, BookkeepingWithoutDetections) {
   }
   EXPECT_EQ(sum, r.boxes);
   EXPECT_EQ(r.map, 0.0);
+  // Every truth box missed; nothing to ignore.
+  std::size_t missed = 0;
+  for (std::size_t k = 0; k < autonomy::kConeClasses; ++k) {
+    EXPECT_EQ(r.missed[k], r.truth_per_class[k]);
+    EXPECT_EQ(r.mislocated[k], 0u);
+    for (std::size_t d = 0; d < autonomy::kConeClasses; ++d) EXPECT_EQ(r.confusion[k][d], 0u);
+    missed += r.missed[k];
+  }
+  EXPECT_EQ(missed, r.boxes);
+  EXPECT_EQ(r.ignored, 0u);
+  EXPECT_GT(r.unlabelled_cones, 0u);  // far cones under 12 visible px
   EXPECT_EQ(r.bins.size(), 5u);
   cfg.tracks = 0;
   EXPECT_THROW(eval_detector(none, cfg), std::invalid_argument);
@@ -117,6 +129,23 @@ TEST(DetectorEval, ShippedModelOnHeldOutFrames) {
   ASSERT_GT(near_truth, 10u);
   EXPECT_GE(static_cast<double>(near_found) / near_truth, kMinNearRecall);
   EXPECT_GE(r.all.precision(), kMinPrecision);
+  // The error breakdown accounts for every truth box and every detection at
+  // the operating threshold.
+  std::size_t found = 0, fp = 0;
+  for (std::size_t k = 0; k < autonomy::kConeClasses; ++k) {
+    std::size_t row = r.mislocated[k] + r.missed[k];
+    for (std::size_t d = 0; d < autonomy::kConeClasses; ++d) row += r.confusion[k][d];
+    EXPECT_EQ(row, r.truth_per_class[k]) << k;
+    found += r.confusion[k][k];
+    fp += r.fp_other_class[k] + r.fp_duplicate[k] + r.fp_mislocated[k] + r.fp_background[k];
+  }
+  EXPECT_EQ(found, r.all.found);
+  EXPECT_EQ(fp, r.all.detected - r.all.correct);
+  // Leaving out detections of cones too small to label only removes false
+  // positives: AP can only rise.
+  EXPECT_GT(r.ignored, 0u);
+  EXPECT_GE(r.map, r.map_strict);
+  for (std::size_t k = 0; k < autonomy::kConeClasses; ++k) EXPECT_GE(r.ap[k], r.ap_strict[k]);
 }
 
 }  // namespace

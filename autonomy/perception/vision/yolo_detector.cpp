@@ -226,6 +226,7 @@ struct YoloConeDetector::Impl {
   YoloNet net{nullptr};
   FusedNet fused;  // when cfg.fused_inference
   std::vector<std::uint8_t> resized;
+  std::vector<std::uint8_t> band_px;  // the far band's rows, blurred
 
   // The part of the frame the network sees: frame rows [frame_row, H) resized
   // to input rows [input_row, input_h) of the full frame's input.
@@ -278,6 +279,82 @@ struct YoloConeDetector::Impl {
     }
     return nms_per_class(std::move(dets), cfg.nms_iou, cfg.max_detections);
   }
+
+  // Frame rows [first, last) of the band pass for boxes from first_row down:
+  // the band's rows plus the context, out to multiples of the coarsest stride
+  // (whole cells for both heads), inside the frame.
+  std::pair<int, int> band(int image_w, int image_h, int first_row) const {
+    constexpr int kStep = static_cast<int>(kStrides[kYoloHeads - 1]);
+    if (cfg.far_band_rows <= 0 || first_row <= 0 || image_w < 2 * kStep || image_w % kStep != 0 ||
+        image_h < 2 * kStep)
+      return {0, 0};
+    int lo = std::max(0, (first_row - cfg.far_band_context_px) / kStep * kStep);
+    const int want = first_row + cfg.far_band_rows + cfg.far_band_context_px;
+    const int hi = std::min((want + kStep - 1) / kStep * kStep, image_h / kStep * kStep);
+    lo = std::min(lo, hi - 2 * kStep);  // the network needs >= 32 rows
+    if (lo < 0) return {0, 0};
+    return {lo, hi};
+  }
+
+  // The network on frame rows [lo, hi) at full resolution, boxes in
+  // full-frame pixels (score threshold and per-class NMS as detect()).
+  std::vector<ImageDetection> detect_band(const CameraImage& image, int lo, int hi) {
+    const int rows = hi - lo;
+    band_px.resize(static_cast<std::size_t>(image.width) * rows * 3);
+    const cv::Mat frame(image.height, image.width, CV_8UC3,
+                        const_cast<std::uint8_t*>(image.rgb.data()));
+    cv::Mat out(rows, image.width, CV_8UC3, band_px.data());
+    const cv::Mat src = frame.rowRange(lo, hi);  // a view: the blur reads the rows around it
+    if (cfg.far_band_blur_sigma_px > 0.0)
+      cv::GaussianBlur(src, out, cv::Size(0, 0), cfg.far_band_blur_sigma_px);
+    else
+      src.copyTo(out);
+    const torch::Tensor u8 =
+        torch::from_blob(band_px.data(), {1, rows, image.width, 3}, torch::kUInt8);
+    const torch::Tensor x = to_float(u8);
+    const std::vector<torch::Tensor> heads =
+        cfg.fused_inference ? fused.forward(x) : net->forward(x);
+    // Scores times far_band_score_scale, then the detector's threshold.
+    const double scale = cfg.far_band_score_scale;
+    std::vector<ImageDetection> dets =
+        decode_yolo(head_views(heads, arch, 0), arch.classes, image.width, rows, image.width, rows,
+                    std::min(1.0, cfg.score_threshold / scale));
+    std::vector<ImageDetection> kept;
+    for (ImageDetection& d : dets) {
+      d.score *= scale;
+      if (d.score < cfg.score_threshold) continue;
+      d.top_px += lo;
+      d.bottom_px += lo;
+      kept.push_back(d);
+    }
+    dets.swap(kept);
+    return nms_per_class(std::move(dets), cfg.nms_iou, cfg.max_detections);
+  }
+
+  bool valid(const CameraImage& image) const {
+    return image.width > 0 && image.height > 0 &&
+           image.rgb.size() == static_cast<std::size_t>(image.width) * image.height * 3;
+  }
+
+  // detect_rows(): the half-resolution pass on the window, and the band pass.
+  std::vector<ImageDetection> detect_rows(const CameraImage& image, int first_row) {
+    std::vector<ImageDetection> half = detect(image, window(image.height, first_row));
+    const auto [lo, hi] =
+        valid(image) ? band(image.width, image.height, first_row) : std::pair<int, int>{0, 0};
+    if (hi <= lo) return half;
+    const c10::InferenceMode inference;
+    std::vector<ImageDetection> far = detect_band(image, lo, hi);
+    // The seam: a contact above it is the band pass's, below it the
+    // half-resolution pass's (pixel row r spans [r - 0.5, r + 0.5]).
+    const double seam = first_row + cfg.far_band_rows - 0.5;
+    std::vector<ImageDetection> all;
+    all.reserve(half.size() + far.size());
+    for (ImageDetection& d : far)
+      if (cfg.far_band_union || d.bottom_px < seam) all.push_back(d);
+    for (ImageDetection& d : half)
+      if (cfg.far_band_union || d.bottom_px >= seam) all.push_back(d);
+    return nms_per_class(std::move(all), cfg.nms_iou, cfg.max_detections);
+  }
 };
 
 YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDetectorConfig& cfg)
@@ -289,6 +366,14 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
   if (cfg.max_detections < 1) throw std::runtime_error("detector: max_detections must be >= 1");
   if (cfg.roi_context_px < 0 || cfg.roi_context_px > 4096)
     throw std::runtime_error("detector: roi_context_px must be in 0..4096");
+  if (cfg.far_band_rows < 0 || cfg.far_band_rows > 4096)
+    throw std::runtime_error("detector: far_band_rows must be in 0..4096");
+  if (cfg.far_band_context_px < 0 || cfg.far_band_context_px > 4096)
+    throw std::runtime_error("detector: far_band_context_px must be in 0..4096");
+  if (!(cfg.far_band_score_scale > 0.0 && cfg.far_band_score_scale <= 1.0))
+    throw std::runtime_error("detector: far_band_score_scale must be in (0, 1]");
+  if (!(cfg.far_band_blur_sigma_px >= 0.0 && cfg.far_band_blur_sigma_px <= 10.0))
+    throw std::runtime_error("detector: far_band_blur_sigma_px must be in [0, 10]");
   // The stack runs in one thread: OpenCV's pool (the frame's resize) would only
   // contend with it.
   cv::setNumThreads(1);
@@ -348,7 +433,19 @@ std::vector<ImageDetection> YoloConeDetector::detect(const CameraImage& image) {
 }
 
 std::vector<ImageDetection> YoloConeDetector::detect_rows(const CameraImage& image, int first_row) {
-  return impl_->detect(image, impl_->window(image.height, first_row));
+  return impl_->detect_rows(image, first_row);
+}
+
+std::pair<int, int> YoloConeDetector::band_rows(int image_w, int image_h, int first_row) const {
+  return impl_->band(image_w, image_h, first_row);
+}
+
+std::vector<ImageDetection> YoloConeDetector::detect_band(const CameraImage& image, int first_row) {
+  if (!impl_->valid(image)) return {};
+  const auto [lo, hi] = impl_->band(image.width, image.height, first_row);
+  if (hi <= lo) return {};
+  const c10::InferenceMode inference;
+  return impl_->detect_band(image, lo, hi);
 }
 
 int YoloConeDetector::window_first_row(int image_h, int first_row) const {

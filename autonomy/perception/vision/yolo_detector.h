@@ -36,6 +36,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "autonomy/perception/vision/cone_detector.h"
@@ -58,6 +59,52 @@ struct YoloDetectorConfig {
   // at the horizon minus N input px): N = 56 gave the whole frame's mAP and
   // recall to 4 digits, N = 40 lost 14 points of recall at 15-20 m.
   int roi_context_px = 48;  // [input px]
+  // Far band, detect_rows() only: a second pass of the same network at the
+  // frame's full resolution (no resize) on the frame rows around the horizon,
+  // where every far cone is. In the 320 x 240 input a cone beyond 20 m is
+  // 2-4 x 3-6 px and IoU >= 0.5 needs sub-pixel boxes; at full resolution it
+  // has the pixel size a cone at half its range has there. The band pass owns
+  // the boxes whose bottom edge (ground contact) lies above frame row
+  // first_row + far_band_rows, the half-resolution pass the ones below; then
+  // per-class NMS on the union (duplicates at the seam). The band pass sees
+  // far_band_context_px real frame rows above and below (zero padding at its
+  // cuts, see roi_context_px), rounded out to whole 16-row cells. With the
+  // shipped calibration (horizon row 207.5, camera 1.15 m up, fy 457 px)
+  // first_row is 199; 40 rows put the seam at a contact ~17 m ahead and the
+  // band pass runs on rows 160..271 (640 x 112 px, ~1.2x the half-resolution
+  // pass's pixels). Measured on 200 held-out frames (shark eval detector
+  // --tracks 10; detections on cones too small to label ignored): seam rows
+  // 36/40/44/48 gave mAP@0.5 0.771/0.788/0.777/0.777 (context 32, blur 0.56;
+  // 44 and more cost 10-15 m recall: at 13-15 m the band's boxes are a pixel
+  // or two taller than the labels, 36 and less lose 15-20 m recall); context
+  // 16/32/48 gave 0.765/0.788/0.789; the union rule (below) 0.764. 0: no band
+  // pass (0.752). Default 0, off: in the closed loop the band changes nothing
+  // (default scenario and camera_cones_test_field seeds 1-3 bit-identical:
+  // the stack keeps cones within 20 m at min_score 0.5) and doubles the
+  // detector's CPU (bench_detector 4.5 -> 9.5 ms a frame, the default
+  // scenario's run 5.3 -> 6.6 s wall on one core); on 600 held-out frames it
+  // lifts mAP@0.5 0.739 -> 0.777 (strict 0.736 -> 0.737) and recall beyond
+  // 20 m 68.7 -> 80.0 %. 40 when the mAP matters.
+  int far_band_rows = 0;         // [frame px] below first_row; 40 recommended when on
+  int far_band_context_px = 32;  // [frame px] above and below the band
+  // Gaussian blur of the band before the network (sigma, frame px): the net
+  // learnt on area-averaged frames, whose sensor noise the 2 x 2 average
+  // halves; sigma 0.56 px halves white noise too. Measured (as above):
+  // sigma 0 / 0.56 / 0.8 gave 0.764 / 0.777 / 0.777 at 48 rows, 0.56 / 0.8
+  // 0.788 / 0.786 at 40. 0: none.
+  double far_band_blur_sigma_px = 0.56;  // [frame px]
+  // The band pass's scores times this: the network sees full-resolution
+  // pixels it was not trained on, and its far boxes at a given score are
+  // right less often than the half-resolution pass's. Measured (as above, 40
+  // rows): scale 1 / 0.7 / 0.6 / 0.5 gave mAP 0.788 / 0.786 / 0.784 / 0.782
+  // and at score 0.3 recall 89.9 / 89.2 / 88.7 / 87.6 % at precision 71.4 /
+  // 82.1 / 86.3 / 90.4 % (no band: 84.1 % at 89.8 %). The stack keeps boxes
+  // from min_score 0.5 (camera_cone_perception.h): a band box then needs a
+  // network score of 0.83.
+  double far_band_score_scale = 0.6;
+  // true: the band pass contributes every box, not only the far ones, and
+  // per-class NMS alone picks between the passes' boxes of one cone.
+  bool far_band_union = false;
 };
 
 inline constexpr int kYoloHeads = 2;  // strides 8 and 16
@@ -88,10 +135,19 @@ class YoloConeDetector final : public ConeDetector {
   // them: the network sees the frame from window_first_row(H, first_row)
   // (roi_context_px input rows higher, rounded up to the coarsest stride, 16
   // input px = 32 frame px at 640 x 480 -> 320 x 240), boxes in full-frame
-  // pixels. Its cost scales with the rows it sees.
+  // pixels. Its cost scales with the rows it sees. With far_band_rows > 0
+  // and first_row > 0 plus the full-resolution band pass (config above).
   std::vector<ImageDetection> detect_rows(const CameraImage& image, int first_row) override;
   // The first frame row detect_rows() looks at (0: the whole frame).
   int window_first_row(int image_h, int first_row) const;
+  // Frame rows [first, last) the band pass of detect_rows(first_row) runs
+  // the network on, context included; {0, 0} when there is no band pass
+  // (off, first_row <= 0, or a frame width not a multiple of 16).
+  std::pair<int, int> band_rows(int image_w, int image_h, int first_row) const;
+  // The band pass alone: its boxes (every one, not only the far ones) in
+  // full-frame pixels, scores times far_band_score_scale, after the score
+  // threshold and per-class NMS; empty without a band pass.
+  std::vector<ImageDetection> detect_band(const CameraImage& image, int first_row);
 
   const YoloArch& arch() const;
   const YoloDetectorConfig& config() const;
