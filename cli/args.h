@@ -92,6 +92,12 @@ inline std::uint64_t to_seed(const std::string& opt, const std::string& v) {
   if (d < 0) throw std::runtime_error(opt + " must be >= 0, got " + v);
   return static_cast<std::uint64_t>(d);
 }
+// Worker processes (--jobs N).
+inline int job_count(const std::string& opt, const std::string& v) {
+  const long long d = to_int(opt, v);
+  if (d < 1 || d > 1024) throw std::runtime_error(opt + ": must be 1..1024");
+  return static_cast<int>(d);
+}
 // A rate or step that must be > 0.
 inline double positive_double(const std::string& opt, const std::string& v) {
   const double d = to_double(opt, v);

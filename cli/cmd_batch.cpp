@@ -79,31 +79,26 @@ int cmd_batch(int argc, char** argv) {
   bool have_tracks = false, plots = true;
   int jobs = default_jobs();
   double timeout = 600.0;
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::runtime_error(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
+  for (ArgWalker w(argc, argv, "batch"); w.next();) {
+    const std::string& a = w.arg();
+    if (w.is_help()) {
       batch_usage(stdout);
       return 0;
     } else if (a == "--tracks") {
-      spec.tracks = value();
+      spec.tracks = w.value();
       have_tracks = true;
     } else if (a == "--seeds") {
-      spec.seeds = value();
+      spec.seeds = w.value();
     } else if (a == "--jobs") {
-      jobs = static_cast<int>(to_int(a, value()));
-      if (jobs < 1 || jobs > 1024) throw std::runtime_error("--jobs: must be 1..1024");
+      jobs = job_count(a, w.value());
     } else if (a == "--out") {
-      out_dir = value();
+      out_dir = w.value();
     } else if (a == "--set") {
-      spec.sets.push_back(value());
+      spec.sets.push_back(w.value());
     } else if (a == "--shard") {
-      spec.shard = scenarios::batch::parse_shard(value());
+      spec.shard = scenarios::batch::parse_shard(w.value());
     } else if (a == "--timeout") {
-      timeout = to_double(a, value());
+      timeout = to_double(a, w.value());
       if (timeout <= 0.0) throw std::runtime_error("--timeout: must be positive");
     } else if (a == "--no-plots") {
       plots = false;

@@ -41,24 +41,19 @@ int cmd_tune(int argc, char** argv) {
   std::string path;
   scenarios::batch::TuneOptions opt;
   opt.jobs = default_jobs();
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) throw std::runtime_error(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "--help" || a == "-h") {
+  for (ArgWalker w(argc, argv, "tune"); w.next();) {
+    const std::string& a = w.arg();
+    if (w.is_help()) {
       tune_usage(stdout);
       return 0;
     } else if (a == "--out") {
-      opt.out_dir = value();
+      opt.out_dir = w.value();
     } else if (a == "--jobs") {
-      opt.jobs = static_cast<int>(to_int(a, value()));
-      if (opt.jobs < 1 || opt.jobs > 1024) throw std::runtime_error("--jobs: must be 1..1024");
+      opt.jobs = job_count(a, w.value());
     } else if (a == "--resume") {
       opt.resume = true;
     } else if (a == "--shard") {
-      opt.shard = scenarios::batch::parse_shard(value());
+      opt.shard = scenarios::batch::parse_shard(w.value());
     } else if (a == "--no-plots") {
       opt.plots = false;
     } else if (!a.empty() && a[0] == '-') {
