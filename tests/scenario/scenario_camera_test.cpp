@@ -250,4 +250,7 @@ TEST_P(CameraConesTestField, CompletesFsacWithoutPenalties) {
   EXPECT_GE(p.colour_accuracy_10m(), 0.95);
 }
 
-INSTANTIATE_TEST_SUITE_P(Seeds, CameraConesTestField, ::testing::Values(1));
+// Seed 9: at the start gate a misplaced red cone stood nearer the right gate
+// cones than any blue one, and the gate cones joined the left side (2 cones
+// hit) until orange cones took the side of the boundary passing nearest.
+INSTANTIATE_TEST_SUITE_P(Seeds, CameraConesTestField, ::testing::Values(1, 9));
