@@ -8,6 +8,8 @@
 // (wall clock here, never inside the simulation), Ipopt iterations per solve,
 // the fraction of solves that hit the iteration or time cap, failures, and how
 // well it drove: lateral error RMS over the last 30 s, mean speed, DOO.
+// Also the solves by Ipopt iterations, and BM_MpcPlanAgreement: a candidate
+// solver setting against a reference on the same inputs (plans, commands).
 // Targets (issue 6): median <= 3 ms, p99 <= 10 ms on one core.
 #include <benchmark/benchmark.h>
 
@@ -46,6 +48,7 @@ struct Figures {
   double ey_rms_m = 0, mean_speed_mps = 0;
   std::uint64_t failures = 0, fallback_steps = 0, solves = 0;
   int doo = 0;
+  std::vector<int> iteration_histogram;  // solves by Ipopt iterations (last bin: >= size - 1)
 };
 
 Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
@@ -63,6 +66,8 @@ Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
   std::vector<au::PathPoint> window;
   std::vector<double> speeds;
   std::vector<double> times_ms, cpu_ms;
+  Figures f;
+  f.iteration_histogram.assign(8, 0);
   const double dt = 0.05;
   const int steps = static_cast<int>(seconds / dt);
   const int sub = static_cast<int>(std::lround(dt / world.config().dt_s));
@@ -91,6 +96,8 @@ Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
     const double c0 = thread_cpu_ms();
     const au::ControlCommand cmd = mpc.control(st, window, speeds, dt);
     cpu_ms.push_back(thread_cpu_ms() - c0);
+    ++f.iteration_histogram[std::clamp(mpc.diagnostics().iterations, 0,
+                                       static_cast<int>(f.iteration_histogram.size()) - 1)];
     const auto t1 = std::chrono::steady_clock::now();
     times_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     world.command(cmd);
@@ -105,7 +112,6 @@ Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
       ++tail;
     }
   }
-  Figures f;
   f.median_ms = percentile(times_ms, 0.5);
   f.p99_ms = percentile(times_ms, 0.99);
   f.max_ms = percentile(times_ms, 1.0);
@@ -121,6 +127,87 @@ Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
   f.mean_speed_mps = speed_sum / tail;
   for (const auto& c : world.cones()) f.doo += c.down_or_out ? 1 : 0;
   return f;
+}
+
+// The same closed loop driven by a reference controller, with a candidate
+// fed the same inputs every step (its warm start is its own): how far the
+// candidate's plans and commands are from the reference's. Used to check
+// that a faster solver setting gives the same plans (to solver tolerance).
+struct Agreement {
+  double max_steer_plan_rad = 0, max_ax_plan_mps2 = 0, max_vx_plan_mps = 0;
+  double max_steer_cmd_rad = 0, max_pedal_cmd = 0;
+  int status_mismatches = 0;
+  double ref_iters = 0, new_iters = 0, ref_cpu_median_ms = 0, new_cpu_median_ms = 0;
+};
+
+Agreement agreement(const au::MpcConfig& ref_cfg, const au::MpcConfig& new_cfg,
+                    double max_speed_mps, double seconds) {
+  const shark::tracks::Track track = shark::tracks::stock_track("test_field");
+  shark::sim::World world(track, shark::sim::VehicleParams{}, shark::sim::WorldConfig{});
+  au::MpcController ref(ref_cfg), cand(new_cfg);
+  std::vector<au::PathPoint> route;
+  for (const auto& c : track.centerline)
+    route.push_back({c.x_m, c.y_m, c.width_left_m, c.width_right_m});
+  const std::size_t n = route.size();
+  au::SpeedProfileConfig sp;
+  sp.max_speed_mps = max_speed_mps;
+  sp.max_lat_accel_mps2 = 11.0;
+  sp.end_speed_mps = max_speed_mps;
+  std::vector<au::PathPoint> window;
+  std::vector<double> speeds, ref_ms, new_ms;
+  const double dt = 0.05;
+  const int steps = static_cast<int>(seconds / dt);
+  const int sub = static_cast<int>(std::lround(dt / world.config().dt_s));
+  Agreement a;
+  for (int i = 0; i < steps; ++i) {
+    const shark::sim::VehicleState& v = world.vehicle();
+    std::size_t near = 0;
+    double best = INFINITY;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double d = std::hypot(route[j].x_m - v.x_m, route[j].y_m - v.y_m);
+      if (d < best) best = d, near = j;
+    }
+    window.clear();
+    const double spacing = track.length_m() / static_cast<double>(n);
+    const int ahead = static_cast<int>(50.0 / spacing);
+    for (int j = -4; j <= ahead; ++j) window.push_back(route[(near + n + j) % n]);
+    au::speed_profile(window, sp, v.vx_mps, false, speeds);
+    au::VehicleStateEstimate st;
+    st.stamp_s = world.time_s();
+    st.x_m = v.x_m, st.y_m = v.y_m, st.yaw_rad = v.yaw_rad;
+    st.vx_mps = v.vx_mps, st.vy_mps = v.vy_mps, st.yaw_rate_radps = v.yaw_rate_radps;
+    st.steer_rad = v.steer_rad;
+    double c0 = thread_cpu_ms();
+    const au::ControlCommand cmd = ref.control(st, window, speeds, dt);
+    ref_ms.push_back(thread_cpu_ms() - c0);
+    c0 = thread_cpu_ms();
+    const au::ControlCommand cmd2 = cand.control(st, window, speeds, dt);
+    new_ms.push_back(thread_cpu_ms() - c0);
+    auto good = [](au::MpcStatus s) {
+      return s == au::MpcStatus::Solved || s == au::MpcStatus::Acceptable;
+    };
+    if (good(ref.diagnostics().status) != good(cand.diagnostics().status)) ++a.status_mismatches;
+    const auto& p = ref.plan();
+    const auto& q = cand.plan();
+    for (std::size_t k = 0; k < p.size(); ++k) {
+      a.max_steer_plan_rad =
+          std::max(a.max_steer_plan_rad, std::abs(p[k].steer_rad - q[k].steer_rad));
+      a.max_ax_plan_mps2 = std::max(a.max_ax_plan_mps2, std::abs(p[k].ax_mps2 - q[k].ax_mps2));
+      a.max_vx_plan_mps = std::max(a.max_vx_plan_mps, std::abs(p[k].vx_mps - q[k].vx_mps));
+    }
+    a.max_steer_cmd_rad = std::max(a.max_steer_cmd_rad, std::abs(cmd.steer_rad - cmd2.steer_rad));
+    a.max_pedal_cmd = std::max({a.max_pedal_cmd, std::abs(cmd.throttle - cmd2.throttle),
+                                std::abs(cmd.brake - cmd2.brake)});
+    world.command(cmd);
+    for (int k = 0; k < sub; ++k) world.step();
+  }
+  a.ref_iters = static_cast<double>(ref.diagnostics().total_iterations) /
+                static_cast<double>(ref.diagnostics().solves);
+  a.new_iters = static_cast<double>(cand.diagnostics().total_iterations) /
+                static_cast<double>(cand.diagnostics().solves);
+  a.ref_cpu_median_ms = percentile(ref_ms, 0.5);
+  a.new_cpu_median_ms = percentile(new_ms, 0.5);
+  return a;
 }
 
 void report(benchmark::State& state, const char* name, const Figures& f) {
@@ -144,6 +231,11 @@ void report(benchmark::State& state, const char* name, const Figures& f) {
       f.cpu_median_ms, f.cpu_p99_ms, f.iters, f.cap_fraction,
       static_cast<unsigned long long>(f.failures),
       static_cast<unsigned long long>(f.fallback_steps), f.ey_rms_m, f.mean_speed_mps, f.doo);
+  std::printf("%s: solves by iterations", name);
+  for (std::size_t i = 0; i < f.iteration_histogram.size(); ++i)
+    std::printf(" %zu%s: %d", i, i + 1 == f.iteration_histogram.size() ? "+" : "",
+                f.iteration_histogram[i]);
+  std::printf("\n");
 }
 
 }  // namespace
@@ -181,5 +273,30 @@ static void BM_MpcTestFieldCold(benchmark::State& state) {
   run_variant(state, cfg, "test_field cold start");
 }
 BENCHMARK(BM_MpcTestFieldCold)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
+
+// The defaults against Ipopt's own mu_min (1e-11) and a solver built anew
+// per solve (OptimizeTNLP), i.e. the solver settings before 2026-12-13's
+// speed-up (the derivative code is the same in both).
+// arg 0: max speed [m/s]
+static void BM_MpcPlanAgreement(benchmark::State& state) {
+  au::MpcConfig ref;
+  ref.min_barrier = 1e-11;
+  ref.reuse_solver = false;
+  au::MpcConfig cand;
+  Agreement a;
+  for (auto _ : state) a = agreement(ref, cand, static_cast<double>(state.range(0)), 60.0);
+  state.counters["max_steer_plan_rad"] = a.max_steer_plan_rad;
+  state.counters["max_ax_plan_mps2"] = a.max_ax_plan_mps2;
+  state.counters["max_steer_cmd_rad"] = a.max_steer_cmd_rad;
+  state.counters["status_mismatches"] = a.status_mismatches;
+  std::printf(
+      "plan agreement: max |d steer| %.2e rad, |d a_x| %.2e m/s^2, |d U| %.2e m/s over the plans; "
+      "commands: |d steer| %.2e rad, |d pedal| %.2e; ok/failed mismatches %d; iterations/solve "
+      "%.2f -> %.2f, thread cpu median %.2f -> %.2f ms\n",
+      a.max_steer_plan_rad, a.max_ax_plan_mps2, a.max_vx_plan_mps, a.max_steer_cmd_rad,
+      a.max_pedal_cmd, a.status_mismatches, a.ref_iters, a.new_iters, a.ref_cpu_median_ms,
+      a.new_cpu_median_ms);
+}
+BENCHMARK(BM_MpcPlanAgreement)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 
 BENCHMARK_MAIN();

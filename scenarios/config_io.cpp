@@ -1349,6 +1349,8 @@ const Table<autonomy::MpcConfig>& mpc_table() {
       flag("warm_start", &M::warm_start),
       flag("adaptive_mu", &M::adaptive_mu),
       flag("loqo_mu_oracle", &M::loqo_mu_oracle),
+      real("min_barrier", &M::min_barrier, 1e-14, 1.0, "", "Ipopt mu_min, <= tolerance"),
+      flag("reuse_solver", &M::reuse_solver),
       flag("cornering_feedforward", &M::cornering_feedforward),
       integer("reset_warm_start_after", &M::reset_warm_start_after, 1, 100000),
       integer("fallback_after", &M::fallback_after, 1, 100000),

@@ -3,6 +3,7 @@
 #include <coin/IpIpoptApplication.hpp>
 #include <coin/IpSolveStatistics.hpp>
 #include <coin/IpTNLP.hpp>
+#include <coin/IpUtils.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -165,6 +166,8 @@ void validate(const MpcConfig& c) {
   need(c.tolerance > 0.0 && c.acceptable_tolerance >= c.tolerance,
        "tolerance must be > 0 and <= acceptable_tolerance");
   need(c.max_violation > 0.0, "max_violation must be > 0");
+  need(c.min_barrier > 0.0 && c.min_barrier <= c.tolerance,
+       "min_barrier must be in (0, tolerance]");
   need(c.reset_warm_start_after >= 1 && c.fallback_after >= 1 &&
            c.emergency_after >= c.fallback_after && c.recover_after >= 1,
        "failure limits must be >= 1 and emergency_after >= fallback_after");
@@ -197,6 +200,10 @@ const char* to_string(MpcStatus s) {
 struct MpcController::Solver {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   Ipopt::SmartPtr<Adapter> tnlp;
+  // ReOptimizeTNLP (MpcConfig::reuse_solver): the last solve succeeded and
+  // the algorithm was built for a warm (or a cold) start at that CPU time.
+  bool reusable = false, built_warm = false;
+  double cpu_at_build_s = 0.0;  // Ipopt::CpuTime() [s]
 };
 
 MpcController::MpcController(const MpcConfig& cfg)
@@ -220,12 +227,22 @@ MpcController::MpcController(const MpcConfig& cfg)
   o.SetNumericValue("max_cpu_time", cfg_.max_cpu_time_s);
   o.SetStringValue("mu_strategy", cfg_.adaptive_mu ? "adaptive" : "monotone");
   o.SetStringValue("mu_oracle", cfg_.loqo_mu_oracle ? "loqo" : "quality-function");
+  o.SetNumericValue("mu_min", cfg_.min_barrier);
   // Measured on the test field (bench_mpc): no iterative refinement unless
-  // the residual asks for it saves ~15 %. Most of a solve is MUMPS' analysis
-  // (redone on every OptimizeTNLP), and in it the ordering: QAMD (6) instead
-  // of the automatic choice (AMF here) saved ~15 % of the solve time.
+  // the residual asks for it saves ~15 %. MUMPS is ~70 % of a solve (perf,
+  // 2026-12-13: per solve one analysis ~0.6 ms, which Ipopt 3.11 redoes on
+  // every solve, then ~0.5 ms per factorization and ~0.2 ms per back-solve,
+  // mostly fixed per-call cost at this size, n = 782), and in the analysis the
+  // ordering: QAMD (6) instead of the automatic choice (AMF here) saved ~15 %
+  // of the solve time.
   o.SetIntegerValue("min_refinement_steps", 0);
   o.SetIntegerValue("mumps_pivot_order", 6);
+  // MUMPS' workspace: 50 % over its estimate instead of Ipopt's 1000 %. The
+  // bigger block costs its allocation on every analysis and factorization
+  // (bench_mpc: -5 % of the MUMPS time, the same calls, the same results
+  // bit for bit); should a factorization ever need more, Ipopt doubles it and
+  // factorizes again.
+  o.SetIntegerValue("mumps_mem_percent", 50);
   // A warm start is close to the solution: do not push it far into the interior.
   o.SetNumericValue("warm_start_bound_push", 1e-6);
   o.SetNumericValue("warm_start_bound_frac", 1e-6);
@@ -240,6 +257,7 @@ MpcController::MpcController(const MpcConfig& cfg)
 MpcController::~MpcController() = default;
 
 void MpcController::reset() {
+  solver_->reusable = false;
   have_prev_ = false;
   cold_next_ = true;
   have_plan_ = false;
@@ -606,9 +624,24 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
   Ipopt::OptionsList& o = *solver_->app->Options();
   const bool warm = cfg_.warm_start && have_prev_ && !cold_next_;
   o.SetStringValue("warm_start_init_point", warm ? "yes" : "no");
-  // OptimizeTNLP, not ReOptimizeTNLP: the latter saved nothing measurable
-  // here and in Ipopt 3.11 counts max_cpu_time from the first solve.
-  const Ipopt::ApplicationReturnStatus rs = solver_->app->OptimizeTNLP(solver_->tnlp);
+  // ReOptimizeTNLP keeps Ipopt's algorithm objects and its MUMPS instance
+  // (MUMPS' analysis is redone either way: Ipopt 3.11 resets it on every
+  // solve). The iterate initializer is chosen when the algorithm is built,
+  // so a change between cold and warm start builds anew (OptimizeTNLP), as
+  // does the solve after a failed one. Ipopt 3.11 counts max_cpu_time from
+  // the build (IpoptData::Initialize), so the cap is moved on by the CPU time
+  // spent since then.
+  Ipopt::ApplicationReturnStatus rs;
+  if (cfg_.reuse_solver && solver_->reusable && solver_->built_warm == warm) {
+    o.SetNumericValue("max_cpu_time",
+                      Ipopt::CpuTime() - solver_->cpu_at_build_s + cfg_.max_cpu_time_s);
+    rs = solver_->app->ReOptimizeTNLP(solver_->tnlp);
+  } else {
+    o.SetNumericValue("max_cpu_time", cfg_.max_cpu_time_s);
+    solver_->cpu_at_build_s = Ipopt::CpuTime();
+    solver_->built_warm = warm;
+    rs = solver_->app->OptimizeTNLP(solver_->tnlp);
+  }
   MpcStatus status = map_status(rs);
   ++diag_.solves;
   const Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = solver_->app->Statistics();
@@ -622,6 +655,7 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
     status = MpcStatus::Failed;
   diag_.status = status;
   const bool ok = status == MpcStatus::Solved || status == MpcStatus::Acceptable;
+  solver_->reusable = ok;
   if (status == MpcStatus::IterationCap || status == MpcStatus::TimeCap) ++diag_.cap_hits;
 
   // The iterate seeds the next warm start unless it is not even finite.

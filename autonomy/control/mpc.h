@@ -88,6 +88,18 @@ struct MpcConfig {
   // solves per iteration (bench_mpc: -15 % CPU per solve, 1.79 instead of
   // 1.58 iterations, the same closed loop).
   bool loqo_mu_oracle = true;
+  // Ipopt's mu_min: the adaptive barrier rule may not aim below this.
+  // Ipopt's default is min(1e-11, tol / (barrier_tol_factor + 1)) = 1e-11;
+  // anything up to tol / 11 = 9e-6 still meets the tolerance. Aiming at
+  // 1e-10 from a warm start asks the Newton step to take the inactive slacks
+  // (s z ~ 1e-4) 99.9999 % of the way to zero, the fraction-to-the-boundary
+  // rule (tau = 0.99) cuts the step to 0.99, 1 % of the residual is left and
+  // a second iteration follows. With 1e-6: bench_mpc 1.36 instead of 1.74
+  // iterations per solve, the same plans (BM_MpcPlanAgreement).
+  double min_barrier = 1e-6;
+  // Keep Ipopt's algorithm objects (and its MUMPS instance) from one solve
+  // to the next (ReOptimizeTNLP) instead of building them anew per solve.
+  bool reuse_solver = true;
   bool cornering_feedforward = true;  // cornering resistance in the pedal force (above)
   // Failure policy (consecutive failed solves)
   int reset_warm_start_after = 3;

@@ -2,7 +2,8 @@
 // (Fiala) lateral tyre forces and the slip angles of eq. 19-20, plus the
 // rear-tyre sideslip limit of eq. 26. Written once as a template on the scalar
 // type so the same code gives values (double), the exact Jacobian (first-order
-// Eigen AutoDiff) and the exact Hessian (nested second-order AutoDiff).
+// Eigen AutoDiff) and the exact Hessian (second-order forward AD, Jet2 below;
+// nested AutoDiff gives the same, tests check one against the other).
 //
 // States xi = [x, y, psi, U, V, r, delta_f, a_x, e_y, e_psi], inputs
 // u1 = [steer rate, jerk], auxiliary input u2 = kappa (path curvature):
@@ -101,10 +102,124 @@ constexpr bool kDeps[kNf][kNw] = {
     {0, 0, 0, 1, 1, 1, 0, 0, 0, 0, 0, 0},  // sideslip lower margin
 };
 
+// Second-order forward-mode AD over n variables (Griewank & Walther,
+// Evaluating Derivatives, 2nd ed., 2008, ch. 13): the value, the gradient and
+// the lower triangle of the Hessian, carried through every operation by the
+// chain rule, exactly. Same results as nested first-order AutoDiff
+// (AutoDiffScalar of AutoDiffScalar) at a fraction of the work: it keeps the
+// n (n + 1) / 2 distinct second derivatives once instead of n^2 inner
+// derivative vectors, and no expression temporaries.
+//   (a b)_ij = a b_ij + b a_ij + a_i b_j + a_j b_i,
+//   f(a)_ij = f'(a) a_ij + f''(a) a_i a_j.
+template <int N>
+struct Jet2 {
+  static constexpr int kH = N * (N + 1) / 2;  // H(p, q), p >= q, at p (p + 1) / 2 + q
+  double v = 0.0;
+  double g[N] = {};
+  double h[kH] = {};
+  Jet2() = default;
+  Jet2(double value) : v(value) {}  // NOLINT: a constant, as T(x) in the model
+  static Jet2 variable(double value, int i) {
+    Jet2 j(value);
+    j.g[i] = 1.0;
+    return j;
+  }
+};
+
+template <int N>
+Jet2<N> jet_unary(const Jet2<N>& a, double f, double f1, double f2) {
+  Jet2<N> r(f);
+  for (int i = 0; i < N; ++i) r.g[i] = f1 * a.g[i];
+  for (int p = 0, k = 0; p < N; ++p)
+    for (int q = 0; q <= p; ++q, ++k) r.h[k] = f1 * a.h[k] + f2 * a.g[p] * a.g[q];
+  return r;
+}
+template <int N>
+Jet2<N> operator+(const Jet2<N>& a, const Jet2<N>& b) {
+  Jet2<N> r(a.v + b.v);
+  for (int i = 0; i < N; ++i) r.g[i] = a.g[i] + b.g[i];
+  for (int k = 0; k < Jet2<N>::kH; ++k) r.h[k] = a.h[k] + b.h[k];
+  return r;
+}
+template <int N>
+Jet2<N> operator-(const Jet2<N>& a, const Jet2<N>& b) {
+  Jet2<N> r(a.v - b.v);
+  for (int i = 0; i < N; ++i) r.g[i] = a.g[i] - b.g[i];
+  for (int k = 0; k < Jet2<N>::kH; ++k) r.h[k] = a.h[k] - b.h[k];
+  return r;
+}
+template <int N>
+Jet2<N> operator-(const Jet2<N>& a) {
+  return jet_unary(a, -a.v, -1.0, 0.0);
+}
+template <int N>
+Jet2<N> operator*(double c, const Jet2<N>& a) {
+  return jet_unary(a, c * a.v, c, 0.0);
+}
+template <int N>
+Jet2<N> operator*(const Jet2<N>& a, double c) {
+  return c * a;
+}
+template <int N>
+Jet2<N> operator*(const Jet2<N>& a, const Jet2<N>& b) {
+  Jet2<N> r(a.v * b.v);
+  for (int i = 0; i < N; ++i) r.g[i] = a.v * b.g[i] + b.v * a.g[i];
+  for (int p = 0, k = 0; p < N; ++p)
+    for (int q = 0; q <= p; ++q, ++k)
+      r.h[k] = a.v * b.h[k] + b.v * a.h[k] + a.g[p] * b.g[q] + a.g[q] * b.g[p];
+  return r;
+}
+template <int N>
+Jet2<N> operator/(const Jet2<N>& a, double c) {
+  return (1.0 / c) * a;
+}
+template <int N>
+Jet2<N> operator/(const Jet2<N>& a, const Jet2<N>& b) {
+  const double inv = 1.0 / b.v;
+  return a * jet_unary(b, inv, -inv * inv, 2.0 * inv * inv * inv);
+}
+template <int N>
+Jet2<N> operator+(const Jet2<N>& a, double c) {
+  Jet2<N> r = a;
+  r.v += c;
+  return r;
+}
+template <int N>
+Jet2<N> operator+(double c, const Jet2<N>& a) {
+  return a + c;
+}
+template <int N>
+Jet2<N> operator-(const Jet2<N>& a, double c) {
+  return a + (-c);
+}
+template <int N>
+Jet2<N> operator-(double c, const Jet2<N>& a) {
+  return (-a) + c;
+}
+template <int N>
+Jet2<N> sin(const Jet2<N>& a) {
+  const double s = std::sin(a.v), c = std::cos(a.v);
+  return jet_unary(a, s, c, -s);
+}
+template <int N>
+Jet2<N> cos(const Jet2<N>& a) {
+  const double s = std::sin(a.v), c = std::cos(a.v);
+  return jet_unary(a, c, -s, -c);
+}
+template <int N>
+Jet2<N> sqrt(const Jet2<N>& a) {
+  const double r = std::sqrt(a.v);
+  return jet_unary(a, r, 0.5 / r, -0.25 / (r * a.v));
+}
+
 inline double value_of(double v) { return v; }
 template <class D>
 double value_of(const Eigen::AutoDiffScalar<D>& v) {
   return value_of(v.value());
+}
+template <int N>
+double value_of(const Jet2<N>& v) {
+  return v.v;
 }
 
 // Brush lateral force of an axle, t = tan(alpha), f_max = mu F_z.

@@ -12,12 +12,9 @@ namespace {
 
 constexpr double kInf = 2e19;  // Ipopt treats |bound| >= 1e19 as none
 
-using JacDer = Eigen::Matrix<double, kNw, 1>;
+// Derivatives over the kNl variables that enter nonlinearly.
+using JacDer = Eigen::Matrix<double, kNl, 1>;
 using JacAd = Eigen::AutoDiffScalar<JacDer>;
-using HessInnerDer = Eigen::Matrix<double, kNl, 1>;
-using HessInner = Eigen::AutoDiffScalar<HessInnerDer>;
-using HessOuterDer = Eigen::Matrix<HessInner, kNl, 1>;
-using HessAd = Eigen::AutoDiffScalar<HessOuterDer>;
 
 // Inequality rows of a node k >= 1, after the defects.
 enum : int { kCorrUpper = 0, kCorrLower, kSlipUpper, kSlipLower, kNumIneq };
@@ -210,6 +207,7 @@ void MpcTranscription::jacobian_structure(int* rows, int* cols) const {
 
 void MpcTranscription::node_jacobian(const double* wk, double kappa, double* jac) const {
   JacAd in[kNw], out[kNf];
+  for (JacAd& o : out) o = JacAd(0.0);  // x', y', psi' are not computed
   model_inputs(wk, in);
   for (int p = 0; p < kNl; ++p) {
     const int j = kNonlinear[p];
@@ -281,22 +279,19 @@ void MpcTranscription::hessian_values(const double* w, double obj_factor, const 
       mult[10] = lambda[row + kSlipUpper];
       mult[11] = lambda[row + kSlipLower];
     }
-    HessAd in[kNw], out[kNf];
-    for (int j = 0; j < kNw; ++j) in[j] = HessAd(HessInner(0.0));
-    for (int j = 0; j < kNin; ++j) in[kNlpToModel[j]] = HessAd(HessInner(x[j]));
-    for (int p = 0; p < kNl; ++p) {
-      const int j = kNlpToModel[kNonlinear[p]];
-      in[j].value() = HessInner(x[kNonlinear[p]], kNl, p);
-      in[j].derivatives()(p) = HessInner(1.0);
-    }
+    using Jet = Jet2<kNl>;
+    Jet in[kNw], out[kNf];
+    for (int j = 0; j < kNin; ++j) in[kNlpToModel[j]] = Jet(x[j]);
+    for (int p = 0; p < kNl; ++p)
+      in[kNlpToModel[kNonlinear[p]]] = Jet::variable(x[kNonlinear[p]], p);
     feedback_function(s_.model, s_.alpha_rear_limit_rad, in, kappa_[k], out);
     // Only the nonlinear outputs have second derivatives.
-    HessAd phi(HessInner(0.0));
+    double phi[Jet::kH] = {};
     for (int i : {static_cast<int>(kV), static_cast<int>(kR), static_cast<int>(kEy), 10, 11})
-      phi += mult[i] * out[i];
+      for (int a = 0; a < Jet::kH; ++a) phi[a] += mult[i] * out[i].h[a];
     double* v = values + k * block;
     for (int p = 0; p < kNl; ++p)
-      for (int q = 0; q <= p; ++q) v[hess_nl_pos_[p][q]] = phi.derivatives()(p).derivatives()(q);
+      for (int q = 0; q <= p; ++q) v[hess_nl_pos_[p][q]] = phi[p * (p + 1) / 2 + q];
     for (int a = kNl * (kNl + 1) / 2; a < block; ++a) v[a] = 0.0;  // cost-only diagonals
     v[hess_diag_pos_[nSteerRate]] += obj_factor * 2.0 * s_.weight_steer_change * h * h;
     v[hess_diag_pos_[nJerk]] += obj_factor * 2.0 * s_.weight_jerk;

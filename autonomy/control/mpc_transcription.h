@@ -36,8 +36,10 @@
 // Derivatives: the node function is differentiated by Eigen AutoDiff over
 // the 5 variables that enter it nonlinearly (U, V, r, delta_f, e_psi), with a
 // fixed 5-wide derivative vector (Jacobian; the 3 linear rates a_x, steer
-// rate and jerk have the constant derivative 1) and nested fixed 5x5
-// AutoDiff for the Hessian of lambda^T g at each node; the cost is quadratic
+// rate and jerk have the constant derivative 1) and second-order forward AD
+// over the same 5 (Jet2, mpc_model.h) for the Hessian of lambda^T g at each
+// node (bench_mpc: a third of the nested 5x5 AutoDiff's time, the same
+// values to rounding); the cost is quadratic
 // plus linear, its derivatives are written out. The sparsity is per node and
 // fixed.
 #pragma once

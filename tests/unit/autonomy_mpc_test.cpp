@@ -4,6 +4,7 @@
 // a different integration and a different actuation than the MPC's model),
 // constraints of every plan, and the failure policy.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <cmath>
@@ -202,6 +203,67 @@ TEST(MpcDerivatives, LagrangianHessianMatchesFiniteDifferences) {
 // integrate_pose() gives, the whole trajectory meets the trapezoidal defects
 // of all 10 states of eq. 18 (node_function), i.e. it is a point of the full
 // NLP with the same cost and constraints.
+TEST(MpcDerivatives, SecondOrderJetMatchesNestedAutoDiff) {
+  // Jet2 (the Hessian's AD) against Eigen's nested first-order AutoDiff on
+  // every output of the node function, at random points in and out of tyre
+  // saturation: values, gradients and Hessians agree to rounding.
+  using Inner = Eigen::AutoDiffScalar<Eigen::Matrix<double, kNl, 1>>;
+  using Nested = Eigen::AutoDiffScalar<Eigen::Matrix<Inner, kNl, 1>>;
+  using Jet = Jet2<kNl>;
+  const MpcProblemSettings s;
+  Rng rng(7);
+  int saturated = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    double w[kNw] = {};
+    w[kU] = rng.uniform(0.0, 20.0);
+    w[kV] = rng.uniform(-1.5, 1.5);
+    w[kR] = rng.uniform(-1.5, 1.5);
+    w[kDelta] = rng.uniform(-0.45, 0.45);
+    w[kAx] = rng.uniform(-8, 5);
+    w[kEy] = rng.uniform(-2, 2);
+    w[kEpsi] = rng.uniform(-0.8, 0.8);
+    w[kSteerRate] = rng.uniform(-2, 2);
+    w[kJerk] = rng.uniform(-40, 40);
+    const double kappa = rng.uniform(-0.2, 0.2);
+    Nested nin[kNw], nout[kNf];
+    Jet jin[kNw], jout[kNf];
+    for (int j = 0; j < kNw; ++j) nin[j] = Nested(Inner(w[j])), jin[j] = Jet(w[j]);
+    for (int p = 0; p < kNl; ++p) {
+      const int j = kNlpToModel[kNonlinear[p]];
+      nin[j].value() = Inner(w[j], kNl, p);
+      nin[j].derivatives()(p) = Inner(1.0);
+      jin[j] = Jet::variable(w[j], p);
+    }
+    feedback_function(s.model, s.alpha_rear_limit_rad, nin, kappa, nout);
+    feedback_function(s.model, s.alpha_rear_limit_rad, jin, kappa, jout);
+    double fd_force[kNf] = {};
+    feedback_function(s.model, s.alpha_rear_limit_rad, w, kappa, fd_force);
+    // A tyre past its peak (|tan alpha| >= 3 F / C): the force is constant.
+    const double a_r =
+        (w[kV] - s.model.cg_to_rear_m * w[kR]) /
+        std::sqrt(w[kU] * w[kU] + s.model.slip_speed_floor_mps * s.model.slip_speed_floor_mps);
+    if (std::abs(a_r) > 0.3) ++saturated;
+    for (int i : {static_cast<int>(kU), static_cast<int>(kV), static_cast<int>(kR),
+                  static_cast<int>(kDelta), static_cast<int>(kAx), static_cast<int>(kEy),
+                  static_cast<int>(kEpsi), 10, 11}) {
+      const double tol = 1e-10 * std::max(1.0, std::abs(nout[i].value().value()));
+      EXPECT_NEAR(jout[i].v, nout[i].value().value(), tol) << trial << " out " << i;
+      EXPECT_NEAR(jout[i].v, fd_force[i], tol) << trial << " out " << i;
+      for (int p = 0; p < kNl; ++p) {
+        const double gref = nout[i].value().derivatives()(p);
+        EXPECT_NEAR(jout[i].g[p], gref, 1e-9 * std::max(1.0, std::abs(gref)))
+            << trial << " out " << i << " d" << p;
+        for (int q = 0; q <= p; ++q) {
+          const double href = nout[i].derivatives()(p).derivatives()(q);
+          EXPECT_NEAR(jout[i].h[p * (p + 1) / 2 + q], href, 1e-9 * std::max(1.0, std::abs(href)))
+              << trial << " out " << i << " d" << p << " d" << q;
+        }
+      }
+    }
+  }
+  EXPECT_GT(saturated, 10);  // the saturated branch was exercised too
+}
+
 TEST(MpcReformulation, PoseFromIntegrationMeetsTheFullModelsDefects) {
   MpcProblemSettings ps;
   ps.horizon_steps = 30;
@@ -710,6 +772,134 @@ TEST(MpcFailurePolicy, FirstSolveFailingFallsBackAtOnce) {
   EXPECT_EQ(mpc.diagnostics().status, MpcStatus::IterationCap);
   EXPECT_TRUE(mpc.fallen_back());
   EXPECT_EQ(mpc.diagnostics().fallback_steps, 1u);
+}
+
+// A circle from a lateral offset at 8 m/s (path and speeds for path_fn).
+void circle_path(double x, double y, std::vector<PathPoint>& path, std::vector<double>& speeds) {
+  const double R = 15.0, spacing = 0.5;
+  const int per_lap = static_cast<int>(std::round(2 * std::numbers::pi * R / spacing));
+  path.clear();
+  speeds.clear();
+  const double a = std::atan2(y, x);
+  const int i0 = static_cast<int>(std::floor(a / (2 * std::numbers::pi) * per_lap));
+  for (int i = i0 - 4; i < i0 + 100; ++i) {
+    const double th = 2 * std::numbers::pi * i / per_lap;
+    PathPoint p;
+    p.x_m = R * std::cos(th);
+    p.y_m = R * std::sin(th);
+    p.width_left_m = p.width_right_m = 2.0;
+    path.push_back(p);
+    speeds.push_back(8.0);
+  }
+}
+
+// The process' user CPU time: the clock of Ipopt's max_cpu_time
+// (Ipopt::CpuTime, getrusage) [s].
+double process_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec);
+}
+
+// Burns this much of it in the test itself.
+void burn_cpu(double seconds) {
+  const double t0 = process_cpu_s();
+  volatile double x = 0.0;
+  while (process_cpu_s() - t0 < seconds)
+    for (int i = 0; i < 100000; ++i) x = x + 1e-9;
+}
+
+TEST(MpcSolverReuse, SameSolutionsAsASolverBuiltPerSolve) {
+  // The reused solver (ReOptimizeTNLP) against one built anew for every
+  // solve, fed the same states and paths: warm solves, a reset (cold start,
+  // rebuilt), failed solves at an iteration cap (the next one is rebuilt),
+  // recovery. Ipopt runs the same iterations either way, so the plans agree
+  // to rounding.
+  MpcConfig reuse_cfg;
+  reuse_cfg.reuse_solver = true;
+  MpcConfig fresh_cfg = reuse_cfg;
+  fresh_cfg.reuse_solver = false;
+  MpcController reused(reuse_cfg), fresh(fresh_cfg);
+  Plant car;
+  car.x = 15.3;  // 0.3 m outside the circle
+  car.yaw = std::numbers::pi / 2;
+  car.u = 8.0;
+  std::vector<PathPoint> path;
+  std::vector<double> speeds;
+  const double dt = 0.05;
+  int compared = 0;
+  for (int i = 0; i < 60; ++i) {
+    if (i == 25) reused.reset(), fresh.reset();
+    if (i == 40) {
+      // A push off the line that one iteration cannot absorb.
+      reused.set_solver_caps(1, 1.0), fresh.set_solver_caps(1, 1.0);
+      car.x += 0.4;
+    }
+    if (i == 42)
+      for (MpcController* m : {&reused, &fresh})
+        m->set_solver_caps(reuse_cfg.max_iterations, reuse_cfg.max_cpu_time_s);
+    circle_path(car.x, car.y, path, speeds);
+    const VehicleStateEstimate st = car.estimate(i * dt);
+    const ControlCommand a = reused.control(st, path, speeds, dt);
+    const ControlCommand b = fresh.control(st, path, speeds, dt);
+    const MpcDiagnostics& da = reused.diagnostics();
+    const MpcDiagnostics& db = fresh.diagnostics();
+    ASSERT_EQ(da.status, db.status) << "step " << i;
+    ASSERT_EQ(da.iterations, db.iterations) << "step " << i;
+    if (i < 40 || i >= 42)
+      EXPECT_TRUE(da.status == MpcStatus::Solved || da.status == MpcStatus::Acceptable) << i;
+    else
+      EXPECT_EQ(da.status, MpcStatus::IterationCap) << i;
+    EXPECT_NEAR(a.steer_rad, b.steer_rad, 1e-9) << i;
+    EXPECT_NEAR(a.throttle, b.throttle, 1e-9) << i;
+    EXPECT_NEAR(a.brake, b.brake, 1e-9) << i;
+    for (std::size_t k = 0; k < reused.plan().size(); ++k) {
+      EXPECT_NEAR(reused.plan()[k].steer_rad, fresh.plan()[k].steer_rad, 1e-9) << i << " " << k;
+      EXPECT_NEAR(reused.plan()[k].ax_mps2, fresh.plan()[k].ax_mps2, 1e-9) << i << " " << k;
+      EXPECT_NEAR(reused.plan()[k].ey_m, fresh.plan()[k].ey_m, 1e-9) << i << " " << k;
+    }
+    ++compared;
+    car.steer_cmd = a.steer_rad;
+    car.throttle = a.throttle;
+    car.brake = a.brake;
+    for (int j = 0; j < 50; ++j) car.step(0.001);
+  }
+  EXPECT_EQ(compared, 60);
+  EXPECT_EQ(reused.diagnostics().failures, 2u);
+  EXPECT_FALSE(reused.fallen_back());
+}
+
+TEST(MpcSolverReuse, CpuTimeCapCountsFromEachSolve) {
+  // Ipopt 3.11 counts max_cpu_time from when its algorithm was built; a
+  // reused solver has to move the cap on, or every solve once the process has
+  // spent the cap since the first one would stop at the time cap.
+  MpcConfig cfg;
+  cfg.max_cpu_time_s = 0.1;
+  MpcController mpc(cfg);
+  Plant car;
+  car.x = 15.0;
+  car.yaw = std::numbers::pi / 2;
+  car.u = 8.0;
+  std::vector<PathPoint> path;
+  std::vector<double> speeds;
+  for (int i = 0; i < 6; ++i) {
+    if (i == 2) burn_cpu(0.15);  // more than the cap since the first solve
+    circle_path(car.x, car.y, path, speeds);
+    const ControlCommand cmd = mpc.control(car.estimate(i * 0.05), path, speeds, 0.05);
+    EXPECT_TRUE(mpc.diagnostics().status == MpcStatus::Solved ||
+                mpc.diagnostics().status == MpcStatus::Acceptable)
+        << i << ": " << to_string(mpc.diagnostics().status);
+    car.steer_cmd = cmd.steer_rad;
+    car.throttle = cmd.throttle;
+    car.brake = cmd.brake;
+    for (int j = 0; j < 50; ++j) car.step(0.001);
+  }
+  EXPECT_EQ(mpc.diagnostics().cap_hits, 0u);
+  // The cap itself still works on a reused solver.
+  mpc.set_solver_caps(cfg.max_iterations, 1e-9);
+  circle_path(car.x, car.y, path, speeds);
+  mpc.control(car.estimate(0.3), path, speeds, 0.05);
+  EXPECT_EQ(mpc.diagnostics().status, MpcStatus::TimeCap);
 }
 
 TEST(MpcController, BadInputBrakes) {
