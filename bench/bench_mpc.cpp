@@ -51,18 +51,52 @@ struct Figures {
   std::vector<int> iteration_histogram;  // solves by Ipopt iterations (last bin: >= size - 1)
 };
 
+// The closed loop's fixed parts: the test field, its centerline as the
+// known route, the speed profile's settings.
+struct Loop {
+  shark::tracks::Track track = shark::tracks::stock_track("test_field");
+  std::vector<au::PathPoint> route;
+  au::SpeedProfileConfig sp;
+  double spacing = 0.0;
+  explicit Loop(double max_speed_mps) {
+    for (const auto& c : track.centerline)
+      route.push_back({c.x_m, c.y_m, c.width_left_m, c.width_right_m});
+    sp.max_speed_mps = max_speed_mps;
+    sp.max_lat_accel_mps2 = 11.0;
+    sp.end_speed_mps = max_speed_mps;
+    spacing = track.length_m() / static_cast<double>(route.size());
+  }
+  // The controller's inputs now: the route's window (4 points behind the
+  // nearest, 50 m ahead), its speed profile, the true state.
+  au::VehicleStateEstimate inputs(const shark::sim::World& world,
+                                  std::vector<au::PathPoint>& window,
+                                  std::vector<double>& speeds) const {
+    const shark::sim::VehicleState& v = world.vehicle();
+    const std::size_t n = route.size();
+    std::size_t near = 0;
+    double best = INFINITY;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double d = std::hypot(route[j].x_m - v.x_m, route[j].y_m - v.y_m);
+      if (d < best) best = d, near = j;
+    }
+    window.clear();
+    const int ahead = static_cast<int>(50.0 / spacing);
+    for (int j = -4; j <= ahead; ++j) window.push_back(route[(near + n + j) % n]);
+    au::speed_profile(window, sp, v.vx_mps, false, speeds);
+    au::VehicleStateEstimate st;
+    st.stamp_s = world.time_s();
+    st.x_m = v.x_m, st.y_m = v.y_m, st.yaw_rad = v.yaw_rad;
+    st.vx_mps = v.vx_mps, st.vy_mps = v.vy_mps, st.yaw_rate_radps = v.yaw_rate_radps;
+    st.steer_rad = v.steer_rad;
+    return st;
+  }
+};
+
 Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
-  const shark::tracks::Track track = shark::tracks::stock_track("test_field");
+  const Loop loop(max_speed_mps);
+  const shark::tracks::Track& track = loop.track;
   shark::sim::World world(track, shark::sim::VehicleParams{}, shark::sim::WorldConfig{});
   au::MpcController mpc(cfg);
-  std::vector<au::PathPoint> route;
-  for (const auto& c : track.centerline)
-    route.push_back({c.x_m, c.y_m, c.width_left_m, c.width_right_m});
-  const std::size_t n = route.size();
-  au::SpeedProfileConfig sp;
-  sp.max_speed_mps = max_speed_mps;
-  sp.max_lat_accel_mps2 = 11.0;
-  sp.end_speed_mps = max_speed_mps;
   std::vector<au::PathPoint> window;
   std::vector<double> speeds;
   std::vector<double> times_ms, cpu_ms;
@@ -74,24 +108,7 @@ Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
   double ey2 = 0.0, speed_sum = 0.0;
   int tail = 0;
   for (int i = 0; i < steps; ++i) {
-    const shark::sim::VehicleState& v = world.vehicle();
-    // The known route's window: 4 points behind the nearest, 50 m ahead.
-    std::size_t near = 0;
-    double best = INFINITY;
-    for (std::size_t j = 0; j < n; ++j) {
-      const double d = std::hypot(route[j].x_m - v.x_m, route[j].y_m - v.y_m);
-      if (d < best) best = d, near = j;
-    }
-    window.clear();
-    const double spacing = track.length_m() / static_cast<double>(n);
-    const int ahead = static_cast<int>(50.0 / spacing);
-    for (int j = -4; j <= ahead; ++j) window.push_back(route[(near + n + j) % n]);
-    au::speed_profile(window, sp, v.vx_mps, false, speeds);
-    au::VehicleStateEstimate st;
-    st.stamp_s = world.time_s();
-    st.x_m = v.x_m, st.y_m = v.y_m, st.yaw_rad = v.yaw_rad;
-    st.vx_mps = v.vx_mps, st.vy_mps = v.vy_mps, st.yaw_rate_radps = v.yaw_rate_radps;
-    st.steer_rad = v.steer_rad;
+    const au::VehicleStateEstimate st = loop.inputs(world, window, speeds);
     const auto t0 = std::chrono::steady_clock::now();
     const double c0 = thread_cpu_ms();
     const au::ControlCommand cmd = mpc.control(st, window, speeds, dt);
@@ -142,17 +159,9 @@ struct Agreement {
 
 Agreement agreement(const au::MpcConfig& ref_cfg, const au::MpcConfig& new_cfg,
                     double max_speed_mps, double seconds) {
-  const shark::tracks::Track track = shark::tracks::stock_track("test_field");
-  shark::sim::World world(track, shark::sim::VehicleParams{}, shark::sim::WorldConfig{});
+  const Loop loop(max_speed_mps);
+  shark::sim::World world(loop.track, shark::sim::VehicleParams{}, shark::sim::WorldConfig{});
   au::MpcController ref(ref_cfg), cand(new_cfg);
-  std::vector<au::PathPoint> route;
-  for (const auto& c : track.centerline)
-    route.push_back({c.x_m, c.y_m, c.width_left_m, c.width_right_m});
-  const std::size_t n = route.size();
-  au::SpeedProfileConfig sp;
-  sp.max_speed_mps = max_speed_mps;
-  sp.max_lat_accel_mps2 = 11.0;
-  sp.end_speed_mps = max_speed_mps;
   std::vector<au::PathPoint> window;
   std::vector<double> speeds, ref_ms, new_ms;
   const double dt = 0.05;
@@ -160,23 +169,7 @@ Agreement agreement(const au::MpcConfig& ref_cfg, const au::MpcConfig& new_cfg,
   const int sub = static_cast<int>(std::lround(dt / world.config().dt_s));
   Agreement a;
   for (int i = 0; i < steps; ++i) {
-    const shark::sim::VehicleState& v = world.vehicle();
-    std::size_t near = 0;
-    double best = INFINITY;
-    for (std::size_t j = 0; j < n; ++j) {
-      const double d = std::hypot(route[j].x_m - v.x_m, route[j].y_m - v.y_m);
-      if (d < best) best = d, near = j;
-    }
-    window.clear();
-    const double spacing = track.length_m() / static_cast<double>(n);
-    const int ahead = static_cast<int>(50.0 / spacing);
-    for (int j = -4; j <= ahead; ++j) window.push_back(route[(near + n + j) % n]);
-    au::speed_profile(window, sp, v.vx_mps, false, speeds);
-    au::VehicleStateEstimate st;
-    st.stamp_s = world.time_s();
-    st.x_m = v.x_m, st.y_m = v.y_m, st.yaw_rad = v.yaw_rad;
-    st.vx_mps = v.vx_mps, st.vy_mps = v.vy_mps, st.yaw_rate_radps = v.yaw_rate_radps;
-    st.steer_rad = v.steer_rad;
+    const au::VehicleStateEstimate st = loop.inputs(world, window, speeds);
     double c0 = thread_cpu_ms();
     const au::ControlCommand cmd = ref.control(st, window, speeds, dt);
     ref_ms.push_back(thread_cpu_ms() - c0);
