@@ -84,6 +84,27 @@ std::vector<double> lagrangian_gradient(const MpcTranscription& nlp, const std::
   return g;
 }
 
+// The window of a counter-clockwise circle of radius R about the origin
+// (points `spacing` apart, 4 behind the one at (x, y)'s angle, 100 ahead,
+// 2 m either side) and a constant speed v along it.
+void circle_window(double R, double spacing, double v, double x, double y,
+                   std::vector<PathPoint>& path, std::vector<double>& speeds) {
+  const int per_lap = static_cast<int>(std::round(2 * std::numbers::pi * R / spacing));
+  path.clear();
+  speeds.clear();
+  const double a = std::atan2(y, x);
+  const int i0 = static_cast<int>(std::floor(a / (2 * std::numbers::pi) * per_lap));
+  for (int i = i0 - 4; i < i0 + 100; ++i) {
+    const double th = 2 * std::numbers::pi * i / per_lap;
+    PathPoint p;
+    p.x_m = R * std::cos(th);
+    p.y_m = R * std::sin(th);
+    p.width_left_m = p.width_right_m = 2.0;
+    path.push_back(p);
+    speeds.push_back(v);
+  }
+}
+
 double fd_step(double x) { return 1e-6 * std::max(1.0, std::abs(x)); }
 
 void expect_close(double ad, double fd, double rel, const char* what, int i, int j) {
@@ -502,22 +523,9 @@ TEST(MpcClosedLoop, HoldsCircleAtSteadyState) {
   car.u = v;
   car.r = v / R;
   car.steer = car.steer_cmd = std::atan(1.53 / R);
-  const int per_lap = static_cast<int>(std::round(2 * std::numbers::pi * R / spacing));
   auto path_fn = [&](double x, double y, std::vector<PathPoint>& path,
                      std::vector<double>& speeds) {
-    path.clear();
-    speeds.clear();
-    const double a = std::atan2(y, x);
-    const int i0 = static_cast<int>(std::floor(a / (2 * std::numbers::pi) * per_lap));
-    for (int i = i0 - 4; i < i0 + 100; ++i) {
-      const double th = 2 * std::numbers::pi * i / per_lap;
-      PathPoint p;
-      p.x_m = R * std::cos(th);
-      p.y_m = R * std::sin(th);
-      p.width_left_m = p.width_right_m = 2.0;
-      path.push_back(p);
-      speeds.push_back(v);
-    }
+    circle_window(R, spacing, v, x, y, path, speeds);
   };
   // + = left of the path = inside the circle.
   auto ey_fn = [&](const Plant& c) { return R - std::hypot(c.x, c.y); };
@@ -776,21 +784,7 @@ TEST(MpcFailurePolicy, FirstSolveFailingFallsBackAtOnce) {
 
 // A circle from a lateral offset at 8 m/s (path and speeds for path_fn).
 void circle_path(double x, double y, std::vector<PathPoint>& path, std::vector<double>& speeds) {
-  const double R = 15.0, spacing = 0.5;
-  const int per_lap = static_cast<int>(std::round(2 * std::numbers::pi * R / spacing));
-  path.clear();
-  speeds.clear();
-  const double a = std::atan2(y, x);
-  const int i0 = static_cast<int>(std::floor(a / (2 * std::numbers::pi) * per_lap));
-  for (int i = i0 - 4; i < i0 + 100; ++i) {
-    const double th = 2 * std::numbers::pi * i / per_lap;
-    PathPoint p;
-    p.x_m = R * std::cos(th);
-    p.y_m = R * std::sin(th);
-    p.width_left_m = p.width_right_m = 2.0;
-    path.push_back(p);
-    speeds.push_back(8.0);
-  }
+  circle_window(15.0, 0.5, 8.0, x, y, path, speeds);
 }
 
 // The process' user CPU time: the clock of Ipopt's max_cpu_time
