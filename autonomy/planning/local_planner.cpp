@@ -93,41 +93,61 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     if (m.color == ObservedColor::Right) cones_.push_back({m.x_m, m.y_m, 1, false});
   }
   // Orange cones join the side whose boundary passes nearest: the distance
-  // to a boundary cone, or to the line through two cones of one side at most
-  // orange_boundary_span_m apart, up to one chord past either end (a gate's
-  // orange cones stand in a gap of their boundary, whose far end may be out
-  // of sight). All remembered boundary cones count, those up to 5 m behind
-  // the car too. The
-  // nearest single cone misled there, where a misplaced cone of the other
-  // side can stand nearer than the gap's ends (camera_cones_test_field seed
-  // 9). One standing next to a boundary cone is ignored; with no boundary
-  // within max_pair_distance_m, the car's side.
+  // to a boundary cone, or to the line from one to its nearest neighbour of
+  // the same side either way (at most orange_boundary_span_m apart), up to
+  // one chord past either end: a gate's orange cones stand in a gap of their
+  // boundary, whose far end may be out of sight. Only neighbours: a longer
+  // chord of a bend, extended, crosses the track. All remembered boundary
+  // cones count, those up to 5 m behind the car too. The nearest single cone
+  // misled at a gate, where a misplaced cone of the other side can stand
+  // nearer than the gap's ends (camera_cones_test_field seed 9). One
+  // standing next to a boundary cone is ignored; with no boundary within
+  // max_pair_distance_m, the car's side.
   sides_.clear();
   for (const Remembered& m : memory_)
     if (boundary(m.color))
       sides_.push_back({m.x_m, m.y_m, m.color == ObservedColor::Left ? 0 : 1, false});
   const double span2 = cfg_.orange_boundary_span_m * cfg_.orange_boundary_span_m;
+  chords_.clear();
+  for (std::size_t i = 0; i < sides_.size(); ++i) {
+    const WorkCone& a = sides_[i];
+    std::size_t first = sides_.size(), second = sides_.size();
+    double d_first = span2, d_second = span2;
+    for (std::size_t j = 0; j < sides_.size(); ++j) {
+      const WorkCone& b = sides_[j];
+      const double d2 = (b.x - a.x) * (b.x - a.x) + (b.y - a.y) * (b.y - a.y);
+      if (j != i && b.side == a.side && d2 > 1e-12 && d2 <= d_first) d_first = d2, first = j;
+    }
+    if (first == sides_.size()) continue;
+    const double fx = sides_[first].x - a.x, fy = sides_[first].y - a.y;
+    for (std::size_t j = 0; j < sides_.size(); ++j) {
+      const WorkCone& b = sides_[j];
+      const double d2 = (b.x - a.x) * (b.x - a.x) + (b.y - a.y) * (b.y - a.y);
+      if (j != i && b.side == a.side && d2 > 1e-12 && d2 <= d_second &&
+          (b.x - a.x) * fx + (b.y - a.y) * fy < 0.0)
+        d_second = d2, second = j;
+    }
+    chords_.push_back({i, first});
+    if (second != sides_.size()) chords_.push_back({i, second});
+  }
   for (const Remembered& m : memory_) {
     if (!is_orange(m.color)) continue;
     const double dx = m.x_m - state.x_m, dy = m.y_m - state.y_m;
     if (dx * dx + dy * dy > range2 || body_x(m.x_m, m.y_m) < -3.0) continue;
     double nearest = std::numeric_limits<double>::infinity();
     double to_side[2] = {nearest, nearest};
-    for (std::size_t i = 0; i < sides_.size(); ++i) {
-      const WorkCone& a = sides_[i];
+    for (const WorkCone& a : sides_) {
       const double d = norm2d(a.x - m.x_m, a.y - m.y_m);
       nearest = std::min(nearest, d);
       to_side[a.side] = std::min(to_side[a.side], d);
-      for (std::size_t j = i + 1; j < sides_.size(); ++j) {
-        const WorkCone& b = sides_[j];
-        const double ux = b.x - a.x, uy = b.y - a.y, len2 = ux * ux + uy * uy;
-        if (b.side != a.side || len2 > span2 || len2 < 1e-12) continue;
-        // The line through them, up to one chord length past either end.
-        const double t = ((m.x_m - a.x) * ux + (m.y_m - a.y) * uy) / len2;
-        if (t < -1.0 || t > 2.0) continue;
-        to_side[a.side] =
-            std::min(to_side[a.side], norm2d(a.x + t * ux - m.x_m, a.y + t * uy - m.y_m));
-      }
+    }
+    for (const auto& [i, j] : chords_) {
+      const WorkCone& a = sides_[i];
+      const double ux = sides_[j].x - a.x, uy = sides_[j].y - a.y, len2 = ux * ux + uy * uy;
+      const double t = ((m.x_m - a.x) * ux + (m.y_m - a.y) * uy) / len2;
+      if (t < -1.0 || t > 2.0) continue;
+      to_side[a.side] =
+          std::min(to_side[a.side], norm2d(a.x + t * ux - m.x_m, a.y + t * uy - m.y_m));
     }
     if (nearest < 0.8) continue;
     int side = to_side[0] <= to_side[1] ? 0 : 1;

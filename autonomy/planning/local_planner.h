@@ -7,8 +7,8 @@
 //      orange once it stays orange, and a boundary cone whose classified side
 //      flips keeps the side with more summed evidence (p_left - p_right);
 //      orange cones take the side whose boundary passes nearest (cones and
-//      the lines through cones of one side up to orange_boundary_span_m
-//      apart, a chord past either end).
+//      the lines from each to its nearest same-side neighbours, up to
+//      orange_boundary_span_m apart, a chord past either end).
 //   2. each Left cone pairs with its nearest Right cone (and vice versa) when
 //      min_pair_distance <= d <= max_pair_distance and the pair is not skewed
 //      (pair_max_skew_rad from the boundary normal); midpoints, deduplicated.
@@ -21,6 +21,7 @@
 //      path_spacing_m; widths from the pairs.
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include "autonomy/io.h"
@@ -39,8 +40,8 @@ struct PlannerConfig {
   double max_range_m = 30.0;          // ignore cones farther than this from the car
   double merge_radius_m = 0.7;        // a re-seen cone within this of a remembered one updates it
   // An orange cone joins the side whose boundary (its cones, and the lines
-  // through cones of one side up to this far apart, a chord past either
-  // end: a start gate's gap) passes nearest.
+  // from each to its nearest neighbour of that side either way, up to this
+  // far apart, a chord past either end: a start gate's gap) passes nearest.
   double orange_boundary_span_m = 12.0;  // [m]
   int max_points = 40;                   // walk length cap (midpoints)
 };
@@ -73,6 +74,7 @@ class LocalPlanner {
   };
   std::vector<WorkCone> cones_;
   std::vector<WorkCone> sides_;  // remembered boundary cones, for the orange cones' sides
+  std::vector<std::pair<std::size_t, std::size_t>> chords_;  // sides_ to a neighbour
   std::vector<Node> mids_;
   std::vector<Node> walk_;
   std::vector<PathPoint> fine_;
