@@ -114,11 +114,17 @@ TEST_F(Table2PairA, MpcHasLowerLateralAccelSpreadAndErrorOverTheLastLap) {
 
 // Pair (b): both clean at their fastest settings, and the MPC's two laps
 // take less time.
-TEST(Table2PairB, MpcIsFasterAtEachOnesFastestCleanSetting) {
+// Seeds 2 and 3 too: the start gate at 14 m/s caught a planner rule for the
+// gate's orange cones (lines through any two boundary cones within 12 m) that
+// seed 1 passed and they did not.
+class Table2PairB : public ::testing::TestWithParam<int> {};
+
+TEST_P(Table2PairB, MpcIsFasterAtEachOnesFastestCleanSetting) {
   double laps[2] = {0.0, 0.0};
   int i = 0;
   for (const char* name : {"table2_b_mpc", "table2_b_pure_pursuit"}) {
-    const sc::Scenario s = library_scenario(name);
+    sc::Scenario s = library_scenario(name);
+    s.seed = static_cast<std::uint64_t>(GetParam());
     const sc::RunOutcome o = run_scenario(s);
     EXPECT_EQ(o.result, "pass") << name << ": " << o.reason;
     ASSERT_EQ(o.laps.size(), 2u) << name;
@@ -128,5 +134,7 @@ TEST(Table2PairB, MpcIsFasterAtEachOnesFastestCleanSetting) {
   }
   EXPECT_LT(laps[0], laps[1]);
 }
+
+INSTANTIATE_TEST_SUITE_P(Seeds, Table2PairB, ::testing::Values(1, 2, 3));
 
 }  // namespace
