@@ -104,30 +104,35 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
   // standing next to a boundary cone is ignored; with no boundary within
   // max_pair_distance_m, the car's side.
   sides_.clear();
+  chords_.clear();
+  const bool any_orange = std::any_of(memory_.begin(), memory_.end(),
+                                      [](const Remembered& m) { return is_orange(m.color); });
   for (const Remembered& m : memory_)
-    if (boundary(m.color))
+    if (any_orange && boundary(m.color))
       sides_.push_back({m.x_m, m.y_m, m.color == ObservedColor::Left ? 0 : 1, false});
   const double span2 = cfg_.orange_boundary_span_m * cfg_.orange_boundary_span_m;
-  chords_.clear();
-  for (std::size_t i = 0; i < sides_.size(); ++i) {
+  // The nearest same-side cone of sides_[i] within the span (sides_.size()
+  // if none), only among those on the far side of (fx, fy) when given.
+  auto neighbour = [&](std::size_t i, double fx, double fy) {
     const WorkCone& a = sides_[i];
-    std::size_t first = sides_.size(), second = sides_.size();
-    double d_first = span2, d_second = span2;
+    std::size_t best = sides_.size();
+    double best_d2 = span2;
     for (std::size_t j = 0; j < sides_.size(); ++j) {
       const WorkCone& b = sides_[j];
-      const double d2 = (b.x - a.x) * (b.x - a.x) + (b.y - a.y) * (b.y - a.y);
-      if (j != i && b.side == a.side && d2 > 1e-12 && d2 <= d_first) d_first = d2, first = j;
+      const double ex = b.x - a.x, ey = b.y - a.y, d2 = ex * ex + ey * ey;
+      if (j == i || b.side != a.side || d2 <= 1e-12 || d2 > best_d2) continue;
+      if ((fx != 0.0 || fy != 0.0) && ex * fx + ey * fy >= 0.0) continue;
+      best_d2 = d2;
+      best = j;
     }
+    return best;
+  };
+  for (std::size_t i = 0; i < sides_.size(); ++i) {
+    const std::size_t first = neighbour(i, 0.0, 0.0);
     if (first == sides_.size()) continue;
-    const double fx = sides_[first].x - a.x, fy = sides_[first].y - a.y;
-    for (std::size_t j = 0; j < sides_.size(); ++j) {
-      const WorkCone& b = sides_[j];
-      const double d2 = (b.x - a.x) * (b.x - a.x) + (b.y - a.y) * (b.y - a.y);
-      if (j != i && b.side == a.side && d2 > 1e-12 && d2 <= d_second &&
-          (b.x - a.x) * fx + (b.y - a.y) * fy < 0.0)
-        d_second = d2, second = j;
-    }
     chords_.push_back({i, first});
+    const std::size_t second =
+        neighbour(i, sides_[first].x - sides_[i].x, sides_[first].y - sides_[i].y);
     if (second != sides_.size()) chords_.push_back({i, second});
   }
   for (const Remembered& m : memory_) {
