@@ -149,19 +149,18 @@ int eval_colour(int argc, char** argv) {
   Common c;
   std::string model;
   scenarios::ColourDatasetConfig cfg;
-  for (int i = 0; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (k == "--help" || k == "-h") {
+  for (ArgWalker a(argc, argv, "eval colour"); a.next();) {
+    const std::string& k = a.arg();
+    if (a.is_help()) {
       std::printf("%s", kColourHelp);
       return 0;
     }
-    if (k.rfind("--", 0) != 0) {
+    if (!a.is_option()) {
       if (!model.empty()) throw std::runtime_error("eval colour: unexpected '" + k + "'");
       model = k;
       continue;
     }
-    if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
-    const std::string v = argv[++i];
+    const std::string v = a.value();
     if (common_option(c, k, v)) continue;
     if (k == "--scheme") {
       if (v == "fsac")
@@ -177,8 +176,7 @@ int eval_colour(int argc, char** argv) {
     } else if (k == "--cone-spacing") {
       to_range(k, v, cfg.spacing_min_m, cfg.spacing_max_m);
     } else {
-      throw std::runtime_error("eval colour: unknown option " + k +
-                               " (see shark eval colour --help)");
+      a.unknown();
     }
   }
   if (model.empty()) throw std::runtime_error("eval colour: MODEL is required");
@@ -220,15 +218,14 @@ int eval_colour(int argc, char** argv) {
 int eval_lidar(int argc, char** argv) {
   Common c;
   scenarios::LidarEvalConfig cfg;
-  for (int i = 0; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (k == "--help" || k == "-h") {
+  for (ArgWalker a(argc, argv, "eval lidar"); a.next();) {
+    const std::string& k = a.arg();
+    if (a.is_help()) {
       std::printf("%s", kLidarHelp);
       return 0;
     }
-    if (k.rfind("--", 0) != 0) throw std::runtime_error("eval lidar: unexpected '" + k + "'");
-    if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
-    const std::string v = argv[++i];
+    if (!a.is_option()) throw std::runtime_error("eval lidar: unexpected '" + k + "'");
+    const std::string v = a.value();
     if (common_option(c, k, v)) continue;
     if (k == "--preset")
       cfg.drive.lidar_preset = v;
@@ -236,8 +233,7 @@ int eval_lidar(int argc, char** argv) {
       if (v != "0" && v != "1") throw std::runtime_error(k + " takes 0 or 1");
       cfg.truth_at_firing_time = v == "1";
     } else
-      throw std::runtime_error("eval lidar: unknown option " + k +
-                               " (see shark eval lidar --help)");
+      a.unknown();
   }
   check(c, "eval lidar");
   sim::lidar_preset(cfg.drive.lidar_preset);
@@ -276,13 +272,13 @@ int eval_detector(int argc, char** argv) {
   std::string model;
   scenarios::DetectorEvalConfig cfg;
   autonomy::YoloDetectorConfig dc;  // the stack's, but for the score threshold below
-  for (int i = 0; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (k == "--help" || k == "-h") {
+  for (ArgWalker a(argc, argv, "eval detector"); a.next();) {
+    const std::string& k = a.arg();
+    if (a.is_help()) {
       std::printf("%s", kDetectorHelp);
       return 0;
     }
-    if (k.rfind("--", 0) != 0) {
+    if (!a.is_option()) {
       if (!model.empty()) throw std::runtime_error("eval detector: unexpected '" + k + "'");
       model = k;
       continue;
@@ -295,9 +291,8 @@ int eval_detector(int argc, char** argv) {
       dc.far_band_union = true;
       continue;
     }
-    if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
-    const std::string v = argv[++i];
-    if (k == "--scan-every") throw std::runtime_error("eval detector: unknown option --scan-every");
+    const std::string v = a.value();
+    if (k == "--scan-every") a.unknown();  // the detector eval takes frames, not scans
     if (common_option(c, k, v)) continue;
     if (k == "--frames-per-track") {
       const long long f = to_int(k, v);
@@ -327,8 +322,7 @@ int eval_detector(int argc, char** argv) {
       else
         throw std::runtime_error("--scheme must be fsac or fsg, got '" + v + "'");
     } else {
-      throw std::runtime_error("eval detector: unknown option " + k +
-                               " (see shark eval detector --help)");
+      a.unknown();
     }
   }
   if (model.empty()) throw std::runtime_error("eval detector: MODEL is required");
@@ -442,13 +436,13 @@ int eval_fig15(int argc, char** argv) {
   std::vector<std::string> sets;
   bool plot = true;
   scenarios::Fig15Config cfg;
-  for (int i = 0; i < argc; ++i) {
-    const std::string k = argv[i];
-    if (k == "--help" || k == "-h") {
+  for (ArgWalker a(argc, argv, "eval fig15"); a.next();) {
+    const std::string& k = a.arg();
+    if (a.is_help()) {
       std::printf("%s", kFig15Help);
       return 0;
     }
-    if (k.rfind("--", 0) != 0) {
+    if (!a.is_option()) {
       if (have_scenario) throw std::runtime_error("eval fig15: unexpected '" + k + "'");
       scenario_path = k;
       have_scenario = true;
@@ -460,10 +454,8 @@ int eval_fig15(int argc, char** argv) {
     }
     if (k != "--tracks" && k != "--seed" && k != "--out" && k != "--bin-m" && k != "--time-limit" &&
         k != "--set")
-      throw std::runtime_error("eval fig15: unknown option " + k +
-                               " (see shark eval fig15 --help)");
-    if (i + 1 >= argc) throw std::runtime_error("option " + k + " needs a value");
-    const std::string v = argv[++i];
+      a.unknown();
+    const std::string v = a.value();
     if (k == "--tracks") {
       tracks = to_int(k, v);
     } else if (k == "--seed") {
