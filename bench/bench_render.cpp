@@ -3,7 +3,8 @@
 // of 150 cones around a 15 m circle, every 10th inner cone a big one, the car
 // on the centreline), and the cost of the label pass and of PNG encoding.
 // cone_triangles: the near meshes of all cones; drawn_triangles: those of
-// the last frame (cones in view, far ones coarse, surely back-facing ones out).
+// the last frame (cones in view, far ones coarse, surely back-facing ones and
+// those that cover no pixel centre out).
 // Issue 5 targets: >= 400 frames/s rendering; >= 100 labelled images/s for
 // `shark dataset camera` (bench_camera_dataset measures the command's loop).
 #include <benchmark/benchmark.h>
@@ -32,9 +33,10 @@ struct Setup {
 
 // Frames of the scene; the car creeps along the circle so no two frames are
 // the same view (the cone buffer stays: the cones do not change).
-void frames(benchmark::State& state, bool noise) {
+void frames(benchmark::State& state, bool noise, bool pixel_cull = true) {
   Setup s(noise);
   render::OsMesaRenderer r(s.cfg);
+  r.set_pixel_cull(pixel_cull);
   tracks::Pose2 car = s.track.start;
   double t = 0.0;
   r.render(s.scene, car, t);  // llvmpipe compiles its shader variants on first use
@@ -51,6 +53,9 @@ void frames(benchmark::State& state, bool noise) {
 }
 void BM_Render300Cones(benchmark::State& s) { frames(s, false); }
 void BM_Render300ConesNoise(benchmark::State& s) { frames(s, true); }
+// Every facing triangle drawn, also those that cover no pixel centre (the
+// same pixels): what the renderer's pixel cull saves.
+void BM_Render300ConesNoPixelCull(benchmark::State& s) { frames(s, false, false); }
 
 // The id pass alone, and id pass + label extraction.
 void BM_IdPass300Cones(benchmark::State& state) {
@@ -119,6 +124,7 @@ void BM_EncodePng(benchmark::State& state) {
 
 BENCHMARK(BM_Render300Cones)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Render300ConesNoise)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Render300ConesNoPixelCull)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdPass300Cones)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Labels300Cones)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LabelledFrameNewScene)->Unit(benchmark::kMillisecond);

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -32,6 +33,10 @@ constexpr double kSkyCullHalfM = kGroundHalfM - 50.0;
 // Cone triangles are left out when the camera lies behind their plane, seen
 // at more than asin(0.1) = 5.7 deg from it: sin^2 of that angle.
 constexpr float kBackFaceSin2 = 0.01f;
+// A triangle is kept when its pixel bounding box, widened by this margin
+// [px], holds a pixel centre of the canvas. llvmpipe snaps vertices to
+// 1/256 px and projects in float; the margin covers both many times over.
+constexpr float kPixelCullMarginPx = 0.02f;
 constexpr std::uint64_t kTextureSeed = 0x6A09E667F3BCC908ull;
 constexpr std::uint64_t kNoiseSeed = 0xBB67AE8584CAA73Bull;
 constexpr std::size_t kNoiseOffsets = std::size_t{1} << 20;  // distinct noise frames
@@ -300,8 +305,12 @@ struct OsMesaRenderer::Impl {
   // bounding sphere (world).
   std::vector<GLsizei> first, count;
   std::vector<Eigen::Vector4d> spheres;
-  std::vector<std::uint32_t> indices;  // the buffer's indices
-  std::vector<float> faces;            // per triangle: centroid xyz, unit normal xyz (world)
+  std::vector<std::uint32_t> indices;         // the buffer's indices
+  std::vector<std::uint32_t> vfirst, vcount;  // per mesh (as first/count): its vertex range
+  std::vector<float> vpos;                    // vertex positions (world), xyz
+  std::vector<float> vuv;                     // this frame: canvas pixel (u, v), u NaN if near
+  bool pixel_cull = true;
+  std::vector<float> faces;  // per triangle: centroid xyz, unit normal xyz (world)
   // The frame's triangles: the cones in view less their surely back-facing
   // triangles; in frame_ibo.
   std::vector<std::uint32_t> frame_idx;
@@ -415,6 +424,7 @@ OsMesaRenderer::~OsMesaRenderer() {
 
 std::size_t OsMesaRenderer::cone_triangles() const { return impl_->triangles_near; }
 std::size_t OsMesaRenderer::drawn_cone_triangles() const { return impl_->drawn; }
+void OsMesaRenderer::set_pixel_cull(bool on) { impl_->pixel_cull = on; }
 
 namespace {
 
@@ -458,6 +468,8 @@ void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
   first.clear();
   count.clear();
   spheres.clear();
+  vfirst.clear();
+  vcount.clear();
   // Near meshes of all cones, then (with `far`) the far meshes: cone i's
   // far mesh is range n + i.
   const std::size_t nc = scene.cones.size();
@@ -467,6 +479,8 @@ void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
       append_cone_mesh(scene.cones[i], static_cast<std::uint32_t>(i + 1), verts, idx, segments);
       first.push_back(static_cast<GLsizei>(i0));
       count.push_back(static_cast<GLsizei>(idx.size() - i0));
+      vfirst.push_back(static_cast<std::uint32_t>(v0));
+      vcount.push_back(static_cast<std::uint32_t>(verts.size() - v0));
       if (segments != kConeSegments) continue;
       Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e30), hi = -lo;
       for (std::size_t k = v0; k < verts.size(); ++k) {
@@ -481,6 +495,9 @@ void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
   for (std::size_t i = 0; i < nc; ++i) triangles_near += static_cast<std::size_t>(count[i]) / 3;
   glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(verts.size() * sizeof(MeshVertex)),
                verts.data(), GL_STATIC_DRAW);
+  vpos.resize(verts.size() * 3);
+  for (std::size_t k = 0; k < verts.size(); ++k) std::copy_n(verts[k].p, 3, &vpos[3 * k]);
+  vuv.assign(verts.size() * 2, 0.0f);
   faces.resize(idx.size() * 2);
   for (std::size_t t = 0; t < idx.size() / 3; ++t) {
     const float* a = verts[idx[3 * t]].p;
@@ -507,7 +524,12 @@ void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
 // only if the camera lies clearly behind its plane (GL would cull it; the
 // margin keeps triangles whose snapped screen winding could differ), so the
 // pixels are those of drawing every triangle, with ~40 % fewer triangles
-// through llvmpipe.
+// through llvmpipe. Of the rest, those whose projected bounding box holds no
+// pixel centre are left out too (pixel_cull): GL samples coverage at pixel
+// centres only, so they make no fragment, but each still cost llvmpipe its
+// vertex and setup work (on the benchmark's ring half the drawn triangles,
+// the far cones' bands; bench_render ~3 % of a frame). Triangles with
+// a vertex at or in front of the near plane's neighbourhood are kept.
 void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d& w2c,
                                 const Eigen::Vector3d& cam_pos) {
   frame_idx.clear();
@@ -521,6 +543,20 @@ void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d&
   const double lod_k = cam.config().lod_px > 0.0 ? 2.0 * cam.fx() / cam.config().lod_px : 1e300;
   const float ex = static_cast<float>(cam_pos.x()), ey = static_cast<float>(cam_pos.y()),
               ez = static_cast<float>(cam_pos.z());
+  const double fx = cam.fx(), fy = cam.fy(), zmin = 1.01 * near;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  // Canvas pixel centres are at whole (u, v) in 0..cw-1 x 0..ch-1. False only
+  // if the triangle surely misses them all (a NaN vertex: kept).
+  const auto covers_pixel_centre = [u_hi = static_cast<float>(cw) - 0.5f,
+                                    v_hi = static_cast<float>(ch) - 0.5f](
+                                       const float* a, const float* b, const float* c) {
+    if (std::isnan(a[0]) || std::isnan(b[0]) || std::isnan(c[0])) return true;
+    const float u0 = std::max(std::min({a[0], b[0], c[0]}) - kPixelCullMarginPx, -0.5f);
+    const float u1 = std::min(std::max({a[0], b[0], c[0]}) + kPixelCullMarginPx, u_hi);
+    const float v0 = std::max(std::min({a[1], b[1], c[1]}) - kPixelCullMarginPx, -0.5f);
+    const float v1 = std::min(std::max({a[1], b[1], c[1]}) + kPixelCullMarginPx, v_hi);
+    return std::ceil(u0) <= std::floor(u1) && std::ceil(v0) <= std::floor(v1);
+  };
   const std::size_t nc = spheres.size();
   drawn = 0;
   for (std::size_t cone = 0; cone < nc; ++cone) {
@@ -533,12 +569,24 @@ void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d&
     const std::size_t i = p.z() > lod_k * r ? nc + cone : cone;
     const std::size_t t0 = static_cast<std::size_t>(first[i]) / 3;
     const std::size_t t1 = t0 + static_cast<std::size_t>(count[i]) / 3;
+    if (pixel_cull) {
+      for (std::uint32_t k = vfirst[i], e = vfirst[i] + vcount[i]; k < e; ++k) {
+        const Eigen::Vector3d q =
+            w2c * Eigen::Vector3d(vpos[3 * k], vpos[3 * k + 1], vpos[3 * k + 2]);
+        const bool ok = q.z() > zmin;
+        vuv[2 * k] = ok ? static_cast<float>(fx * q.x() / q.z() + ccx) : nan;
+        vuv[2 * k + 1] = ok ? static_cast<float>(fy * q.y() / q.z() + ccy) : nan;
+      }
+    }
     for (std::size_t t = t0; t < t1; ++t) {
       const float* fc = &faces[6 * t];
       const float dx = ex - fc[0], dy = ey - fc[1], dz = ez - fc[2];
       const float along = dx * fc[3] + dy * fc[4] + dz * fc[5];
       if (along < 0.0f && along * along > kBackFaceSin2 * (dx * dx + dy * dy + dz * dz)) continue;
-      frame_idx.insert(frame_idx.end(), &indices[3 * t], &indices[3 * t] + 3);
+      const std::uint32_t* tri = &indices[3 * t];
+      if (pixel_cull && !covers_pixel_centre(&vuv[2 * tri[0]], &vuv[2 * tri[1]], &vuv[2 * tri[2]]))
+        continue;
+      frame_idx.insert(frame_idx.end(), tri, tri + 3);
     }
   }
   drawn = frame_idx.size() / 3;

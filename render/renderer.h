@@ -84,6 +84,9 @@ class OsMesaRenderer final : public Renderer {
   // those the last frame drew (the cones in view, far ones at the far mesh).
   std::size_t cone_triangles() const;
   std::size_t drawn_cone_triangles() const;
+  // Leave out cone triangles that cover no pixel centre (on by default; the
+  // pixels are the same either way: for tests and benchmarks).
+  void set_pixel_cull(bool on);
 
  private:
   struct Impl;

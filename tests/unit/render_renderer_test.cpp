@@ -14,6 +14,7 @@
 #include "render/image_io.h"
 #include "render/labels.h"
 #include "render/renderer.h"
+#include "tracks/generator.h"
 
 namespace {
 
@@ -173,6 +174,10 @@ TEST(OsMesaRenderer, FarConesUseTheCoarseMesh) {
   lod_cfg.lod_px = 16.0;
   fine_cfg.lod_px = 0.0;
   OsMesaRenderer lod(lod_cfg), fine(fine_cfg);
+  // The counts below compare the meshes: without the pixel cull, which drops
+  // more of the fine mesh's thin far triangles than of the coarse one's.
+  lod.set_pixel_cull(false);
+  fine.set_pixel_cull(false);
   IdImage a, b;
   lod.render_ids(s, kCar, a);
   const std::size_t lod_drawn = lod.drawn_cone_triangles();
@@ -305,6 +310,44 @@ TEST(OsMesaRenderer, DistortedCameraAgreesWithTheModel) {
     EXPECT_NEAR(l.box.right, l.projected.right, 1.0);
     EXPECT_NEAR(l.box.top, l.projected.top, 1.0);
     EXPECT_NEAR(l.box.bottom, l.projected.bottom, 1.0);
+  }
+}
+
+// Leaving out the cone triangles that cover no pixel centre changes no
+// pixel, colour or id: generated tracks (tilted and knocked-over cones among
+// them) from poses along the centerline, with and without lens distortion
+// (a canvas larger than the image).
+TEST(OsMesaRenderer, PixelCullKeepsEveryPixel) {
+  for (const bool distorted : {false, true}) {
+    CameraConfig c;
+    if (distorted) c.k1 = -0.1, c.k2 = 0.01;
+    OsMesaRenderer culled(c), full(c);
+    full.set_pixel_cull(false);
+    std::size_t drawn_culled = 0, drawn_full = 0;
+    Rng rng(5);
+    const render::AppearanceRanges ranges;
+    for (const std::uint64_t seed : {3u, 8u}) {
+      const tracks::Track track = tracks::generate_track(seed);
+      Scene s;
+      s.cones = render::cones_from_track(track);
+      render::vary_cones(s.cones, ranges, rng);
+      s.look = render::draw_appearance(ranges, rng);
+      for (std::size_t i = 0; i < track.centerline.size(); i += track.centerline.size() / 12) {
+        const auto& p = track.centerline[i];
+        const tracks::Pose2 car{p.x_m, p.y_m, p.heading_rad};
+        const auto a = culled.render(s, car, 0.1 * static_cast<double>(i));
+        drawn_culled += culled.drawn_cone_triangles();
+        const auto b = full.render(s, car, 0.1 * static_cast<double>(i));
+        drawn_full += full.drawn_cone_triangles();
+        ASSERT_EQ(a.rgb, b.rgb) << "track " << seed << " point " << i << " distorted " << distorted;
+        IdImage ia, ib;
+        culled.render_ids(s, car, ia);
+        full.render_ids(s, car, ib);
+        ASSERT_EQ(ia.id, ib.id) << "track " << seed << " point " << i;
+      }
+    }
+    // The cull is at work: far cones' bands fall between pixel centres.
+    EXPECT_LT(drawn_culled, drawn_full - drawn_full / 10) << "distorted " << distorted;
   }
 }
 
