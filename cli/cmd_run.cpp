@@ -96,6 +96,22 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
       else
         std::printf("lap not closed\n");
     }
+    if (o.mpc) {
+      const autonomy::MpcDiagnostics& d = *o.mpc;
+      const auto& b = d.solves_by_iterations;
+      std::printf(
+          "  mpc: %llu solves, %.2f iterations/solve (0-1: %llu, 2: %llu, 3: %llu, 4-6: %llu, "
+          "7-15: %llu, 16+: %llu), %llu failed, %llu at the cap, %llu steps on a shifted plan, "
+          "%llu on pure pursuit\n",
+          static_cast<unsigned long long>(d.solves),
+          d.solves ? static_cast<double>(d.total_iterations) / static_cast<double>(d.solves) : 0.0,
+          static_cast<unsigned long long>(b[0]), static_cast<unsigned long long>(b[1]),
+          static_cast<unsigned long long>(b[2]), static_cast<unsigned long long>(b[3]),
+          static_cast<unsigned long long>(b[4]), static_cast<unsigned long long>(b[5]),
+          static_cast<unsigned long long>(d.failures), static_cast<unsigned long long>(d.cap_hits),
+          static_cast<unsigned long long>(d.shifted_plan_steps),
+          static_cast<unsigned long long>(d.fallback_steps));
+    }
     const auto& T = o.timing;
     std::printf(
         "  wall time: physics %.2f s, sensors %.2f s, LiDAR cast %.2f s, camera render %.2f s, "

@@ -39,6 +39,7 @@
 // the simulation); max_cpu_time_s is Ipopt's own safety cap.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -144,6 +145,9 @@ struct MpcDiagnostics {
   std::uint64_t failures = 0;  // failed solves in total
   std::uint64_t cap_hits = 0;  // iteration or time cap reached
   std::uint64_t total_iterations = 0;
+  // Solves by Ipopt iterations: 0-1, 2, 3, 4-6, 7-15, 16 and more.
+  std::array<std::uint64_t, 6> solves_by_iterations{};
+  int max_iterations_seen = 0;
   std::uint64_t shifted_plan_steps = 0;  // steps driven on a shifted old plan
   std::uint64_t fallback_steps = 0;      // steps driven by pure pursuit
   std::uint64_t warm_resets = 0;

@@ -555,6 +555,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       std::max(0.0, out.wall_time_s - out.timing.physics_s - out.timing.sensors_s -
                         out.timing.lidar_s - out.timing.camera_s - out.timing.stack_s);
   out.timing.stack_parts = stack.diagnostics().timing;
+  if (const autonomy::MpcDiagnostics* m = stack.diagnostics().mpc) out.mpc = *m;
   out.state_hash = world.state_hash();
   out.final_as_state = autonomy::to_string(stack.state());
   return out;

@@ -72,6 +72,9 @@ struct RunOutcome {
     double other_s = 0.0;
     autonomy::StackTiming stack_parts;  // stack_s by module (autonomy/stack.h)
   } timing;
+  // The MPC's solver record (controller: mpc; empty for pure pursuit):
+  // solves, iterations, failures and the failure policy's steps.
+  std::optional<autonomy::MpcDiagnostics> mpc;
   std::uint64_t state_hash = 0;  // sim::World::state_hash() at the end
   std::uint64_t physics_steps = 0;
   std::string final_as_state;

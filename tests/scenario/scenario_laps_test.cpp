@@ -30,7 +30,7 @@ sc::Scenario library(const std::string& name) {
   return s;
 }
 
-void expect_clean_pass(const std::string& name, int laps) {
+sc::RunOutcome expect_clean_pass(const std::string& name, int laps) {
   SCOPED_TRACE(name);
   const sc::RunOutcome o = run_scenario(library(name));
   EXPECT_EQ(o.result, "pass") << o.reason;
@@ -47,11 +47,17 @@ void expect_clean_pass(const std::string& name, int laps) {
       "%.1f s, %.0fx\n",
       name.c_str(), o.laps.size(), o.lap_total_s, o.metrics.avg_speed_mps,
       o.metrics.lateral_error_rms_m, o.metrics.max_lat_accel_mps2, o.sim_time_s, o.realtime_factor);
+  return o;
 }
 
 }  // namespace
 
-TEST(ScenarioLaps, TestFieldFsac) { expect_clean_pass("fsac_test_field", 2); }
+TEST(ScenarioLaps, TestFieldFsac) {
+  const sc::RunOutcome o = expect_clean_pass("fsac_test_field", 2);
+  // Pure pursuit: no solver record in the outcome (nor a "mpc" section in the report).
+  EXPECT_FALSE(o.mpc.has_value());
+  EXPECT_EQ(sc::report_json(o).find("\"mpc\""), std::string::npos);
+}
 TEST(ScenarioLaps, Acceleration) { expect_clean_pass("acceleration", 1); }
 TEST(ScenarioLaps, Skidpad) { expect_clean_pass("skidpad", 4); }
 TEST(ScenarioLaps, AutocrossA) { expect_clean_pass("autocross_a", 1); }

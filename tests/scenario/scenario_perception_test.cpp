@@ -7,6 +7,7 @@
 #include <string>
 
 #include "scenarios/config_io.h"
+#include "scenarios/runner/report.h"
 #include "scenarios/runner/runner.h"
 #include "tests/scenario/scenario_support.h"
 
@@ -51,4 +52,17 @@ TEST(MpcTestField, CompletesFsacWithoutPenalties) {
   const sc::RunOutcome o = run_scenario(s);
   expect_clean_finish(o);
   EXPECT_LT(o.metrics.lateral_error_rms_m, 0.3);
+  // The solver's record reaches the report: a solve per stack step while
+  // driving, each in one histogram bin, and none left on pure pursuit.
+  ASSERT_TRUE(o.mpc.has_value());
+  const auto& d = *o.mpc;
+  EXPECT_GT(d.solves, 200u);  // 2 laps of ~8 s at 20 Hz
+  std::uint64_t binned = 0;
+  for (const std::uint64_t b : d.solves_by_iterations) binned += b;
+  EXPECT_EQ(binned, d.solves);
+  EXPECT_GE(d.total_iterations, d.solves);
+  EXPECT_LE(d.max_iterations_seen, s.autonomy.mpc.max_iterations);
+  EXPECT_FALSE(d.request_emergency);
+  const std::string json = sc::report_json(o);
+  EXPECT_NE(json.find("\"mpc\": {\"solves\": " + std::to_string(d.solves)), std::string::npos);
 }
