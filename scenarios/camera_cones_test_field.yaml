@@ -29,6 +29,11 @@ autonomy:
     lidar_odometry: {method: icp}
   perception:
     cones: camera
+  # Raw camera boxes go straight to the planner (no map to filter them): a
+  # cone must be seen in 2 frames before the path uses it. Single-frame
+  # ghosts (a box placed 2-3 m short, or of the wrong colour) bent the path
+  # into a cone on seeds 34 and 57 of 1-60 (2026-12-13); one frame costs 0.1 s.
+  planner: {min_sightings: 2}
 criteria:
   must_finish: true
   max_doo: 0

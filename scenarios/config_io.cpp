@@ -366,6 +366,8 @@ const Table<autonomy::PlannerConfig>& planner_table() {
       real("orange_boundary_span_m", &P::orange_boundary_span_m, 0.0, 100.0, "m",
            "boundary gap an orange cone's side is judged across"),
       integer("max_points", &P::max_points, 2, 10000, "midpoints in a walk"),
+      integer("min_sightings", &P::min_sightings, 1, 1000,
+              "frames that must see a cone before the path uses it"),
   };
   return t;
 }

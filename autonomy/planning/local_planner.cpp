@@ -68,6 +68,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
       if (m.stamp_s == now || dx * dx + dy * dy >= merge2) continue;
       // The same cone seen again.
       m.x_m = wx, m.y_m = wy, m.stamp_s = now;
+      ++m.hits;
       if (boundary(o.color)) m.side_votes += vote;
       if (is_orange(o.color)) {
         m.color = o.color;  // orange is told by size, surer than a side guess
@@ -88,6 +89,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
   const double range2 = cfg_.max_range_m * cfg_.max_range_m;
   for (const Remembered& m : memory_) {
     const double dx = m.x_m - state.x_m, dy = m.y_m - state.y_m;
+    if (m.hits < cfg_.min_sightings) continue;
     if (dx * dx + dy * dy > range2 || body_x(m.x_m, m.y_m) < -3.0) continue;
     if (m.color == ObservedColor::Left) cones_.push_back({m.x_m, m.y_m, 0, false});
     if (m.color == ObservedColor::Right) cones_.push_back({m.x_m, m.y_m, 1, false});
@@ -108,7 +110,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
   const bool any_orange = std::any_of(memory_.begin(), memory_.end(),
                                       [](const Remembered& m) { return is_orange(m.color); });
   for (const Remembered& m : memory_)
-    if (any_orange && boundary(m.color))
+    if (any_orange && boundary(m.color) && m.hits >= cfg_.min_sightings)
       sides_.push_back({m.x_m, m.y_m, m.color == ObservedColor::Left ? 0 : 1, false});
   const double span2 = cfg_.orange_boundary_span_m * cfg_.orange_boundary_span_m;
   // The nearest same-side cone of sides_[i] within the span (sides_.size()
@@ -136,7 +138,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     if (second != sides_.size()) chords_.push_back({i, second});
   }
   for (const Remembered& m : memory_) {
-    if (!is_orange(m.color)) continue;
+    if (!is_orange(m.color) || m.hits < cfg_.min_sightings) continue;
     const double dx = m.x_m - state.x_m, dy = m.y_m - state.y_m;
     if (dx * dx + dy * dy > range2 || body_x(m.x_m, m.y_m) < -3.0) continue;
     double nearest = std::numeric_limits<double>::infinity();

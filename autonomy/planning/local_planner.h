@@ -44,6 +44,9 @@ struct PlannerConfig {
   // far apart, a chord past either end: a start gate's gap) passes nearest.
   double orange_boundary_span_m = 12.0;  // [m]
   int max_points = 40;                   // walk length cap (midpoints)
+  // Frames that must see a cone before the path uses it: 1 takes it at once;
+  // 2 keeps out single-frame ghosts (raw camera detections without the map).
+  int min_sightings = 1;
 };
 
 class LocalPlanner {
@@ -60,6 +63,7 @@ class LocalPlanner {
     double x_m, y_m, stamp_s;
     ObservedColor color;
     double side_votes;  // summed left-minus-right evidence (boundary cones)
+    int hits = 1;       // frames that saw it
   };
   std::vector<Remembered> memory_;
   // Per-update work buffers, kept to avoid allocation in the loop.

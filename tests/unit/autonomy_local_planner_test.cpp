@@ -229,3 +229,39 @@ TEST(LocalPlanner, MemoryBridgesAnEmptyFrameAndForgets) {
   EXPECT_FALSE(planner.update(pose(1, 0, 0), empty));
   EXPECT_TRUE(planner.path().empty());
 }
+
+// min_sightings 2: a cone one frame shows and the next does not is kept out
+// of the path (a camera ghost), one seen twice is used. The ghost is a
+// right-side cone 2.2 m right of the left boundary, in the middle of the
+// lane: taken at once (min_sightings 1), it pairs with the left cones and
+// pulls the path towards them.
+TEST(LocalPlanner, SightingsKeepASingleFrameGhostOut) {
+  const auto cones = corridor(2.0, true, true);
+  std::vector<WorldCone> with_ghost = cones;
+  with_ghost.push_back({12.5, -0.2, ObservedColor::Right});
+  // Largest |lateral| of the path points between x = 10 and 15.
+  auto offset_near_ghost = [](const std::vector<PathPoint>& path) {
+    double worst = 0.0;
+    for (const auto& p : path)
+      if (p.x_m > 10.0 && p.x_m < 15.0) worst = std::max(worst, std::abs(p.y_m));
+    return worst;
+  };
+  for (const int sightings : {1, 2}) {
+    PlannerConfig cfg;
+    cfg.min_sightings = sightings;
+    LocalPlanner planner(cfg);
+    const auto st0 = pose(0.0, 0.0, 0.0), st1 = pose(0.5, 0.0, 0.0);
+    const bool first = planner.update(st0, observe(cones, 0.0, 0.0, 0.0, 0.0));
+    // Needs a second frame before any cone is used.
+    EXPECT_EQ(first, sightings == 1);
+    ASSERT_TRUE(planner.update(st1, observe(with_ghost, 0.5, 0.0, 0.0, 0.1)));
+    const double off = offset_near_ghost(planner.path());
+    if (sightings == 1)
+      EXPECT_GT(off, 0.4) << "the ghost should bend the path when taken at once";
+    else
+      EXPECT_LT(off, 0.1) << "a ghost seen once must not move the path";
+    // Seen again, it counts (min_sightings 2: the second sighting).
+    ASSERT_TRUE(planner.update(pose(1.0, 0.0, 0.0), observe(with_ghost, 1.0, 0.0, 0.0, 0.2)));
+    EXPECT_GT(offset_near_ghost(planner.path()), 0.4) << "min_sightings " << sightings;
+  }
+}
