@@ -253,4 +253,7 @@ TEST_P(CameraConesTestField, CompletesFsacWithoutPenalties) {
 // Seed 9: at the start gate a misplaced red cone stood nearer the right gate
 // cones than any blue one, and the gate cones joined the left side (2 cones
 // hit) until orange cones took the side of the boundary passing nearest.
-INSTANTIATE_TEST_SUITE_P(Seeds, CameraConesTestField, ::testing::Values(1, 9));
+// Seed 57: just past the start line a right-side box seen in one frame drew
+// the left gate cone to the right side (a cone hit) until the scenario's
+// planner took cones only once two frames had seen them (min_sightings 2).
+INSTANTIATE_TEST_SUITE_P(Seeds, CameraConesTestField, ::testing::Values(1, 9, 57));
