@@ -77,7 +77,10 @@ int drive_track(const tracks::Track& track, const DriveConfig& cfg, Rng& rng,
   };
   record(0);
 
+  // Built once, restarted for each revolution taken (as good as a new one,
+  // without rebuilding its tables and cone grid every time).
   std::optional<sim::LidarSim> lidar;
+  bool lidar_on = false;
   std::int64_t next_rev = -1;  // revolution index to take next (-1: not driving yet)
   autonomy::ConeObservations frame;
   bool fresh = false;
@@ -102,9 +105,14 @@ int drive_track(const tracks::Track& track, const DriveConfig& cfg, Rng& rng,
     if (as == autonomy::AsState::Finished || as == autonomy::AsState::Emergency) break;
     if (as != autonomy::AsState::Driving) continue;
     if (next_rev < 0) next_rev = static_cast<std::int64_t>(k1) / rev_steps + 1;
-    if (!lidar && static_cast<std::int64_t>(k1) + 2 >= next_rev * rev_steps)
-      lidar.emplace(lcfg, cfg.scene);
-    if (!lidar) continue;
+    if (!lidar_on && static_cast<std::int64_t>(k1) + 2 >= next_rev * rev_steps) {
+      if (lidar)
+        lidar->restart();
+      else
+        lidar.emplace(lcfg, cfg.scene);
+      lidar_on = true;
+    }
+    if (!lidar_on) continue;
     std::optional<autonomy::LidarScan> scan = lidar->step(world, lidar_rng);
     if (!scan) continue;
     // The pose at the stamp, interpolated between the two steps around it.
@@ -120,7 +128,7 @@ int drive_track(const tracks::Track& track, const DriveConfig& cfg, Rng& rng,
     if (!on_scan(*scan, pose, world)) break;
     const auto rev = static_cast<std::int64_t>(std::llround(scan->stamp_s / period_s));
     next_rev = rev + cfg.scan_every;
-    if (cfg.scan_every > 1) lidar.reset();
+    if (cfg.scan_every > 1) lidar_on = false;
   }
   return taken;
 }

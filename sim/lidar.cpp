@@ -297,6 +297,9 @@ struct LidarSim::Impl {
   // the column's line at all: the per-ray test (dist2 > bound2) would
   // reject the others for every channel (the margin covers the rounding of
   // the per-ray direction), so they are skipped without changing a bit.
+  // A cell none of whose cones comes near is not kept at all: it would test
+  // nothing, and where a ray stops at it, it stops at the next kept cell's
+  // first test (that cell's prev_exit_rho is at least this one's exit).
   struct Span {
     std::uint32_t cell;
     double exit_rho;       // where the line leaves the cell
@@ -314,11 +317,26 @@ struct LidarSim::Impl {
   };
   mutable ColumnWalk walk;
   // ground_hit's plane result per channel for the last (h0, hd) it saw.
+  // With it the ray's entry below the cone tops (below_cone_tops' ta) and
+  // the intensity of that ground hit, as emitted when nothing nearer is hit.
   struct PlaneMemo {
     double h0 = std::numeric_limits<double>::quiet_NaN(), hd = 0.0, t = 0.0, cos_inc = 0.0;
+    double ta = 0.0;
+    float intensity = 0.0f;
   };
   mutable std::vector<PlaneMemo> plane_memo;
   bool level_mount = false;  // mount without roll and pitch
+  // Level mount on level ground (no slope): a channel's world direction has
+  // the z component mount_r[8] sin(e) whatever the column (the mount's zero
+  // terms add signed zeros), and so has its height rate hd. rises[ch]: that
+  // value is > 0, so the channel's rays rise from the start; fire_column
+  // skips them before working out their direction, as the hd test would.
+  std::vector<std::uint8_t> rises;
+  std::vector<int> low_channels;  // those with rises[ch] == 0, in order
+  std::vector<int> all_channels;  // 0 .. channels - 1
+  // ... and when that value is non-zero for every channel, it is the ray's
+  // dw[2] and hd exactly: flat_dz[ch] (empty otherwise).
+  std::vector<double> flat_dz;
 
   // Revolution state.
   bool started = false;
@@ -372,6 +390,20 @@ struct LidarSim::Impl {
                          cp * cr};
     std::copy(r, r + 9, mount_r);
     level_mount = cfg.mount.roll_rad == 0.0 && cfg.mount.pitch_rad == 0.0;
+    rises.assign(static_cast<std::size_t>(channels), 0);
+    if (level_mount && mount_r[6] == 0.0 && mount_r[7] == 0.0 && scene.ground.slope_x == 0.0 &&
+        scene.ground.slope_y == 0.0) {
+      for (int i = 0; i < channels; ++i) {
+        const double dz = mount_r[8] * ch_sin[static_cast<std::size_t>(i)];
+        rises[static_cast<std::size_t>(i)] = dz > 0.0;
+        flat_dz.push_back(dz);
+      }
+      if (std::find(flat_dz.begin(), flat_dz.end(), 0.0) != flat_dz.end()) flat_dz.clear();
+    }
+    for (int i = 0; i < channels; ++i) {
+      all_channels.push_back(i);
+      if (!rises[static_cast<std::size_t>(i)]) low_channels.push_back(i);
+    }
     half_div = 0.5 * cfg.beam_divergence_rad;
     const double margin = half_div * cfg.max_range_m;
     shapes[0] = ShapeK(kSmallCone, margin);
@@ -699,12 +731,23 @@ struct LidarSim::Impl {
   void walk_cone_hits(Ray& r, double h0, double hd, HitInfo& best) const {
     double ta = 0.0, tb = best.t;
     if (!below_cone_tops(h0, hd, ta, tb)) return;
+    walk_cone_hits_in(r, ta, tb, best);
+  }
+
+  // The same for the part [ta, tb] of the ray below the cone tops.
+  void walk_cone_hits_in(Ray& r, double ta, double tb, HitInfo& best) const {
     const double len = std::sqrt(r.d2);
     const double rho_a = ta * len, rho_b = tb * len;
     if (!walk.done && walk.last_exit < rho_b) extend_walk(rho_b);
     bool ready = false;
-    for (const Span& sp : walk.spans) {
-      if (sp.exit_rho <= rho_a) continue;
+    // The spans leaving before rho_a are skipped by a binary search
+    // (exit_rho never decreases along the walk), as the loop's first test
+    // would skip them one by one.
+    const auto first =
+        std::partition_point(walk.spans.begin(), walk.spans.end(),
+                             [rho_a](const Span& sp) { return sp.exit_rho <= rho_a; });
+    for (auto it = first; it != walk.spans.end(); ++it) {
+      const Span& sp = *it;
       // The empty cells before this one: a walk over them would have
       // stopped at the last one entered (past rho_a).
       const double pe = sp.prev_exit_rho;
@@ -865,8 +908,10 @@ struct LidarSim::Impl {
     while (!done && last_exit < rho) {
       const auto cell = static_cast<std::uint32_t>(static_cast<std::size_t>(iy) * nx + ix);
       const double t_exit = std::min(tmx, tmy);
-      if (cell_start[cell] != cell_start[cell + 1])
-        w.spans.push_back({cell, t_exit, last_exit, near_mask(cell)});
+      if (cell_start[cell] != cell_start[cell + 1]) {
+        const std::uint64_t near = near_mask(cell);
+        if (near != 0) w.spans.push_back({cell, t_exit, last_exit, near});
+      }
       last_exit = t_exit;
       // One step in x or in y, chosen without a branch (the same numbers).
       const bool in_x = tmx < tmy;
@@ -931,7 +976,7 @@ struct LidarSim::Impl {
     const double p_drop = cfg.dropout_probability;
     HitInfo hit;
     // One ray's return into scan (after the hit: noise, range gate).
-    auto emit = [&](int ch, const double ds[3]) {
+    auto emit = [&](int ch, const double ds[3], float inten) {
       double range = hit.t;
       if (sigma > 0.0) range += sigma * rng.normal();
       if (range < cfg.min_range_m || range > cfg.max_range_m) return;
@@ -939,7 +984,7 @@ struct LidarSim::Impl {
       p.x_m = static_cast<float>(range * ds[0]);
       p.y_m = static_cast<float>(range * ds[1]);
       p.z_m = static_cast<float>(range * ds[2]);
-      p.intensity = static_cast<float>(intensity(hit));
+      p.intensity = inten;
       p.ring = static_cast<std::uint16_t>(ch);
       p.time_offset_s = time_offset;
       scan.points.push_back(p);
@@ -958,7 +1003,7 @@ struct LidarSim::Impl {
         if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
         double ds[3], dw[3];
         directions(ch, ds, dw);
-        if (cast_ray(o, dw, cfg.max_range_m, hit)) emit(ch, ds);
+        if (cast_ray(o, dw, cfg.max_range_m, hit)) emit(ch, ds, static_cast<float>(intensity(hit)));
       }
       return;
     }
@@ -973,30 +1018,65 @@ struct LidarSim::Impl {
     const double h0 = o[2] - (g.slope_x * o[0] + g.slope_y * o[1]);
     const bool no_boxes = boxes.empty();
     const double tmax = cfg.max_range_m;
-    for (int ch = 0; ch < channels; ++ch) {
-      if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
-      double ds[3], dw[3];
-      directions(ch, ds, dw);
-      const double hd = dw[2] - (g.slope_x * dw[0] + g.slope_y * dw[1]);
+    const bool skip_rising = h0 > cone_env && no_boxes;
+    // With no draws to make and the rising channels skipped, only the
+    // others are visited.
+    const bool only_low = !(p_drop > 0.0) && skip_rising;
+    const int* list = only_low ? low_channels.data() : all_channels.data();
+    const int n_list = only_low ? static_cast<int>(low_channels.size()) : channels;
+    for (int li = 0; li < n_list; ++li) {
+      const int ch = list[li];
+      if (!only_low) {
+        if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
+        if (skip_rising && rises[static_cast<std::size_t>(ch)]) continue;
+      }
+      double ds[3], dw[3], hd;
+      if (!flat_dz.empty()) {
+        // directions() and hd without the terms that add signed zeros.
+        ds[0] = ch_cos[static_cast<std::size_t>(ch)] * ca;
+        ds[1] = ch_cos[static_cast<std::size_t>(ch)] * sa;
+        ds[2] = ch_sin[static_cast<std::size_t>(ch)];
+        dw[0] = rw[0] * ds[0] + rw[1] * ds[1] + rw[2] * ds[2];
+        dw[1] = rw[3] * ds[0] + rw[4] * ds[1] + rw[5] * ds[2];
+        dw[2] = hd = flat_dz[static_cast<std::size_t>(ch)];
+      } else {
+        directions(ch, ds, dw);
+        hd = dw[2] - (g.slope_x * dw[0] + g.slope_y * dw[1]);
+      }
       // Rising above every cone (and the undulation): only boxes can be hit.
       if (hd >= 0.0 && h0 > cone_env && no_boxes) continue;
       Ray r{{o[0], o[1], o[2]}, {dw[0], dw[1], dw[2]}, dw[0] * dw[0] + dw[1] * dw[1], 0.0, 0.0, {}};
       hit = HitInfo{};
       hit.t = tmax;
+      const PlaneMemo* plane = nullptr;
       if (und_a == 0.0) {
         // The plane: on flat ground h0 and hd repeat column after column,
-        // so the last division of the channel is reused when they do.
+        // so the last divisions of the channel are reused when they do.
         if (!(h0 < 0.0 || hd >= 0.0)) {
           auto& mm = plane_memo[static_cast<std::size_t>(ch)];
-          if (!(mm.h0 == h0 && mm.hd == hd)) mm = {h0, hd, h0 / -hd, std::abs(hd) * plane_inv_norm};
+          if (!(mm.h0 == h0 && mm.hd == hd)) {
+            mm = {h0, hd, h0 / -hd, std::abs(hd) * plane_inv_norm, 0.0, 0.0f};
+            double tb = kInf;
+            below_cone_tops(h0, hd, mm.ta, tb);  // hd < 0: sets ta only
+            mm.intensity =
+                static_cast<float>(intensity(HitInfo{mm.t, mm.cos_inc, g.reflectivity, 1.0}));
+          }
           if (mm.t < hit.t) hit = {mm.t, mm.cos_inc, g.reflectivity, 1.0};
+          plane = &mm;
         }
       } else {
         wavy_ground_hit(r, h0, hd, hit);
       }
       if (!no_boxes) box_hits(r, hit);
-      walk_cone_hits(r, h0, hd, hit);
-      if (hit.t < tmax) emit(ch, ds);
+      if (plane)
+        walk_cone_hits_in(r, plane->ta, hit.t, hit);
+      else
+        walk_cone_hits(r, h0, hd, hit);
+      if (!(hit.t < tmax)) continue;
+      // Every hit replaces a farther one: still at the plane's range, the
+      // hit is the plane's.
+      emit(ch, ds,
+           plane && hit.t == plane->t ? plane->intensity : static_cast<float>(intensity(hit)));
     }
   }
 
@@ -1027,6 +1107,20 @@ struct LidarSim::Impl {
     auto it = queue.end();
     while (it != queue.begin() && std::prev(it)->first > deliver) --it;
     queue.emplace(it, deliver, std::move(scan));
+  }
+
+  void restart() {
+    started = false;
+    t_prev = 0.0;
+    std::fill(prev_pose, prev_pose + 3, 0.0);
+    next_col = 0;
+    cur_rev = -1;
+    cur_full = false;
+    std::fill(rev_pose, rev_pose + 3, 0.0);
+    cur = autonomy::LidarScan{};
+    have_last = false;
+    last_good = autonomy::LidarScan{};
+    queue.clear();
   }
 
   std::optional<autonomy::LidarScan> step(const World& world, Rng& rng) {
@@ -1084,6 +1178,8 @@ LidarSim::LidarSim(const LidarConfig& cfg, const SceneConfig& scene)
     : impl_(std::make_unique<Impl>(cfg, scene)), cfg_(cfg) {}
 
 LidarSim::~LidarSim() = default;
+
+void LidarSim::restart() { impl_->restart(); }
 
 std::optional<autonomy::LidarScan> LidarSim::step(const World& world, Rng& rng) {
   return impl_->step(world, rng);

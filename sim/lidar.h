@@ -94,6 +94,11 @@ class LidarSim {
   // looking backwards and sweep clockwise. Faults are judged at the time a
   // revolution completes; a delayed scan comes out of a later step().
   std::optional<autonomy::LidarScan> step(const World& world, Rng& rng);
+  // Back to the state of a new LidarSim (no revolution begun, no scan
+  // queued), keeping what depends only on the config and the cones (the
+  // direction tables and the cone grid): the same scans as a new one, built
+  // cheaper. For tools that take one revolution now and then.
+  void restart();
   // One ray in world frame against the scene (cones as placed in `world`;
   // compares them with the stored grid first, O(cones)): distance to the
   // first hit within max_range_m, or nullopt. For tests and tools.

@@ -509,6 +509,49 @@ TEST(LidarScan, SameSeedSamePoints) {
   }
 }
 
+// restart() (kept tables and cone grid) gives the scans a new LidarSim
+// gives from the same step and generator state, on a moving, turning car.
+TEST(LidarScan, RestartGivesTheScansOfANewSensor) {
+  const tracks::Track track = track_with({{8.0, 2.0, tracks::ConeRole::Left},
+                                          {8.0, -2.0, tracks::ConeRole::Right},
+                                          {12.0, 0.0, tracks::ConeRole::BigOrange},
+                                          {5.0, 1.5, tracks::ConeRole::Left}});
+  World w(track, VehicleParams{}, WorldConfig{});
+  autonomy::ControlCommand cmd;
+  cmd.throttle = 0.5;
+  cmd.steer_rad = 0.1;
+  w.command(cmd);
+  LidarConfig cfg = lidar_preset("vlp16");
+  cfg.dropout_probability = 0.05;
+  LidarSim reused(cfg, SceneConfig{});
+  Rng rng_a(3);
+  const int steps_before = static_cast<int>(std::lround(0.23 / w.config().dt_s));
+  int before = 0;
+  for (int i = 0; i < steps_before; ++i) {
+    w.step();
+    before += reused.step(w, rng_a).has_value() ? 1 : 0;
+  }
+  ASSERT_EQ(before, 2);  // and a third revolution half fired
+  reused.restart();
+  LidarSim fresh(cfg, SceneConfig{});
+  Rng rng_b = rng_a;
+  int compared = 0;
+  const int steps_after = static_cast<int>(std::lround(0.35 / w.config().dt_s));
+  for (int i = 0; i < steps_after; ++i) {
+    w.step();
+    const auto a = reused.step(w, rng_a);
+    const auto b = fresh.step(w, rng_b);
+    ASSERT_EQ(a.has_value(), b.has_value()) << "step " << i;
+    if (!a) continue;
+    EXPECT_EQ(a->stamp_s, b->stamp_s);
+    EXPECT_GT(a->points.size(), 10000u);
+    EXPECT_TRUE(same_points(*a, *b)) << "step " << i;
+    ++compared;
+  }
+  EXPECT_GE(compared, 2);
+  EXPECT_EQ(rng_a.next_u64(), rng_b.next_u64());  // the same number of draws
+}
+
 TEST(LidarScan, DropoutFraction) {
   LidarConfig cfg = lidar_preset("vlp16");
   cfg.dropout_probability = 0.25;

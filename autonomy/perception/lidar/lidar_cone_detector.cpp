@@ -135,8 +135,13 @@ struct LidarConeDetector::Impl {
     std::vector<float> bin_z;  // lowest z per (sector, bin), +inf when empty
     std::vector<float> bin_r;
     double c0 = 0.0, cx = 0.0, cy = 0.0;  // the near ground plane z = c0 + cx x + cy y
-    std::vector<Line> lines;              // all sectors, each sector's sorted by range
-    std::vector<int> sector_first;        // lines of sector s: [sector_first[s], sector_first[s+1])
+    std::vector<double> plane_b;          // per sector: the plane's slope along it
+    struct PlanePoint {
+      double x, y, z, r;  // a bin's lowest point (z from a float), levelled sensor frame
+    };
+    std::vector<PlanePoint> plane_pts;  // fit_plane's input
+    std::vector<Line> lines;            // all sectors, each sector's sorted by range
+    std::vector<int> sector_first;      // lines of sector s: [sector_first[s], sector_first[s+1])
   };
   Segmentation seg;
 
@@ -198,15 +203,18 @@ struct LidarConeDetector::Impl {
       if (!q.allFinite()) continue;
       // (1 x + 0 y + 0 z is x: the same numbers without the product.)
       Eigen::Vector3f l = level_mount ? q : Eigen::Vector3f(mount_r * q);
-      if (deskew && std::isfinite(p.time_offset_s) && p.time_offset_s > 0.0f) {
-        if (!(p.time_offset_s == motion_t)) {
-          motion_t = p.time_offset_s;
-          const Eigen::Vector3d m = integrate_body_motion(vel.x(), vel.y(), vel.z(), motion_t);
-          mc = static_cast<float>(std::cos(m.z()));
-          ms = static_cast<float>(std::sin(m.z()));
-          mx = static_cast<float>(m.x());
-          my = static_cast<float>(m.y());
-        }
+      // motion_t only ever holds an offset that is finite and > 0, so a
+      // point of the same column skips those tests.
+      const float to = p.time_offset_s;
+      if (deskew && !(to == motion_t) && std::isfinite(to) && to > 0.0f) {
+        motion_t = to;
+        const Eigen::Vector3d m = integrate_body_motion(vel.x(), vel.y(), vel.z(), motion_t);
+        mc = static_cast<float>(std::cos(m.z()));
+        ms = static_cast<float>(std::sin(m.z()));
+        mx = static_cast<float>(m.x());
+        my = static_cast<float>(m.y());
+      }
+      if (deskew && to == motion_t) {
         const Eigen::Vector3f b = l + mount_t;
         l = Eigen::Vector3f(mc * b.x() - ms * b.y() + mx, ms * b.x() + mc * b.y() + my, b.z()) -
             mount_t;
@@ -237,13 +245,18 @@ struct LidarConeDetector::Impl {
 
     fit_plane(s);
 
+    // The plane's slope along each sector (for its lines and the labels).
+    s.plane_b.resize(static_cast<std::size_t>(ns));
+    for (int sec = 0; sec < ns; ++sec)
+      s.plane_b[sec] = s.cx * sector_cos[sec] + s.cy * sector_sin[sec];
+
     // Lines per sector through the bins' lowest points, nearest bin first.
     s.lines.clear();
     s.sector_first.assign(ns + 1, 0);
     for (int sec = 0; sec < ns; ++sec) {
       s.sector_first[sec] = static_cast<int>(s.lines.size());
       // The previous line: first the near ground plane along this sector.
-      const double pa = s.c0, pb = s.cx * sector_cos[sec] + s.cy * sector_sin[sec];
+      const double pa = s.c0, pb = s.plane_b[sec];
       Line prev{0.0, 0.0, pa, pb, pa};
       bool prev_is_prior = true;
       Fit cur;
@@ -311,7 +324,7 @@ struct LidarConeDetector::Impl {
       const int sec = s.sector[i];
       const int b0 = s.sector_first[sec], b1 = s.sector_first[sec + 1];
       // No line in the sector: the plane.
-      double gz = s.c0 + r * (s.cx * sector_cos[sec] + s.cy * sector_sin[sec]);
+      double gz = s.c0 + r * s.plane_b[sec];
       double best = std::numeric_limits<double>::infinity();
       for (int k = b0; k < b1; ++k) {
         const Line& L = s.lines[k];
@@ -337,32 +350,37 @@ struct LidarConeDetector::Impl {
     s.c0 = c0;
     s.cx = s.cy = 0.0;
     const int nb = std::min(bins, static_cast<int>(std::ceil(g.plane_fit_range_m / g.bin_m)));
+    // The bins' lowest points within the fit range, once for the four passes
+    // (the same numbers in the same order as reading the bins every pass).
+    s.plane_pts.clear();
+    for (int sec = 0; sec < g.sectors; ++sec) {
+      const double cs = sector_cos[sec], sn = sector_sin[sec];
+      const std::size_t row = static_cast<std::size_t>(sec) * bins;
+      for (int bin = 0; bin < nb; ++bin) {
+        const float z = s.bin_z[row + bin];
+        if (!std::isfinite(z)) continue;
+        const double r = s.bin_r[row + bin];
+        if (r > g.plane_fit_range_m) continue;
+        s.plane_pts.push_back({r * cs, r * sn, z, r});
+      }
+    }
     for (const double band_slope :
          {g.plane_band_slope, 0.4 * g.plane_band_slope, 0.15 * g.plane_band_slope, 0.0}) {
       // Normal equations of z = c0 + cx x + cy y, summed by hand (a rank
       // update per bin through Eigen cost more than the rest of the fit).
       double n1 = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sz = 0, sxz = 0, syz = 0;
-      for (int sec = 0; sec < g.sectors; ++sec) {
-        const double cs = sector_cos[sec], sn = sector_sin[sec];
-        const std::size_t row = static_cast<std::size_t>(sec) * bins;
-        for (int bin = 0; bin < nb; ++bin) {
-          const float z = s.bin_z[row + bin];
-          if (!std::isfinite(z)) continue;
-          const double r = s.bin_r[row + bin];
-          if (r > g.plane_fit_range_m) continue;
-          const double x = r * cs, y = r * sn;
-          if (std::abs(z - (c0 + cx * x + cy * y)) > g.ground_threshold_m + band_slope * r)
-            continue;
-          n1 += 1.0;
-          sx += x;
-          sy += y;
-          sxx += x * x;
-          sxy += x * y;
-          syy += y * y;
-          sz += z;
-          sxz += x * z;
-          syz += y * z;
-        }
+      for (const Segmentation::PlanePoint& pt : s.plane_pts) {
+        const double x = pt.x, y = pt.y, z = pt.z, r = pt.r;
+        if (std::abs(z - (c0 + cx * x + cy * y)) > g.ground_threshold_m + band_slope * r) continue;
+        n1 += 1.0;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+        sz += z;
+        sxz += x * z;
+        syz += y * z;
       }
       if (n1 < g.plane_min_bins) return;  // keep the last good plane (first: the prior)
       Eigen::Matrix3d full;
