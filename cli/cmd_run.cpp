@@ -98,16 +98,13 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
     }
     if (o.mpc) {
       const autonomy::MpcDiagnostics& d = *o.mpc;
-      const auto& b = d.solves_by_iterations;
+      std::printf("  mpc: %llu solves, %.2f iterations/solve (",
+                  static_cast<unsigned long long>(d.solves), d.iterations_per_solve());
+      for (std::size_t i = 0; i < autonomy::kIterationBins.size(); ++i)
+        std::printf("%s%s: %llu", i ? ", " : "", autonomy::kIterationBins[i].label,
+                    static_cast<unsigned long long>(d.solves_by_iterations[i]));
       std::printf(
-          "  mpc: %llu solves, %.2f iterations/solve (0-1: %llu, 2: %llu, 3: %llu, 4-6: %llu, "
-          "7-15: %llu, 16+: %llu), %llu failed, %llu at the cap, %llu steps on a shifted plan, "
-          "%llu on pure pursuit\n",
-          static_cast<unsigned long long>(d.solves),
-          d.solves ? static_cast<double>(d.total_iterations) / static_cast<double>(d.solves) : 0.0,
-          static_cast<unsigned long long>(b[0]), static_cast<unsigned long long>(b[1]),
-          static_cast<unsigned long long>(b[2]), static_cast<unsigned long long>(b[3]),
-          static_cast<unsigned long long>(b[4]), static_cast<unsigned long long>(b[5]),
+          "), %llu failed, %llu at the cap; steps on a shifted plan %llu, on pure pursuit %llu\n",
           static_cast<unsigned long long>(d.failures), static_cast<unsigned long long>(d.cap_hits),
           static_cast<unsigned long long>(d.shifted_plan_steps),
           static_cast<unsigned long long>(d.fallback_steps));

@@ -647,16 +647,10 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
   const Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = solver_->app->Statistics();
   diag_.iterations = IsValid(stats) ? stats->IterationCount() : 0;
   diag_.total_iterations += static_cast<std::uint64_t>(std::max(0, diag_.iterations));
-  {
-    const int it = diag_.iterations;
-    const std::size_t bin = it <= 1    ? 0
-                            : it <= 3  ? static_cast<std::size_t>(it - 1)
-                            : it <= 6  ? 3
-                            : it <= 15 ? 4
-                                       : 5;
-    ++diag_.solves_by_iterations[bin];
-    diag_.max_iterations_seen = std::max(diag_.max_iterations_seen, it);
-  }
+  std::size_t bin = 0;
+  while (diag_.iterations > kIterationBins[bin].upto) ++bin;
+  ++diag_.solves_by_iterations[bin];
+  diag_.max_iterations_seen = std::max(diag_.max_iterations_seen, diag_.iterations);
   diag_.objective = solver_->tnlp->objective;
   diag_.violation = nlp_.max_violation(w_.data());
   const bool finite = std::isfinite(diag_.violation);

@@ -136,6 +136,15 @@ struct MpcPlanPoint {
   double v_ref_mps = 0.0;
 };
 
+// The bins of MpcDiagnostics::solves_by_iterations: a solve of n iterations
+// falls in the first bin whose upper end is >= n (the last takes the rest).
+struct IterationBin {
+  int upto;           // largest iteration count of the bin
+  const char* label;  // as reports print it
+};
+inline constexpr std::array<IterationBin, 6> kIterationBins = {
+    {{1, "0-1"}, {2, "2"}, {3, "3"}, {6, "4-6"}, {15, "7-15"}, {1 << 30, "16+"}}};
+
 struct MpcDiagnostics {
   MpcStatus status = MpcStatus::NotRun;  // of the last solve
   int iterations = 0;                    // of the last solve
@@ -145,7 +154,10 @@ struct MpcDiagnostics {
   std::uint64_t failures = 0;  // failed solves in total
   std::uint64_t cap_hits = 0;  // iteration or time cap reached
   std::uint64_t total_iterations = 0;
-  // Solves by Ipopt iterations: 0-1, 2, 3, 4-6, 7-15, 16 and more.
+  double iterations_per_solve() const {
+    return solves ? static_cast<double>(total_iterations) / static_cast<double>(solves) : 0.0;
+  }
+  // Solves by Ipopt iterations, in the bins of kIterationBins.
   std::array<std::uint64_t, 6> solves_by_iterations{};
   int max_iterations_seen = 0;
   std::uint64_t shifted_plan_steps = 0;  // steps driven on a shifted old plan

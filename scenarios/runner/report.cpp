@@ -193,15 +193,14 @@ std::string report_json(const RunOutcome& o) {
   }
   if (o.mpc) {
     const autonomy::MpcDiagnostics& d = *o.mpc;
-    const auto& b = d.solves_by_iterations;
-    j << "  \"mpc\": {\"solves\": " << d.solves << ", \"iterations_per_solve\": "
-      << fixed(d.solves ? static_cast<double>(d.total_iterations) / static_cast<double>(d.solves)
-                        : 0.0)
+    j << "  \"mpc\": {\"solves\": " << d.solves
+      << ", \"iterations_per_solve\": " << fixed(d.iterations_per_solve())
       << ", \"max_iterations\": " << d.max_iterations_seen
-      << ",\n          \"solves_by_iterations\": {\"0-1\": " << b[0] << ", \"2\": " << b[1]
-      << ", \"3\": " << b[2] << ", \"4-6\": " << b[3] << ", \"7-15\": " << b[4]
-      << ", \"16+\": " << b[5] << "}"
-      << ",\n          \"failures\": " << d.failures << ", \"cap_hits\": " << d.cap_hits
+      << ",\n          \"solves_by_iterations\": {";
+    for (std::size_t i = 0; i < autonomy::kIterationBins.size(); ++i)
+      j << (i ? ", " : "") << quote(autonomy::kIterationBins[i].label) << ": "
+        << d.solves_by_iterations[i];
+    j << "},\n          \"failures\": " << d.failures << ", \"cap_hits\": " << d.cap_hits
       << ", \"shifted_plan_steps\": " << d.shifted_plan_steps
       << ", \"fallback_steps\": " << d.fallback_steps << ", \"warm_resets\": " << d.warm_resets
       << ", \"emergency_requested\": " << (d.request_emergency ? "true" : "false") << "},\n";
