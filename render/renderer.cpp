@@ -528,8 +528,9 @@ void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
 // pixel centre are left out too (pixel_cull): GL samples coverage at pixel
 // centres only, so they make no fragment, but each still cost llvmpipe its
 // vertex and setup work (on the benchmark's ring half the drawn triangles,
-// the far cones' bands; bench_render ~3 % of a frame). Triangles with
-// a vertex at or in front of the near plane's neighbourhood are kept.
+// the far cones' bands; bench_render ~3 % of a frame). Triangles with a
+// vertex behind the camera or nearer than 1.01 x the near plane are kept
+// (GL clips them; their projection here would mean nothing).
 void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d& w2c,
                                 const Eigen::Vector3d& cam_pos) {
   frame_idx.clear();
