@@ -33,7 +33,11 @@ autonomy:
   # cone must be seen in 2 frames before the path uses it. Single-frame
   # ghosts (a box placed 2-3 m short, or of the wrong colour) bent the path
   # into a cone on seeds 34 and 57 of 1-60 (2026-12-13); one frame costs 0.1 s.
-  planner: {min_sightings: 2}
+  # A far camera cone moves by more than 0.7 m from frame to frame (its range
+  # error grows with range): with the default merge radius each sighting
+  # opened a new entry, far cones were confirmed late, and on autocross_b the
+  # start gate's cones were hit as lap 2 began; 1 m merges them.
+  planner: {min_sightings: 2, merge_radius_m: 1.0}
 criteria:
   must_finish: true
   max_doo: 0

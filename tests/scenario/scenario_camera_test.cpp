@@ -254,6 +254,7 @@ TEST_P(CameraConesTestField, CompletesFsacWithoutPenalties) {
 // cones than any blue one, and the gate cones joined the left side (2 cones
 // hit) until orange cones took the side of the boundary passing nearest.
 // Seed 57: just past the start line a right-side box seen in one frame drew
-// the left gate cone to the right side (a cone hit) until the scenario's
-// planner took cones only once two frames had seen them (min_sightings 2).
+// the left gate cone to the right side (a cone hit) with the planner's
+// defaults (min_sightings 1, merge_radius_m 0.7); the scenario's settings
+// (2 and 1.0) pass it.
 INSTANTIATE_TEST_SUITE_P(Seeds, CameraConesTestField, ::testing::Values(1, 9, 57));
