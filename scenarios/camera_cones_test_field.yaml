@@ -36,8 +36,11 @@ autonomy:
   # A far camera cone moves by more than 0.7 m from frame to frame (its range
   # error grows with range): with the default merge radius each sighting
   # opened a new entry, far cones were confirmed late, and on autocross_b the
-  # start gate's cones were hit as lap 2 began; 1 m merges them.
-  planner: {min_sightings: 2, merge_radius_m: 1.0}
+  # start gate's cones were hit as lap 2 began; 1 m merges them. The camera
+  # does not see the cones beside the car, so the first pair it sees at the
+  # start can be over 6 m away (generated track 7: 6.9 m, no path, AS
+  # Emergency): the path's first point may be up to 8 m off.
+  planner: {min_sightings: 2, merge_radius_m: 1.0, max_first_step_m: 8.0}
 criteria:
   must_finish: true
   max_doo: 0

@@ -356,6 +356,8 @@ const Table<autonomy::PlannerConfig>& planner_table() {
       real("min_pair_distance_m", &P::min_pair_distance_m, 0.0, 50.0, "m"),
       real("single_side_offset_m", &P::single_side_offset_m, 0.0, 10.0, "m"),
       real("max_step_m", &P::max_step_m, 0.1, 50.0, "m"),
+      real("max_first_step_m", &P::max_first_step_m, 0.1, 50.0, "m",
+           "car to the path's first point"),
       real("path_spacing_m", &P::path_spacing_m, 0.05, 10.0, "m"),
       real("memory_s", &P::memory_s, 0.0, 1000.0, "s"),
       real("pair_max_skew_rad", &P::pair_max_skew_rad, 0.0, 1.6, "rad",

@@ -218,13 +218,14 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     const bool first = walk_.empty();
     // The first point may sit beside or just behind the car (from memory).
     const double min_progress = first ? -1.5 : 0.3;
+    const double max_step = first ? cfg_.max_first_step_m : cfg_.max_step_m;
     Node* best = nullptr;
     double best_d = std::numeric_limits<double>::infinity();
     for (Node& m : mids_) {
       if (m.used) continue;
       const double ex = m.x - cx, ey = m.y - cy, d = norm2d(ex, ey);
       const double progress = ex * dx + ey * dy;
-      if (d > cfg_.max_step_m || progress < min_progress || d >= best_d) continue;
+      if (d > max_step || progress < min_progress || d >= best_d) continue;
       const bool turn_ok = (first && d < 2.0) || progress > cos_turn * d;
       if (!turn_ok || m.tx * dx + m.ty * dy < 0.0) continue;
       best = &m;
@@ -247,7 +248,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
         const double py = k.y + sgn * tx * offset;
         const double ex = px - cx, ey = py - cy, d = norm2d(ex, ey);
         const double progress = ex * dx + ey * dy;
-        if (d > cfg_.max_step_m || progress < std::max(min_progress, 0.3) || d >= best_d) continue;
+        if (d > max_step || progress < std::max(min_progress, 0.3) || d >= best_d) continue;
         if (progress < cos_turn * d) continue;
         bool near_used = false;
         for (const Node& w : walk_) near_used = near_used || norm2d(w.x - px, w.y - py) < 1.0;

@@ -33,12 +33,15 @@ struct PlannerConfig {
   double min_pair_distance_m = 2.0;
   double single_side_offset_m = 1.6;  // no pair seen at all: offset from the one boundary [m]
   double max_step_m = 6.0;            // max gap between successive path points
-  double path_spacing_m = 0.5;        // resampled path spacing
-  double memory_s = 1.0;              // keep cones seen this recently (world frame)
-  double pair_max_skew_rad = 0.8;     // max angle of a pair from the boundary normal
-  double max_turn_rad = 1.0;          // max heading change between successive walk steps
-  double max_range_m = 30.0;          // ignore cones farther than this from the car
-  double merge_radius_m = 0.7;        // a re-seen cone within this of a remembered one updates it
+  // Max distance from the car to the walk's first point: a camera that does
+  // not see the cones beside the car may see the first pair farther away.
+  double max_first_step_m = 6.0;   // [m]
+  double path_spacing_m = 0.5;     // resampled path spacing
+  double memory_s = 1.0;           // keep cones seen this recently (world frame)
+  double pair_max_skew_rad = 0.8;  // max angle of a pair from the boundary normal
+  double max_turn_rad = 1.0;       // max heading change between successive walk steps
+  double max_range_m = 30.0;       // ignore cones farther than this from the car
+  double merge_radius_m = 0.7;     // a re-seen cone within this of a remembered one updates it
   // An orange cone joins the side whose boundary (its cones, and the lines
   // from each to its nearest neighbour of that side either way, up to this
   // far apart, a chord past either end: a start gate's gap) passes nearest.

@@ -265,3 +265,30 @@ TEST(LocalPlanner, SightingsKeepASingleFrameGhostOut) {
     EXPECT_GT(offset_near_ghost(planner.path()), 0.4) << "min_sightings " << sightings;
   }
 }
+
+// The first pair in view 7 m ahead (a camera misses the cones beside the
+// car): no path within the default 6 m first step, a path from the car
+// through that pair with max_first_step_m 8.
+TEST(LocalPlanner, FirstStepReachesAFarFirstPair) {
+  std::vector<WorldCone> cones;
+  for (double x = 7.0; x <= 40.0; x += 5.0) {
+    cones.push_back({x, 1.75, ObservedColor::Left});
+    cones.push_back({x, -1.75, ObservedColor::Right});
+  }
+  for (const double first_step : {6.0, 8.0}) {
+    PlannerConfig cfg;
+    cfg.max_first_step_m = first_step;
+    LocalPlanner planner(cfg);
+    const bool ok = planner.update(pose(0.0, 0.0, 0.0), observe(cones, 0.0, 0.0, 0.0, 0.0));
+    if (first_step < 7.0) {
+      EXPECT_FALSE(ok);
+      continue;
+    }
+    ASSERT_TRUE(ok);
+    const auto& path = planner.path();
+    // The pairs within the sensor's 20 m: x = 7, 12, 17.
+    EXPECT_NEAR(path_length(path), 10.0, 0.01);
+    EXPECT_NEAR(path.front().x_m, 7.0, 0.01);
+    for (const auto& p : path) EXPECT_NEAR(p.y_m, 0.0, 0.05);
+  }
+}
