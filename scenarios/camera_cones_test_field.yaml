@@ -31,8 +31,9 @@ autonomy:
     cones: camera
   # Raw camera boxes go straight to the planner (no map to filter them): a
   # cone must be seen in 2 frames before the path uses it. Single-frame
-  # ghosts (a box placed 2-3 m short, or of the wrong colour) bent the path
-  # into a cone on seeds 34 and 57 of 1-60 (2026-12-13); one frame costs 0.1 s.
+  # ghosts (a right-side box mid-lane, one among the left boundary's cones)
+  # bent the path into a cone on seeds 34 and 57 of 1-60 (2026-12-13); one
+  # frame costs 0.1 s.
   # A far camera cone moves by more than 0.7 m from frame to frame (its range
   # error grows with range): with the default merge radius each sighting
   # opened a new entry, far cones were confirmed late, and on autocross_b the

@@ -8,7 +8,8 @@
 //      flips keeps the side with more summed evidence (p_left - p_right);
 //      orange cones take the side whose boundary passes nearest (cones and
 //      the lines from each to its nearest same-side neighbours, up to
-//      orange_boundary_span_m apart, a chord past either end).
+//      orange_boundary_span_m apart, a chord past either end). Entries seen
+//      in fewer than min_sightings frames are left out of what follows.
 //   2. each Left cone pairs with its nearest Right cone (and vice versa) when
 //      min_pair_distance <= d <= max_pair_distance and the pair is not skewed
 //      (pair_max_skew_rad from the boundary normal); midpoints, deduplicated.
