@@ -14,8 +14,9 @@
 //      min_pair_distance <= d <= max_pair_distance and the pair is not skewed
 //      (pair_max_skew_rad from the boundary normal); midpoints, deduplicated.
 //   3. greedy walk from the car forwards: the nearest midpoint that is ahead,
-//      within max_step_m (the first one within max_first_step_m), turns by less than max_turn_rad and whose pair is
-//      not reversed (the other leg of a hairpin); where no midpoint fits, an
+//      within max_step_m (the first one within max_first_step_m), turns by
+//      less than max_turn_rad and whose pair is not reversed (the other leg
+//      of a hairpin); where no midpoint fits, an
 //      unpaired boundary cone offset towards the inside by the mean half
 //      width of this frame's pairs (single_side_offset_m when there are none).
 //   4. centripetal Catmull-Rom spline through the walk, resampled every
