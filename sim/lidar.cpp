@@ -333,7 +333,6 @@ struct LidarSim::Impl {
   // skips them before working out their direction, as the hd test would.
   std::vector<std::uint8_t> rises;
   std::vector<int> low_channels;  // those with rises[ch] == 0, in order
-  std::vector<int> all_channels;  // 0 .. channels - 1
   // ... and when that value is non-zero for every channel, it is the ray's
   // dw[2] and hd exactly: flat_dz[ch] (empty otherwise).
   std::vector<double> flat_dz;
@@ -400,10 +399,8 @@ struct LidarSim::Impl {
       }
       if (std::find(flat_dz.begin(), flat_dz.end(), 0.0) != flat_dz.end()) flat_dz.clear();
     }
-    for (int i = 0; i < channels; ++i) {
-      all_channels.push_back(i);
+    for (int i = 0; i < channels; ++i)
       if (!rises[static_cast<std::size_t>(i)]) low_channels.push_back(i);
-    }
     half_div = 0.5 * cfg.beam_divergence_rad;
     const double margin = half_div * cfg.max_range_m;
     shapes[0] = ShapeK(kSmallCone, margin);
@@ -1022,10 +1019,9 @@ struct LidarSim::Impl {
     // With no draws to make and the rising channels skipped, only the
     // others are visited.
     const bool only_low = !(p_drop > 0.0) && skip_rising;
-    const int* list = only_low ? low_channels.data() : all_channels.data();
     const int n_list = only_low ? static_cast<int>(low_channels.size()) : channels;
     for (int li = 0; li < n_list; ++li) {
-      const int ch = list[li];
+      const int ch = only_low ? low_channels[static_cast<std::size_t>(li)] : li;
       if (!only_low) {
         if (p_drop > 0.0 && rng.bernoulli(p_drop)) continue;
         if (skip_rising && rises[static_cast<std::size_t>(ch)]) continue;
