@@ -393,7 +393,7 @@ ControlCommand Stack::step(double t_s, const SensorInputs& in, const AsSignals& 
       fresh = true;
     }
     if (!m.lidar_perception && !m.camera_perception && in.cones != nullptr) {
-      m.mapper->add(*in.cones, est, MapSensor::Lidar);
+      m.mapper->add(*in.cones, est, MapSensor::GroundTruth);
       fresh = true;
     }
     if (m.as.state() == AsState::Driving) m.mapper->update(est);

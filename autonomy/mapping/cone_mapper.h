@@ -23,6 +23,15 @@ struct MappingConfig {
   double camera_min_range_m = 3.0;    // [m] the nose hides the nearest ground
   double camera_max_range_m = 15.0;   // [m]
   double camera_half_fov_rad = 0.55;  // [rad] a little inside the 70 deg lens
+  // The simulator's ground-truth cone frame (perception.cones: ground_truth)
+  // reports every cone within its range and field of view: the runner copies
+  // them from the scenario's `sensor:` block (a little inside), so the map
+  // clears only where that sensor looks. With the LiDAR's view instead (all
+  // round) every cone beside and behind the car was cleared, as the sensor
+  // looks ahead only: the test field's map kept 9 of 40 cones.
+  double truth_min_range_m = 0.0;                      // [m]
+  double truth_max_range_m = 19.5;                     // [m] the sensor's default 20 m
+  double truth_half_fov_rad = 0.5 * 3.14159265358979;  // [rad] the sensor's default 180 deg
   // Evidence per detection, relative to the LiDAR's (camera positions come from the
   // ground homography: ~0.5-0.7 % of range, several cm at 10 m).
   double camera_weight = 0.3;
@@ -43,7 +52,7 @@ struct MappingConfig {
   double closure_every_m = 5.0;  // [m] after a lap's length, try closing every this far
 };
 
-enum class MapSensor { Lidar, Camera };
+enum class MapSensor { Lidar, Camera, GroundTruth };
 
 class ConeMapper {
  public:

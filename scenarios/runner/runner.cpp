@@ -277,6 +277,14 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
     stack_cfg.perception.lidar.detector.mount = sc.sensors.lidar.config.mount;
   }
   const autonomy::ConeSource cone_source = stack_cfg.perception.cones;
+  if (cone_source == autonomy::ConeSource::GroundTruth) {
+    // The map clears cells only where the ground-truth sensor looks: its range
+    // and field of view, a little inside (a cone at the edge comes and goes).
+    autonomy::MappingConfig& mc = stack_cfg.mapping;
+    mc.truth_min_range_m = 0.0;
+    mc.truth_max_range_m = std::max(0.0, sc.sensor.range_m - 0.5);
+    mc.truth_half_fov_rad = std::max(0.0, 0.5 * sc.sensor.fov_rad - 0.05);
+  }
   const bool lidar_cones = cone_source == autonomy::ConeSource::Lidar ||
                            cone_source == autonomy::ConeSource::LidarCamera;
   if (lidar_cones && stack_cfg.perception.lidar.colour_model.empty())

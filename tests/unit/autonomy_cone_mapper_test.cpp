@@ -30,14 +30,18 @@ struct Ring {
     p.yaw_rad = a + M_PI / 2;
     return p;
   }
-  // What a LiDAR-like sensor at `p` reports: cones within 12 m, body frame, noisy.
-  ConeObservations frame(const VehicleStateEstimate& p, shark::Rng& rng) const {
+  // What a LiDAR-like sensor at `p` reports: cones within `range` (12 m) and
+  // `half_fov` of the heading (all round), body frame, noisy.
+  ConeObservations frame(const VehicleStateEstimate& p, shark::Rng& rng, double range = 12.0,
+                         double half_fov = M_PI) const {
     ConeObservations f;
     const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
     auto add = [&](const std::vector<std::pair<double, double>>& side, ObservedColor col) {
       for (const auto& [x, y] : side) {
         const double dx = x - p.x_m, dy = y - p.y_m;
-        if (std::hypot(dx, dy) > 12.0) continue;
+        if (std::hypot(dx, dy) > range) continue;
+        if (std::abs(std::remainder(std::atan2(dy, dx) - p.yaw_rad, 2.0 * M_PI)) > half_fov)
+          continue;
         ConeObservation o;
         o.x_m = c * dx + s * dy + 0.03 * rng.normal();
         o.y_m = -s * dx + c * dy + 0.03 * rng.normal();
@@ -96,6 +100,34 @@ TEST(ConeMapper, MapsFramesAndClosesTheLap) {
     EXPECT_GT(o.confidence, 0.9);
     EXPECT_GT(o.var_x_m2, 0.0);
   }
+}
+
+// The simulator's ground-truth cone sensor reports the cones ahead only
+// (within 20 m and 90 deg of the heading, its defaults): its frames clear the
+// map only there. Taken as LiDAR frames (cleared all round within 12 m) the
+// cones beside and behind the car were cleared as it passed them (the test
+// field kept 9 of 40).
+TEST(ConeMapper, GroundTruthFramesClearOnlyWhereTheSensorLooks) {
+  const Ring ring;
+  MappingConfig cfg;
+  cfg.enabled = true;
+  std::size_t mapped[2] = {0, 0};
+  for (const MapSensor sensor : {MapSensor::GroundTruth, MapSensor::Lidar}) {
+    ConeMapper mapper(cfg);
+    shark::Rng rng(12);
+    const int steps = 400;
+    for (int k = 0; k <= steps; ++k) {
+      const auto p = ring.pose(2.0 * M_PI * k / steps);
+      mapper.update(p);
+      mapper.add(ring.frame(p, rng, 20.0, M_PI / 2), p, sensor);
+    }
+    mapped[sensor == MapSensor::Lidar] = mapper.grid().cones().size();
+    if (sensor == MapSensor::GroundTruth) {
+      EXPECT_TRUE(mapper.lap_closed());
+    }
+  }
+  EXPECT_EQ(mapped[0], ring.left.size() + ring.right.size());
+  EXPECT_LT(mapped[1], (ring.left.size() + ring.right.size()) / 2);
 }
 
 // Camera frames from one viewpoint repeat one box's pixel error (generated
