@@ -3,6 +3,7 @@
 #include <GeographicLib/LocalCartesian.hpp>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <opencv2/imgproc.hpp>
 
@@ -190,43 +191,130 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
                           a.width_left_m + t * (b.width_left_m - a.width_left_m),
                           a.width_right_m + t * (b.width_right_m - a.width_right_m)});
   }
-  // Widths: to each side's boundary, the segment between the two nearest
-  // mapped cones of that side (the gates' half lengths overstate them on the
-  // diagonal edges of the triangulation) that lie on that side of the line
-  // (direction tx, ty): a miscoloured cone across the track does not count;
-  // an orange cone counts for the side it is on.
+  // Widths: to each side's boundary through the nearest mapped cones of that
+  // side (the gates' half lengths overstate them on the diagonal edges of the
+  // triangulation) that lie on that side of the line (direction tx, ty): a
+  // miscoloured cone across the track does not count; an orange cone counts
+  // for the side it is on. Between the two nearest cones a and b the boundary
+  // is a blend of two arcs, each through a, b and the next cone of the side
+  // beyond a or beyond b (weighted by where p lies between a and b): the
+  // chord alone lies a sagitta inside a bend's boundary (the test field's
+  // 4.5 m spacing on its 13 m inner ring: 0.20 m at the middle, on the 17 m
+  // outer ring with 5.9 m spacing 0.26 m), which put the centerline up to
+  // 0.23 m inside the bend. An arc needs its three cones kMinArcSpacingM
+  // apart (the start line's big orange pairs, 0.6 m apart, would tilt it by
+  // their few cm of map error) and a sagitta within 0.5 m of the chord's (not
+  // three cones of two legs of a hairpin); else the chord.
+  constexpr double kMinArcSpacingM = 1.5;
+  const double reach2 = 4.0 * cfg.max_step_m * cfg.max_step_m;
+  const auto dist2 = [&](int i, int j) {
+    const auto& u = cones[static_cast<std::size_t>(i)];
+    const auto& v = cones[static_cast<std::size_t>(j)];
+    return (u.x_m - v.x_m) * (u.x_m - v.x_m) + (u.y_m - v.y_m) * (u.y_m - v.y_m);
+  };
+  std::vector<int> same;  // this side's cones (and the orange ones on it)
+  std::vector<int> here;  // of them, those on this side of the line
   auto side_width = [&](const PathPoint& p, double tx, double ty, ObservedColor side) {
-    int i1 = -1, i2 = -1;
-    double d1 = 1e18, d2 = 1e18;
+    same.clear();
+    here.clear();
+    int i1 = -1;
+    double d1 = 1e18;
     const double sign = side == ObservedColor::Left ? 1.0 : -1.0;
     for (std::size_t i = 0; i < cones.size(); ++i) {
       // Orange cones (the start line's) bound the side they stand on.
       const bool orange = cones[i].color == ObservedColor::SmallOrange ||
                           cones[i].color == ObservedColor::BigOrange;
       if (cones[i].color != side && !orange) continue;
-      if (sign * (tx * (cones[i].y_m - p.y_m) - ty * (cones[i].x_m - p.x_m)) <= 0.0) continue;
+      const bool this_side =
+          sign * (tx * (cones[i].y_m - p.y_m) - ty * (cones[i].x_m - p.x_m)) > 0.0;
+      // An arc's third cone may lie beyond the line (an outer boundary curves
+      // across the tangent); an orange one only on this side (the start
+      // line's other orange cones bound the other side).
+      if (this_side || !orange) same.push_back(static_cast<int>(i));
+      if (!this_side) continue;
+      here.push_back(static_cast<int>(i));
       const double d = std::hypot(cones[i].x_m - p.x_m, cones[i].y_m - p.y_m);
       if (d < d1) {
-        i2 = i1;
-        d2 = d1;
         i1 = static_cast<int>(i);
         d1 = d;
-      } else if (d < d2) {
-        i2 = static_cast<int>(i);
+      }
+    }
+    if (i1 < 0) return cfg.max_pair_distance_m;
+    // The chord's other end: the nearest cone on the far side of p along the
+    // line from the nearest one, so that the chord passes p (the start line's
+    // big orange pair, 0.6 m apart, are each other's nearest: their chord
+    // ends short of a point 2 m on, which read 2.6 m wide), else the second
+    // nearest.
+    int i2 = -1, i2_any = -1;
+    double d2 = 1e18, d2_any = 1e18;
+    const double along1 = tx * (cones[static_cast<std::size_t>(i1)].x_m - p.x_m) +
+                          ty * (cones[static_cast<std::size_t>(i1)].y_m - p.y_m);
+    for (const int k : here) {
+      if (k == i1) continue;
+      const auto& c = cones[static_cast<std::size_t>(k)];
+      const double d = std::hypot(c.x_m - p.x_m, c.y_m - p.y_m);
+      if (d < d2_any) {
+        i2_any = k;
+        d2_any = d;
+      }
+      if ((tx * (c.x_m - p.x_m) + ty * (c.y_m - p.y_m)) * along1 < 0.0 && d < d2) {
+        i2 = k;
         d2 = d;
       }
     }
+    if (i2 < 0 || dist2(i1, i2) > reach2) i2 = i2_any;
     if (i1 < 0) return cfg.max_pair_distance_m;
     if (i2 < 0) return std::min(d1, cfg.max_pair_distance_m);
     const auto& a = cones[static_cast<std::size_t>(i1)];
     const auto& b = cones[static_cast<std::size_t>(i2)];
     const double ex = b.x_m - a.x_m, ey = b.y_m - a.y_m, len2 = ex * ex + ey * ey;
     // Two neighbours of one boundary, or neighbours across one missed cone.
-    if (len2 > 4.0 * cfg.max_step_m * cfg.max_step_m || len2 < 1e-12)
-      return std::min(d1, cfg.max_pair_distance_m);
+    if (len2 > reach2 || len2 < 1e-12) return std::min(d1, cfg.max_pair_distance_m);
     const double t = std::clamp(((p.x_m - a.x_m) * ex + (p.y_m - a.y_m) * ey) / len2, 0.0, 1.0);
-    return std::min(std::hypot(a.x_m + t * ex - p.x_m, a.y_m + t * ey - p.y_m),
-                    cfg.max_pair_distance_m);
+    const double chord = std::hypot(a.x_m + t * ex - p.x_m, a.y_m + t * ey - p.y_m);
+    const double min2 = kMinArcSpacingM * kMinArcSpacingM;
+    if (len2 < min2) return std::min(chord, cfg.max_pair_distance_m);
+    // The nearest cone of the side beyond `end`, away from `other`.
+    const auto beyond = [&](int end, int other) {
+      const auto& e = cones[static_cast<std::size_t>(end)];
+      const auto& o = cones[static_cast<std::size_t>(other)];
+      int best = -1;
+      double best2 = reach2;
+      for (const int k : same) {
+        if (k == end || k == other) continue;
+        const auto& c = cones[static_cast<std::size_t>(k)];
+        if ((c.x_m - e.x_m) * (o.x_m - e.x_m) + (c.y_m - e.y_m) * (o.y_m - e.y_m) >= 0.0) continue;
+        const double q = dist2(k, end);
+        if (q >= min2 && q < best2) {
+          best2 = q;
+          best = k;
+        }
+      }
+      return best;
+    };
+    // Distance from p to the circle through a, b and cone k (NaN: no arc).
+    const auto arc = [&](int k) {
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      if (k < 0) return nan;
+      const auto& c = cones[static_cast<std::size_t>(k)];
+      const double fx = c.x_m - a.x_m, fy = c.y_m - a.y_m;
+      const double den = 2.0 * (ex * fy - ey * fx);
+      if (std::abs(den) < 1e-9) return chord;  // straight
+      const double f2 = fx * fx + fy * fy;
+      const double ox = (fy * len2 - ey * f2) / den, oy = (ex * f2 - fx * len2) / den;
+      const double radius = std::hypot(ox, oy);
+      const double d = std::abs(std::hypot(p.x_m - a.x_m - ox, p.y_m - a.y_m - oy) - radius);
+      return radius >= 3.0 && std::abs(d - chord) <= 0.5 ? d : nan;
+    };
+    const double da = arc(beyond(i1, i2)), db = arc(beyond(i2, i1));
+    double width = chord;
+    if (!std::isnan(da) && !std::isnan(db))
+      width = (1.0 - t) * da + t * db;
+    else if (!std::isnan(da))
+      width = da;
+    else if (!std::isnan(db))
+      width = db;
+    return std::min(width, cfg.max_pair_distance_m);
   };
   // Re-centre each point between the two boundaries (the midpoint of a
   // diagonal gate lies a chord's sagitta inside the bend: a zig-zag that

@@ -23,8 +23,10 @@
 //      the start line's orange cones is bridged so).
 //   4. A closed centripetal Catmull-Rom spline through the walk, resampled
 //      every spacing_m, each point re-centred between the two boundaries,
-//      then a Savitzky-Golay filter (+-smooth_m) against the boundary
-//      polygons' ripple; widths to the boundary segment of each side.
+//      then a Savitzky-Golay filter (+-smooth_m); widths to each side's
+//      boundary. A boundary between two cones is the blend of the arcs
+//      through them and the next cone of the side either way (a chord would
+//      lie a sagitta inside a bend's boundary).
 // And the paper's round trip of the map through geodetic coordinates
 // (GeographicLib's local tangent plane at the track origin).
 #pragma once

@@ -50,6 +50,25 @@ TEST(MapCenterline, AMappedRingGivesItsClosedCenterline) {
   EXPECT_NEAR(std::hypot(a.x_m - b.x_m, a.y_m - b.y_m), 0.5, 0.05);
 }
 
+// The paper's test field: a 15 m circle, cones 2 m either side, 18 a side
+// (4.5 m apart inside, 5.9 m outside). Between two cones a boundary is the
+// arc through its neighbours, not their chord, which lies 0.20 m (inside)
+// and 0.26 m (outside) into the bend at its middle: re-centred between the
+// chords the line ran up to 0.23 m inside the bend, and the MPC with it.
+TEST(MapCenterline, SparseConesOfABendGiveItsTrueRadius) {
+  const double R = 15.0;
+  const auto cones = ring(R, 2.0, 18);
+  const auto c = centerline_from_map(cones, R, 0.0, M_PI / 2);
+  ASSERT_TRUE(c.has_value());
+  double worst = 0.0;
+  for (const auto& p : c->points) {
+    worst = std::max(worst, std::abs(std::hypot(p.x_m, p.y_m) - R));
+    EXPECT_NEAR(p.width_left_m, 2.0, 0.02);
+    EXPECT_NEAR(p.width_right_m, 2.0, 0.02);
+  }
+  EXPECT_LT(worst, 0.01);  // 0.001 m; between the chords 0.16 m
+}
+
 TEST(MapCenterline, MissingAndMiscolouredConesStillCloseTheLap) {
   const double R = 25.0;
   auto cones = ring(R, 1.6, 48);
