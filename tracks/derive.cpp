@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "common/math.h"
 #include "tracks/geometry.h"
 #include "tracks/track.h"
 
@@ -159,6 +160,41 @@ void derive_skidpad(Track& track, const std::vector<Vec2>& boundary, double spac
   }
 }
 
+// A boundary through its chained cones as a curve, not their polygon: a
+// centripetal Catmull-Rom spline through them sampled about every
+// `spacing` m (open: the end segments extended by reflection). A chord
+// lies a sagitta inside a bend's boundary (FSO20's 4-5 m bends with cones
+// ~2.5 m apart: ~0.15 m), which put the derived centerline that far towards
+// the inside boundary; the generated and stock tracks, which carry their
+// centerlines, place their cones on smooth boundaries.
+std::vector<Vec2> smooth_boundary(const std::vector<Vec2>& pts, bool closed, double spacing) {
+  const std::size_t n = pts.size();
+  if (n < 3) return pts;
+  auto at = [&](long i) -> Vec2 {
+    if (closed)
+      return pts[static_cast<std::size_t>(((i % static_cast<long>(n)) + static_cast<long>(n)) %
+                                          static_cast<long>(n))];
+    if (i < 0) return 2.0 * pts[0] - pts[1];
+    if (i >= static_cast<long>(n)) return 2.0 * pts[n - 1] - pts[n - 2];
+    return pts[static_cast<std::size_t>(i)];
+  };
+  std::vector<Vec2> out;
+  const long segments = static_cast<long>(closed ? n : n - 1);
+  for (long i = 0; i < segments; ++i) {
+    const Vec2 q[4] = {at(i - 1), at(i), at(i + 1), at(i + 2)};
+    const double p[4][2] = {
+        {q[0].x(), q[0].y()}, {q[1].x(), q[1].y()}, {q[2].x(), q[2].y()}, {q[3].x(), q[3].y()}};
+    const int k = std::max(1, static_cast<int>(std::ceil((q[2] - q[1]).norm() / spacing)));
+    for (int j = 0; j < k; ++j) {
+      double r[2];
+      catmull_rom(p, static_cast<double>(j) / k, r);
+      out.emplace_back(r[0], r[1]);
+    }
+  }
+  if (!closed) out.push_back(pts[n - 1]);
+  return out;
+}
+
 std::vector<CenterlinePoint> to_points(const std::vector<Vec2>& v) {
   std::vector<CenterlinePoint> out(v.size());
   for (std::size_t i = 0; i < v.size(); ++i) {
@@ -225,8 +261,8 @@ void derive_centerline(Track& track, double spacing_m) {
       if ((pts[i] - p0).dot(dir) < (pts[best] - p0).dot(dir)) best = i;
     return best;
   };
-  const std::vector<Vec2> left = chain(Lx, first_of(Lx), closed);
-  const std::vector<Vec2> right = chain(Rx, first_of(Rx), closed);
+  const std::vector<Vec2> left = smooth_boundary(chain(Lx, first_of(Lx), closed), closed, 0.25);
+  const std::vector<Vec2> right = smooth_boundary(chain(Rx, first_of(Rx), closed), closed, 0.25);
   // Midpoints from the longer boundary (the outer one in a corner, where the
   // inner boundary's nearest points bunch together).
   const bool left_ref = geom::polyline_length(left, closed) >= geom::polyline_length(right, closed);
@@ -264,8 +300,11 @@ void derive_centerline(Track& track, double spacing_m) {
     if (along < 0.0) mids.insert(mids.begin(), Vec2(mids[0] + (along - 2.0) * u));
   }
   auto cl = resample_centerline(to_points(mids), closed, 0.5);
-  // Smooth the cone-to-cone corners: [1 2 1]/4 passes (Gaussian-like, sigma ~1 m).
-  for (int pass = 0; pass < 8; ++pass) {
+  // Smooth what the closest-point midpoints leave: two [1 2 1]/4 passes
+  // (Gaussian-like, sigma ~0.5 m; they pull a bend of radius R in by about
+  // sigma^2 / 2R, 2.5 cm at 5 m). Eight (sigma ~1 m) smoothed the polygon's
+  // cone-to-cone corners while the boundaries were polygons.
+  for (int pass = 0; pass < 2; ++pass) {
     std::vector<CenterlinePoint> next = cl;
     const std::size_t n = cl.size();
     for (std::size_t i = 0; i < n; ++i) {

@@ -99,7 +99,31 @@ TEST(Formats, DerivedCenterlineMatchesTheStockOne) {
         worst, std::abs(project(t.centerline, true, Eigen::Vector2d(p.x_m, p.y_m)).lateral_m));
     EXPECT_NEAR(p.width_left_m + p.width_right_m, 3.5, 0.35);
   }
-  EXPECT_LT(worst, 0.4);  // measured 0.33 m, at the 7 m hairpins (smoothing cuts the apex)
+  EXPECT_LT(worst, 0.15);  // measured 0.10 m; 0.33 m at the 7 m hairpins between the polygons
+}
+
+// From cones alone the centerline lies between the boundaries as curves
+// through the cones: on every stock loop (cones on smooth boundaries either
+// side of an analytic centerline) the derived line stays within a few cm of
+// the analytic one on average (measured: test field 0.013 m, worst 0.063;
+// autocross A/B/C 0.014/0.019/0.013, worst 0.10). Between the polygons it
+// lay 0.167 m inside the test field's circle (each chord a sagitta inside
+// its bend) and 0.06-0.09 m off on A-C, worst 0.34 m.
+TEST(Formats, DerivedCenterlineFollowsTheBendsOfTheStockLoops) {
+  for (const char* n : {"test_field", "autocross_a", "autocross_b", "autocross_c"}) {
+    const Track t = stock_track(n);
+    const Track u = parse_eufs_csv(write_eufs_csv(t), std::string(n) + ".csv");
+    double sum = 0.0, worst = 0.0;
+    for (const auto& p : u.centerline) {
+      const double e =
+          std::abs(project(t.centerline, true, Eigen::Vector2d(p.x_m, p.y_m)).lateral_m);
+      sum += e;
+      worst = std::max(worst, e);
+    }
+    const double mean = sum / static_cast<double>(u.centerline.size());
+    EXPECT_LT(mean, 0.03) << n;
+    EXPECT_LT(worst, 0.15) << n;
+  }
 }
 
 TEST(Formats, HandWrittenFileWithoutCenterline) {
