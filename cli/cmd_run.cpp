@@ -104,10 +104,12 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
         std::printf("%s%s: %llu", i ? ", " : "", autonomy::kIterationBins[i].label,
                     static_cast<unsigned long long>(d.solves_by_iterations[i]));
       std::printf(
-          "), %llu failed, %llu at the cap; steps on a shifted plan %llu, on pure pursuit %llu\n",
+          "), %llu failed, %llu at the cap; steps on a shifted plan %llu, on pure pursuit %llu "
+          "(launch %llu)\n",
           static_cast<unsigned long long>(d.failures), static_cast<unsigned long long>(d.cap_hits),
           static_cast<unsigned long long>(d.shifted_plan_steps),
-          static_cast<unsigned long long>(d.fallback_steps));
+          static_cast<unsigned long long>(d.fallback_steps + d.launch_steps),
+          static_cast<unsigned long long>(d.launch_steps));
     }
     const auto& T = o.timing;
     std::printf(

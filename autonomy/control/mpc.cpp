@@ -166,6 +166,7 @@ void validate(const MpcConfig& c) {
   need(c.tolerance > 0.0 && c.acceptable_tolerance >= c.tolerance,
        "tolerance must be > 0 and <= acceptable_tolerance");
   need(c.max_violation > 0.0, "max_violation must be > 0");
+  need(c.engage_speed_mps >= 0.0, "engage_speed_mps must be >= 0");
   need(c.min_barrier > 0.0 && c.min_barrier <= c.tolerance,
        "min_barrier must be in (0, tolerance]");
   need(c.reset_warm_start_after >= 1 && c.fallback_after >= 1 &&
@@ -260,6 +261,7 @@ void MpcController::reset() {
   solver_->reusable = false;
   have_prev_ = false;
   cold_next_ = true;
+  launching_ = true;
   have_plan_ = false;
   plan_age_ = 0;
   consecutive_success_ = 0;
@@ -617,6 +619,19 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
     last_target_speed_mps_ = 0.0;
     last_ax_cmd_ = 0.0;
     return cmd;
+  }
+  if (launching_ && state.vx_mps < cfg_.engage_speed_mps) {
+    ControlCommand cmd = pp_.control(state, path, speeds, dt_s);
+    cmd.stamp_s = state.stamp_s;
+    last_target_speed_mps_ = pp_.last_target_speed_mps();
+    last_ax_cmd_ = 0.0;
+    ++diag_.launch_steps;
+    diag_.status = MpcStatus::NotRun;
+    return cmd;
+  }
+  if (launching_) {
+    launching_ = false;
+    pp_.reset();  // a fallback later starts afresh
   }
   const int shift = std::clamp(static_cast<int>(std::lround(std::max(0.0, dt_s) / h)), 0, N);
 

@@ -34,6 +34,12 @@
 //     takes over again after recover_after consecutive successes.
 //   - after emergency_after consecutive failures: request_emergency() latches
 //     true (the stack turns it into AS Emergency); reset() clears it.
+// Launch: from a standstill until the car first reaches engage_speed_mps the
+// controller drives with its own PurePursuit and does not solve (launch_steps).
+// The model's slip angles divide by the speed (mpc_model.h keeps them finite
+// with u0), and a cold solve there took the 30-iteration cap: on the default
+// scenario the solves at 0 and 0.3 m/s failed, ~45 ms each, and the car
+// launched on the fallback all the same. At 1.3 m/s the cold solve took 20.
 // No allocation in the solve loop once the path buffers have grown; Ipopt
 // allocates internally. The solve time is not measured here (no wall clock in
 // the simulation); max_cpu_time_s is Ipopt's own safety cap.
@@ -102,6 +108,9 @@ struct MpcConfig {
   // to the next (ReOptimizeTNLP) instead of building them anew per solve.
   bool reuse_solver = true;
   bool cornering_feedforward = true;  // cornering resistance in the pedal force (above)
+  // Launch on pure pursuit below this speed, once per reset (0: solve from
+  // the start) [m/s]
+  double engage_speed_mps = 1.5;
   // Failure policy (consecutive failed solves)
   int reset_warm_start_after = 3;
   int fallback_after = 5;
@@ -161,7 +170,8 @@ struct MpcDiagnostics {
   std::array<std::uint64_t, 6> solves_by_iterations{};
   int max_iterations_seen = 0;
   std::uint64_t shifted_plan_steps = 0;  // steps driven on a shifted old plan
-  std::uint64_t fallback_steps = 0;      // steps driven by pure pursuit
+  std::uint64_t fallback_steps = 0;      // steps driven by pure pursuit after failed solves
+  std::uint64_t launch_steps = 0;        // steps driven by pure pursuit before engage_speed_mps
   std::uint64_t warm_resets = 0;
   int consecutive_failures = 0;
   bool used_shifted_plan = false;                // this step
@@ -223,6 +233,7 @@ class MpcController {
   std::vector<double> w_prev_, zl_prev_, zu_prev_, lam_prev_;
   bool have_prev_ = false;
   bool cold_next_ = true;
+  bool launching_ = true;  // engage_speed_mps not reached since the reset
   std::vector<MpcPlanPoint> plan_;
   std::vector<double> pose_;  // x, y, psi of the plan's nodes (integrate_pose)
   bool have_plan_ = false;

@@ -202,7 +202,8 @@ std::string report_json(const RunOutcome& o) {
         << d.solves_by_iterations[i];
     j << "},\n          \"failures\": " << d.failures << ", \"cap_hits\": " << d.cap_hits
       << ", \"shifted_plan_steps\": " << d.shifted_plan_steps
-      << ", \"fallback_steps\": " << d.fallback_steps << ", \"warm_resets\": " << d.warm_resets
+      << ", \"fallback_steps\": " << d.fallback_steps << ", \"launch_steps\": " << d.launch_steps
+      << ", \"warm_resets\": " << d.warm_resets
       << ", \"emergency_requested\": " << (d.request_emergency ? "true" : "false") << "},\n";
   }
   j << "  \"lap_total_s\": " << fixed(o.lap_total_s) << ",\n";

@@ -467,7 +467,9 @@ LoopResult run_loop(MpcController& mpc, Plant& car, double seconds, PathFn path_
     path_fn(car.x, car.y, path, speeds);
     const ControlCommand cmd = mpc.control(car.estimate(i * dt_ctrl), path, speeds, dt_ctrl);
     const MpcStatus st = mpc.diagnostics().status;
-    EXPECT_TRUE(st == MpcStatus::Solved || st == MpcStatus::Acceptable)
+    // Below the engage speed at the launch the controller does not solve.
+    const bool launch = st == MpcStatus::NotRun && car.u < mpc.config().engage_speed_mps;
+    EXPECT_TRUE(st == MpcStatus::Solved || st == MpcStatus::Acceptable || launch)
         << "step " << i << ": " << to_string(st);
     if (st == MpcStatus::Solved || st == MpcStatus::Acceptable) expect_plan_feasible(mpc, car.u);
     car.steer_cmd = cmd.steer_rad;
@@ -541,38 +543,54 @@ TEST(MpcClosedLoop, HoldsCircleAtSteadyState) {
   EXPECT_EQ(mpc.diagnostics().failures, 0u);
 }
 
+// From a standstill, with the launch on pure pursuit up to the engage speed
+// (default) and with the MPC solving from the first step (engage 0).
 TEST(MpcClosedLoop, TracksSpeedProfileFromStandstill) {
-  MpcController mpc{MpcConfig{}};
-  Plant car;
-  // A profile as speed_profile() makes it: accelerate at 4 m/s^2 to 10 m/s,
-  // brake at 4 m/s^2 to 5 m/s at x = 60 m, hold 5 m/s.
-  auto profile = [](double x) {
-    const double up = std::sqrt(1.0 + 2 * 4.0 * std::max(0.0, x));
-    const double down = std::sqrt(25.0 + 2 * 4.0 * std::max(0.0, 60.0 - x));
-    return std::min({10.0, up, down});
-  };
-  auto path_fn = [&](double x, double, std::vector<PathPoint>& path, std::vector<double>& speeds) {
-    path.clear();
-    speeds.clear();
-    for (int i = -4; i < 100; ++i) {
-      PathPoint p;
-      p.x_m = std::floor(x / 0.5) * 0.5 + 0.5 * i;
-      path.push_back(p);
-      speeds.push_back(profile(p.x_m));
+  for (const double engage : {MpcConfig{}.engage_speed_mps, 0.0}) {
+    MpcConfig cfg;
+    cfg.engage_speed_mps = engage;
+    MpcController mpc{cfg};
+    Plant car;
+    // A profile as speed_profile() makes it: accelerate at 4 m/s^2 to 10 m/s,
+    // brake at 4 m/s^2 to 5 m/s at x = 60 m, hold 5 m/s.
+    auto profile = [](double x) {
+      const double up = std::sqrt(1.0 + 2 * 4.0 * std::max(0.0, x));
+      const double down = std::sqrt(25.0 + 2 * 4.0 * std::max(0.0, 60.0 - x));
+      return std::min({10.0, up, down});
+    };
+    auto path_fn = [&](double x, double, std::vector<PathPoint>& path,
+                       std::vector<double>& speeds) {
+      path.clear();
+      speeds.clear();
+      for (int i = -4; i < 100; ++i) {
+        PathPoint p;
+        p.x_m = std::floor(x / 0.5) * 0.5 + 0.5 * i;
+        path.push_back(p);
+        speeds.push_back(profile(p.x_m));
+      }
+    };
+    std::vector<double> xs;
+    const LoopResult r = run_loop(mpc, car, 14.0, path_fn, [&](const Plant& c) {
+      xs.push_back(c.x);
+      return c.y;
+    });
+    // Once rolling, the speed stays close to the profile, accelerating and braking.
+    double worst = 0.0;
+    for (std::size_t i = 0; i < xs.size(); ++i)
+      if (xs[i] > 5.0) worst = std::max(worst, std::abs(r.speed[i] - profile(xs[i])));
+    EXPECT_LT(worst, 0.5) << engage;
+    EXPECT_GT(xs.back(), 80.0) << engage;
+    EXPECT_LT(mean_abs_tail(r.ey, 40), 0.02) << engage;
+    const MpcDiagnostics& d = mpc.diagnostics();
+    EXPECT_EQ(d.failures, 0u) << engage;
+    EXPECT_EQ(d.fallback_steps, 0u) << engage;
+    if (engage > 0.0) {
+      EXPECT_GE(d.launch_steps, 1u);
+      EXPECT_EQ(d.solves + d.launch_steps, r.speed.size());
+    } else {
+      EXPECT_EQ(d.launch_steps, 0u);
     }
-  };
-  std::vector<double> xs;
-  const LoopResult r = run_loop(mpc, car, 14.0, path_fn, [&](const Plant& c) {
-    xs.push_back(c.x);
-    return c.y;
-  });
-  // Once rolling, the speed stays close to the profile, accelerating and braking.
-  double worst = 0.0;
-  for (std::size_t i = 0; i < xs.size(); ++i)
-    if (xs[i] > 5.0) worst = std::max(worst, std::abs(r.speed[i] - profile(xs[i])));
-  EXPECT_LT(worst, 0.5);
-  EXPECT_GT(xs.back(), 80.0);
-  EXPECT_LT(mean_abs_tail(r.ey, 40), 0.02);
+  }
 }
 
 // An S as on stock autocross_c: straight, 8 m of a right arc (R = 10 m), at
