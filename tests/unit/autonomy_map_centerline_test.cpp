@@ -100,6 +100,42 @@ TEST(MapCenterline, TheStartLinesGapIsBridged) {
   EXPECT_FALSE(centerline_from_map(cones, R, 0.0, M_PI / 2, no_bridge).has_value());
 }
 
+// The test field's start line: a big orange pair 0.6 m apart on each
+// boundary, 4.4 m from the boundary cones either side. Each orange cone is
+// the other's nearest: the chord between them ended short of a point 2 m on,
+// which read 2.6 m wide there and bent the line at the start (the speed
+// profile dipped from 10.5 to 7.7 m/s over the line on every lap). A
+// boundary's chord now passes the point, and an arc's cones stand 1.5 m
+// apart at least.
+TEST(MapCenterline, TheStartLinesOrangePairsKeepTheWidths) {
+  const double R = 15.0;
+  std::vector<MappedCone> cones;
+  for (int i = 0; i < 18; ++i) {
+    if (i == 0) continue;  // the start line's place on each ring
+    const double a = 2.0 * M_PI * i / 18;
+    MappedCone l, r;
+    l.x_m = 13.0 * std::cos(a), l.y_m = 13.0 * std::sin(a), l.color = ObservedColor::Left;
+    r.x_m = 17.0 * std::cos(a), r.y_m = 17.0 * std::sin(a), r.color = ObservedColor::Right;
+    cones.push_back(l);
+    cones.push_back(r);
+  }
+  for (const double radius : {13.0, 17.0})
+    for (const double side : {-1.0, 1.0}) {
+      MappedCone o;
+      o.x_m = radius * std::cos(side * 0.3 / radius);
+      o.y_m = radius * std::sin(side * 0.3 / radius);
+      o.color = ObservedColor::BigOrange;
+      cones.push_back(o);
+    }
+  const auto c = centerline_from_map(cones, R, -3.0, M_PI / 2);
+  ASSERT_TRUE(c.has_value());
+  for (const auto& p : c->points) {
+    EXPECT_NEAR(std::hypot(p.x_m, p.y_m), R, 0.02) << p.x_m << " " << p.y_m;
+    EXPECT_NEAR(p.width_left_m, 2.0, 0.05) << p.x_m << " " << p.y_m;
+    EXPECT_NEAR(p.width_right_m, 2.0, 0.05) << p.x_m << " " << p.y_m;
+  }
+}
+
 TEST(MapCenterline, NoLapBeforeTheMapCloses) {
   const auto half = ring(25.0, 1.6, 48, 0.6);
   EXPECT_FALSE(centerline_from_map(half, 25.0, 0.0, M_PI / 2).has_value());
