@@ -263,7 +263,6 @@ std::optional<MapCenterline> centerline_from_map(const std::vector<MappedCone>& 
       }
     }
     if (i2 < 0 || dist2(i1, i2) > reach2) i2 = i2_any;
-    if (i1 < 0) return cfg.max_pair_distance_m;
     if (i2 < 0) return std::min(d1, cfg.max_pair_distance_m);
     const auto& a = cones[static_cast<std::size_t>(i1)];
     const auto& b = cones[static_cast<std::size_t>(i2)];
