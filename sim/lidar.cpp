@@ -337,19 +337,22 @@ struct LidarSim::Impl {
   // dw[2] and hd exactly: flat_dz[ch] (empty otherwise).
   std::vector<double> flat_dz;
 
-  // Revolution state.
-  bool started = false;
-  double t_prev = 0.0;
-  double prev_pose[3] = {0.0, 0.0, 0.0};
-  std::int64_t next_col = 0;
-  std::int64_t cur_rev = -1;
-  bool cur_full = false;  // the current revolution began at column 0
-  double rev_pose[3] = {0.0, 0.0, 0.0};
-  autonomy::LidarScan cur;
   bool keep_last = false;  // a Frozen window exists: remember the last good scan
-  bool have_last = false;
-  autonomy::LidarScan last_good;
-  std::deque<std::pair<double, autonomy::LidarScan>> queue;  // (delivery time, scan)
+  // Revolution state: what a new sensor starts with and restart() restores.
+  struct Revolution {
+    bool started = false;
+    double t_prev = 0.0;
+    double prev_pose[3] = {0.0, 0.0, 0.0};
+    std::int64_t next_col = 0;
+    std::int64_t cur_rev = -1;
+    bool cur_full = false;  // the current revolution began at column 0
+    double rev_pose[3] = {0.0, 0.0, 0.0};
+    autonomy::LidarScan cur;
+    bool have_last = false;
+    autonomy::LidarScan last_good;
+    std::deque<std::pair<double, autonomy::LidarScan>> queue;  // (delivery time, scan)
+  };
+  Revolution rv;
 
   Impl(const LidarConfig& c, const SceneConfig& s) : cfg(c), scene(s) {
     validate(cfg);
@@ -1077,17 +1080,17 @@ struct LidarSim::Impl {
   }
 
   void finish_revolution(double t_done, std::int64_t rev) {
-    autonomy::LidarScan scan = std::move(cur);
-    cur = autonomy::LidarScan{};
+    autonomy::LidarScan scan = std::move(rv.cur);
+    rv.cur = autonomy::LidarScan{};
     scan.duration_s = period;
     const FaultSchedule& f = cfg.faults;
     if (f.active(t_done, FaultKind::Off)) return;
     if (f.active(t_done, FaultKind::Frozen)) {
-      if (!have_last) return;
-      scan.points = last_good.points;
+      if (!rv.have_last) return;
+      scan.points = rv.last_good.points;
     } else if (keep_last && !f.active(t_done, FaultKind::BadValues)) {
-      last_good = scan;
-      have_last = true;
+      rv.last_good = scan;
+      rv.have_last = true;
     }
     if (f.active(t_done, FaultKind::BadValues)) {
       const float nan = std::numeric_limits<float>::quiet_NaN();
@@ -1100,70 +1103,59 @@ struct LidarSim::Impl {
     double deliver = t_done;
     if (const FaultWindow* w = f.active(t_done, FaultKind::Delayed)) deliver += w->delay_s;
     // Keep the queue in delivery order (a delay window can end mid-queue).
-    auto it = queue.end();
-    while (it != queue.begin() && std::prev(it)->first > deliver) --it;
-    queue.emplace(it, deliver, std::move(scan));
+    auto it = rv.queue.end();
+    while (it != rv.queue.begin() && std::prev(it)->first > deliver) --it;
+    rv.queue.emplace(it, deliver, std::move(scan));
   }
 
-  void restart() {
-    started = false;
-    t_prev = 0.0;
-    std::fill(prev_pose, prev_pose + 3, 0.0);
-    next_col = 0;
-    cur_rev = -1;
-    cur_full = false;
-    std::fill(rev_pose, rev_pose + 3, 0.0);
-    cur = autonomy::LidarScan{};
-    have_last = false;
-    last_good = autonomy::LidarScan{};
-    queue.clear();
-  }
+  void restart() { rv = Revolution{}; }
 
   std::optional<autonomy::LidarScan> step(const World& world, Rng& rng) {
     const double t = world.time_s();
     const VehicleState& v = world.vehicle();
     const double pose[3] = {v.x_m, v.y_m, v.yaw_rad};
-    if (!started) {
-      started = true;
-      t_prev = t - world.config().dt_s;
-      std::copy(pose, pose + 3, prev_pose);
+    if (!rv.started) {
+      rv.started = true;
+      rv.t_prev = t - world.config().dt_s;
+      std::copy(pose, pose + 3, rv.prev_pose);
       // The first step also fires a column exactly at its start.
-      next_col =
-          std::max<std::int64_t>(0, static_cast<std::int64_t>(std::ceil(t_prev / col_dt - 1e-9)));
+      rv.next_col = std::max<std::int64_t>(
+          0, static_cast<std::int64_t>(std::ceil(rv.t_prev / col_dt - 1e-9)));
     }
     sync(world);
-    const double span = t - t_prev;
+    const double span = t - rv.t_prev;
     while (span > 0.0) {
-      const double tg = static_cast<double>(next_col) * col_dt;
+      const double tg = static_cast<double>(rv.next_col) * col_dt;
       if (tg > t + 1e-12) break;
-      const std::int64_t rev = next_col / columns;
-      const int k = static_cast<int>(next_col % columns);
-      const double a = std::clamp((tg - t_prev) / span, 0.0, 1.0);
-      const double p[3] = {prev_pose[0] + a * (pose[0] - prev_pose[0]),
-                           prev_pose[1] + a * (pose[1] - prev_pose[1]),
-                           prev_pose[2] + a * wrap(pose[2] - prev_pose[2])};
-      if (rev != cur_rev) {
-        cur_rev = rev;
-        cur_full = k == 0;
-        cur.points.clear();
-        cur.points.reserve(static_cast<std::size_t>(columns) * static_cast<std::size_t>(channels));
-        cur.stamp_s = static_cast<double>(rev * columns) * col_dt;
-        std::copy(p, p + 3, rev_pose);
+      const std::int64_t rev = rv.next_col / columns;
+      const int k = static_cast<int>(rv.next_col % columns);
+      const double a = std::clamp((tg - rv.t_prev) / span, 0.0, 1.0);
+      const double p[3] = {rv.prev_pose[0] + a * (pose[0] - rv.prev_pose[0]),
+                           rv.prev_pose[1] + a * (pose[1] - rv.prev_pose[1]),
+                           rv.prev_pose[2] + a * wrap(pose[2] - rv.prev_pose[2])};
+      if (rev != rv.cur_rev) {
+        rv.cur_rev = rev;
+        rv.cur_full = k == 0;
+        rv.cur.points.clear();
+        rv.cur.points.reserve(static_cast<std::size_t>(columns) *
+                              static_cast<std::size_t>(channels));
+        rv.cur.stamp_s = static_cast<double>(rev * columns) * col_dt;
+        std::copy(p, p + 3, rv.rev_pose);
       }
       const double sigma = cfg.range_noise_m * cfg.faults.noise_scale(tg);
-      fire_column(k, cfg.motion_distortion ? p : rev_pose, static_cast<float>(tg - cur.stamp_s),
-                  sigma, rng, cur);
-      ++next_col;
+      fire_column(k, cfg.motion_distortion ? p : rv.rev_pose,
+                  static_cast<float>(tg - rv.cur.stamp_s), sigma, rng, rv.cur);
+      ++rv.next_col;
       if (k == columns - 1) {
-        if (cur_full) finish_revolution(t, rev);
-        cur_rev = -1;
+        if (rv.cur_full) finish_revolution(t, rev);
+        rv.cur_rev = -1;
       }
     }
-    t_prev = t;
-    std::copy(pose, pose + 3, prev_pose);
-    if (!queue.empty() && queue.front().first <= t + 1e-12) {
-      std::optional<autonomy::LidarScan> out(std::move(queue.front().second));
-      queue.pop_front();
+    rv.t_prev = t;
+    std::copy(pose, pose + 3, rv.prev_pose);
+    if (!rv.queue.empty() && rv.queue.front().first <= t + 1e-12) {
+      std::optional<autonomy::LidarScan> out(std::move(rv.queue.front().second));
+      rv.queue.pop_front();
       return out;
     }
     return std::nullopt;
