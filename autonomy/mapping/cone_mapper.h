@@ -6,6 +6,7 @@
 // track's centerline.
 #pragma once
 
+#include <numbers>
 #include <optional>
 
 #include "autonomy/io.h"
@@ -31,7 +32,7 @@ struct MappingConfig {
   // looks ahead only: the test field's map kept 9 of 40 cones.
   double truth_min_range_m = 0.0;                      // [m]
   double truth_max_range_m = 19.5;                     // [m] the sensor's default 20 m
-  double truth_half_fov_rad = 0.5 * 3.14159265358979;  // [rad] the sensor's default 180 deg
+  double truth_half_fov_rad = 0.5 * std::numbers::pi;  // [rad] the sensor's default 180 deg
   // Evidence per detection, relative to the LiDAR's (camera positions come from the
   // ground homography: ~0.5-0.7 % of range, several cm at 10 m).
   double camera_weight = 0.3;
