@@ -265,6 +265,17 @@ void add_noise(const std::int8_t* z, double k, std::uint8_t* dst, std::size_t co
   }
 }
 
+// floor and ceil of a float well inside the int range, exact, without the
+// libm calls that a build for baseline x86-64 (no SSE4.1 rounding) makes.
+int floor_int(float x) {
+  const int i = static_cast<int>(x);  // towards zero
+  return x < static_cast<float>(i) ? i - 1 : i;
+}
+int ceil_int(float x) {
+  const int i = static_cast<int>(x);
+  return x > static_cast<float>(i) ? i + 1 : i;
+}
+
 void set_mat4(GLint loc, const Eigen::Matrix4d& m) {
   const Eigen::Matrix4f f = m.cast<float>();  // column-major, as GL wants
   glUniformMatrix4fv(loc, 1, GL_FALSE, f.data());
@@ -556,7 +567,7 @@ void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d&
     const float u1 = std::min(std::max({a[0], b[0], c[0]}) + kPixelCullMarginPx, u_hi);
     const float v0 = std::max(std::min({a[1], b[1], c[1]}) - kPixelCullMarginPx, -0.5f);
     const float v1 = std::min(std::max({a[1], b[1], c[1]}) + kPixelCullMarginPx, v_hi);
-    return std::ceil(u0) <= std::floor(u1) && std::ceil(v0) <= std::floor(v1);
+    return ceil_int(u0) <= floor_int(u1) && ceil_int(v0) <= floor_int(v1);
   };
   const std::size_t nc = spheres.size();
   drawn = 0;
@@ -658,74 +669,14 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   const Eigen::Vector3d amb = Eigen::Vector3d::Constant(a.ambient * light);
   auto rgb = [](const Rgb& c, double k) { return Eigen::Vector3d(c[0] * k, c[1] * k, c[2] * k); };
 
-  // Ground and sky cover every pixel: only depth needs clearing.
+  // Sky: first, at the far plane, without the depth test (it cost a quarter
+  // of the sky's time when the sky came last behind it); the depth buffer is
+  // cleared to the sky's depth, so what lies beyond it (the far ground at
+  // the horizon) stays sky, as before.
+  glClearDepth(0.5 * kSkyNdc + 0.5);
   glClear(GL_DEPTH_BUFFER_BIT);
-  glEnable(GL_DEPTH_TEST);
-  glDepthMask(GL_TRUE);
-
-  // Ground.
-  glUseProgram(m.ground_prog);
-  {
-    Rng place(a.ground_seed);
-    const double rot = place.uniform(-kPi, kPi);
-    const float c = static_cast<float>(std::cos(rot)), s = static_cast<float>(std::sin(rot));
-    const float r[4] = {c, s, -s, c};  // column-major
-    glUniformMatrix2fv(glGetUniformLocation(m.ground_prog, "u_tex_rot"), 1, GL_FALSE, r);
-    glUniform2f(glGetUniformLocation(m.ground_prog, "u_tex_off"),
-                static_cast<float>(place.uniform()), static_cast<float>(place.uniform()));
-    glUniform1f(glGetUniformLocation(m.ground_prog, "u_tex_scale"),
-                static_cast<float>(1.0 / a.ground_texture_m));
-    const Eigen::Vector3d lit =
-        rgb(a.ground_rgb, 1.0).cwiseProduct(amb + std::max(0.0, sun_dir.z()) * sun);
-    uniform3(m.ground_prog, "u_lit", lit);
-    glUniform1f(glGetUniformLocation(m.ground_prog, "u_contrast"),
-                static_cast<float>(a.ground_contrast));
-    glUniform1i(glGetUniformLocation(m.ground_prog, "u_tex"), 0);
-    set_mat4(glGetUniformLocation(m.ground_prog, "u_mvp"), f.mvp);
-    glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_2D, m.tex);
-    m.draw_ground(f.cam_pos);
-  }
-
-  // The lit program (markers and cones): the view and the sun.
-  auto use_lit = [&] {
-    glUseProgram(m.cone_prog);
-    set_mat4(glGetUniformLocation(m.cone_prog, "u_mvp"), f.mvp);
-    uniform3(m.cone_prog, "u_sun_dir", sun_dir);
-    uniform3(m.cone_prog, "u_sun", sun);
-    uniform3(m.cone_prog, "u_amb", amb);
-  };
-
-  // Ground markers: on the ground plane, pulled towards the camera in depth
-  // (polygon offset) so they win over the coplanar ground but not over cones.
-  if (!scene.markers.empty()) {
-    use_lit();
-    glEnable(GL_POLYGON_OFFSET_FILL);
-    glPolygonOffset(-1.0f, -4.0f);
-    glBegin(GL_TRIANGLES);
-    glNormal3f(0.0f, 0.0f, 1.0f);
-    for (const GroundMarker& g : scene.markers) {
-      glColor3f(g.rgb[0], g.rgb[1], g.rgb[2]);
-      const auto c = marker_corners(g);
-      for (const int i : {0, 1, 2, 0, 2, 3})
-        glVertex3f(static_cast<float>(c[static_cast<std::size_t>(i)][0]),
-                   static_cast<float>(c[static_cast<std::size_t>(i)][1]), 0.0f);
-    }
-    glEnd();
-    glDisable(GL_POLYGON_OFFSET_FILL);
-  }
-
-  // Cones.
-  m.bind_cones(scene, camera_.config().lod_px > 0.0);
-  m.cull(camera_, f.w2c, f.cam_pos);
-  if (!m.frame_idx.empty()) {
-    use_lit();
-    m.draw_cones(false);
-  }
-  glBindBuffer(GL_ARRAY_BUFFER, 0);
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
-
-  // Sky: last, at the far plane, only where nothing was drawn.
+  glClearDepth(1.0);  // the id pass clears to the far plane
+  glDisable(GL_DEPTH_TEST);
   glDepthMask(GL_FALSE);
   glUseProgram(m.sky_prog);
   {
@@ -740,8 +691,8 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     uniform3(m.sky_prog, "u_glow", rgb(a.sun_rgb, 0.3 * a.sun_intensity * light));
     // The grid's cells whose four corner rays all meet the ground square
     // well inside it and short of the far plane are covered by the ground
-    // (the ground under a convex cell is convex), where every sky fragment
-    // fails the depth test: they are left out (same pixels, the sky was a
+    // (the ground under a convex cell is convex), which overwrites every
+    // sky fragment there: they are left out (same pixels, the sky was a
     // quarter of the frame's time). The triangles of the other cells are the
     // strip's, vertex order included.
     constexpr int kGx = 16, kGy = 12;
@@ -785,7 +736,76 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     }
     glEnd();
   }
+  // Ground and sky cover every pixel: colour needs no clearing. The ground
+  // shows where it is strictly nearer than the sky (the sky, drawn last
+  // with GL_LEQUAL, won ties).
+  glEnable(GL_DEPTH_TEST);
   glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+
+  // Ground.
+  glUseProgram(m.ground_prog);
+  {
+    Rng place(a.ground_seed);
+    const double rot = place.uniform(-kPi, kPi);
+    const float c = static_cast<float>(std::cos(rot)), s = static_cast<float>(std::sin(rot));
+    const float r[4] = {c, s, -s, c};  // column-major
+    glUniformMatrix2fv(glGetUniformLocation(m.ground_prog, "u_tex_rot"), 1, GL_FALSE, r);
+    glUniform2f(glGetUniformLocation(m.ground_prog, "u_tex_off"),
+                static_cast<float>(place.uniform()), static_cast<float>(place.uniform()));
+    glUniform1f(glGetUniformLocation(m.ground_prog, "u_tex_scale"),
+                static_cast<float>(1.0 / a.ground_texture_m));
+    const Eigen::Vector3d lit =
+        rgb(a.ground_rgb, 1.0).cwiseProduct(amb + std::max(0.0, sun_dir.z()) * sun);
+    uniform3(m.ground_prog, "u_lit", lit);
+    glUniform1f(glGetUniformLocation(m.ground_prog, "u_contrast"),
+                static_cast<float>(a.ground_contrast));
+    glUniform1i(glGetUniformLocation(m.ground_prog, "u_tex"), 0);
+    set_mat4(glGetUniformLocation(m.ground_prog, "u_mvp"), f.mvp);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, m.tex);
+    m.draw_ground(f.cam_pos);
+  }
+  glDepthFunc(GL_LEQUAL);
+
+  // The lit program (markers and cones): the view and the sun.
+  auto use_lit = [&] {
+    glUseProgram(m.cone_prog);
+    set_mat4(glGetUniformLocation(m.cone_prog, "u_mvp"), f.mvp);
+    uniform3(m.cone_prog, "u_sun_dir", sun_dir);
+    uniform3(m.cone_prog, "u_sun", sun);
+    uniform3(m.cone_prog, "u_amb", amb);
+  };
+
+  // Ground markers: on the ground plane, pulled towards the camera in depth
+  // (polygon offset) so they win over the coplanar ground but not over cones.
+  if (!scene.markers.empty()) {
+    use_lit();
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(-1.0f, -4.0f);
+    glBegin(GL_TRIANGLES);
+    glNormal3f(0.0f, 0.0f, 1.0f);
+    for (const GroundMarker& g : scene.markers) {
+      glColor3f(g.rgb[0], g.rgb[1], g.rgb[2]);
+      const auto c = marker_corners(g);
+      for (const int i : {0, 1, 2, 0, 2, 3})
+        glVertex3f(static_cast<float>(c[static_cast<std::size_t>(i)][0]),
+                   static_cast<float>(c[static_cast<std::size_t>(i)][1]), 0.0f);
+    }
+    glEnd();
+    glDisable(GL_POLYGON_OFFSET_FILL);
+  }
+
+  // Cones.
+  m.bind_cones(scene, camera_.config().lod_px > 0.0);
+  m.cull(camera_, f.w2c, f.cam_pos);
+  if (!m.frame_idx.empty()) {
+    use_lit();
+    m.draw_cones(false);
+  }
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
+
   glUseProgram(0);
   glFinish();
 
