@@ -267,29 +267,51 @@ static void BM_MpcTestFieldCold(benchmark::State& state) {
 }
 BENCHMARK(BM_MpcTestFieldCold)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 
-// The defaults against Ipopt's own mu_min (1e-11) and a solver built anew
-// per solve (OptimizeTNLP), i.e. the solver settings before 2026-12-13's
-// speed-up (the derivative code is the same in both).
+static void report_agreement(benchmark::State& state, const char* name, const Agreement& a) {
+  state.counters["max_steer_plan_rad"] = a.max_steer_plan_rad;
+  state.counters["max_ax_plan_mps2"] = a.max_ax_plan_mps2;
+  state.counters["max_steer_cmd_rad"] = a.max_steer_cmd_rad;
+  state.counters["status_mismatches"] = a.status_mismatches;
+  state.counters["ref_cpu_median_ms"] = a.ref_cpu_median_ms;
+  state.counters["new_cpu_median_ms"] = a.new_cpu_median_ms;
+  std::printf(
+      "%s: max |d steer| %.2e rad, |d a_x| %.2e m/s^2, |d U| %.2e m/s over the plans; "
+      "commands: |d steer| %.2e rad, |d pedal| %.2e; ok/failed mismatches %d; iterations/solve "
+      "%.2f -> %.2f, thread cpu median %.2f -> %.2f ms\n",
+      name, a.max_steer_plan_rad, a.max_ax_plan_mps2, a.max_vx_plan_mps, a.max_steer_cmd_rad,
+      a.max_pedal_cmd, a.status_mismatches, a.ref_iters, a.new_iters, a.ref_cpu_median_ms,
+      a.new_cpu_median_ms);
+}
+
+// The defaults against Ipopt's own mu_min (1e-11), a solver built anew per
+// solve (OptimizeTNLP) and Ipopt's own MUMPS interface, i.e. the solver
+// settings before 2026-12-13's speed-ups (the derivative code is the same in
+// both).
 // arg 0: max speed [m/s]
 static void BM_MpcPlanAgreement(benchmark::State& state) {
   au::MpcConfig ref;
   ref.min_barrier = 1e-11;
   ref.reuse_solver = false;
+  ref.cached_analysis = false;
   au::MpcConfig cand;
   Agreement a;
   for (auto _ : state) a = agreement(ref, cand, static_cast<double>(state.range(0)), 60.0);
-  state.counters["max_steer_plan_rad"] = a.max_steer_plan_rad;
-  state.counters["max_ax_plan_mps2"] = a.max_ax_plan_mps2;
-  state.counters["max_steer_cmd_rad"] = a.max_steer_cmd_rad;
-  state.counters["status_mismatches"] = a.status_mismatches;
-  std::printf(
-      "plan agreement: max |d steer| %.2e rad, |d a_x| %.2e m/s^2, |d U| %.2e m/s over the plans; "
-      "commands: |d steer| %.2e rad, |d pedal| %.2e; ok/failed mismatches %d; iterations/solve "
-      "%.2f -> %.2f, thread cpu median %.2f -> %.2f ms\n",
-      a.max_steer_plan_rad, a.max_ax_plan_mps2, a.max_vx_plan_mps, a.max_steer_cmd_rad,
-      a.max_pedal_cmd, a.status_mismatches, a.ref_iters, a.new_iters, a.ref_cpu_median_ms,
-      a.new_cpu_median_ms);
+  report_agreement(state, "plan agreement", a);
 }
 BENCHMARK(BM_MpcPlanAgreement)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
+
+// MUMPS through Ipopt's MA27 interface with the analysis kept
+// (ma27_on_mumps.h) against Ipopt's own MUMPS interface, which analyses the
+// pattern on every solve; the rest as the defaults. Same inputs each step.
+// arg 0: max speed [m/s]
+static void BM_MpcCachedAnalysis(benchmark::State& state) {
+  au::MpcConfig ref;
+  ref.cached_analysis = false;
+  au::MpcConfig cand;
+  Agreement a;
+  for (auto _ : state) a = agreement(ref, cand, static_cast<double>(state.range(0)), 60.0);
+  report_agreement(state, "cached analysis vs Ipopt's MUMPS interface", a);
+}
+BENCHMARK(BM_MpcCachedAnalysis)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 
 BENCHMARK_MAIN();

@@ -1,5 +1,7 @@
 #include "autonomy/control/mpc.h"
 
+#include "autonomy/control/ma27_on_mumps.h"
+
 #include <coin/IpIpoptApplication.hpp>
 #include <coin/IpSolveStatistics.hpp>
 #include <coin/IpTNLP.hpp>
@@ -220,7 +222,21 @@ MpcController::MpcController(const MpcConfig& cfg)
   Ipopt::OptionsList& o = *solver_->app->Options();
   o.SetIntegerValue("print_level", 0);
   o.SetStringValue("sb", "yes");
-  o.SetStringValue("linear_solver", "mumps");
+  if (cfg_.cached_analysis) {
+    install_ma27_on_mumps();
+    o.SetStringValue("linear_solver", "ma27");
+    // MUMPS scales the matrix itself (ICNTL(8)); MA27's usual MC19 is not there.
+    o.SetStringValue("linear_system_scaling", "none");
+    // MUMPS' pivot tolerances under Ipopt's MUMPS interface.
+    o.SetNumericValue("ma27_pivtol", 1e-6);
+    o.SetNumericValue("ma27_pivtolmax", 0.1);
+    // Ipopt sizes MA27's arrays from what MA27AD asks (ma27_on_mumps.cpp):
+    // no overestimate needed.
+    o.SetNumericValue("ma27_la_init_factor", 1.0);
+    o.SetNumericValue("ma27_liw_init_factor", 1.0);
+  } else {
+    o.SetStringValue("linear_solver", "mumps");
+  }
   o.SetStringValue("hessian_approximation", "exact");
   o.SetNumericValue("tol", cfg_.tolerance);
   o.SetNumericValue("acceptable_tol", cfg_.acceptable_tolerance);

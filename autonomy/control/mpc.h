@@ -107,6 +107,11 @@ struct MpcConfig {
   // Keep Ipopt's algorithm objects (and its MUMPS instance) from one solve
   // to the next (ReOptimizeTNLP) instead of building them anew per solve.
   bool reuse_solver = true;
+  // KKT systems on MUMPS through Ipopt's MA27 interface (ma27_on_mumps.h),
+  // which keeps MUMPS' analysis of the (unchanging) sparsity pattern from
+  // solve to solve; false: Ipopt's own MUMPS interface, which analyses the
+  // pattern again on every solve.
+  bool cached_analysis = true;
   bool cornering_feedforward = true;  // cornering resistance in the pedal force (above)
   // Launch on pure pursuit below this speed, once per reset (0: solve from
   // the start) [m/s]

@@ -11,6 +11,7 @@
 #include <numbers>
 #include <vector>
 
+#include "autonomy/control/ma27_on_mumps.h"
 #include "autonomy/control/mpc.h"
 #include "common/rng.h"
 
@@ -879,6 +880,74 @@ TEST(MpcSolverReuse, SameSolutionsAsASolverBuiltPerSolve) {
   EXPECT_EQ(compared, 60);
   EXPECT_EQ(reused.diagnostics().failures, 2u);
   EXPECT_FALSE(reused.fallen_back());
+}
+
+TEST(MpcCachedAnalysis, SamePlansAsIpoptsMumpsInterfaceWithOneAnalysisPerPattern) {
+  // MUMPS behind Ipopt's MA27 interface, its analysis kept per pattern
+  // (ma27_on_mumps.h), against Ipopt's own MUMPS interface, which analyses
+  // on every solve; two horizons (two patterns) interleaved, warm solves, a
+  // reset and failed solves at an iteration cap. The factorizations are the
+  // same, so the iterations are, and the plans agree to rounding.
+  MpcConfig cached_cfg;
+  cached_cfg.cached_analysis = true;
+  MpcConfig plain_cfg = cached_cfg;
+  plain_cfg.cached_analysis = false;
+  MpcConfig cached_short = cached_cfg, plain_short = plain_cfg;
+  cached_short.problem.horizon_steps = plain_short.problem.horizon_steps = 20;
+  MpcController cached(cached_cfg), plain(plain_cfg), cached2(cached_short), plain2(plain_short);
+  const Ma27OnMumpsStats before = ma27_on_mumps_stats();
+  Plant car;
+  car.x = 15.3;
+  car.yaw = std::numbers::pi / 2;
+  car.u = 8.0;
+  std::vector<PathPoint> path;
+  std::vector<double> speeds;
+  const double dt = 0.05;
+  for (int i = 0; i < 50; ++i) {
+    if (i == 25)
+      for (MpcController* m : {&cached, &plain, &cached2, &plain2}) m->reset();
+    if (i == 40) {
+      for (MpcController* m : {&cached, &plain}) m->set_solver_caps(1, 1.0);
+      car.x += 0.4;
+    }
+    if (i == 42)
+      for (MpcController* m : {&cached, &plain})
+        m->set_solver_caps(cached_cfg.max_iterations, cached_cfg.max_cpu_time_s);
+    circle_path(car.x, car.y, path, speeds);
+    const VehicleStateEstimate st = car.estimate(i * dt);
+    const ControlCommand a = cached.control(st, path, speeds, dt);
+    const ControlCommand b = plain.control(st, path, speeds, dt);
+    cached2.control(st, path, speeds, dt);
+    plain2.control(st, path, speeds, dt);
+    ASSERT_EQ(cached.diagnostics().status, plain.diagnostics().status) << "step " << i;
+    ASSERT_EQ(cached.diagnostics().iterations, plain.diagnostics().iterations) << "step " << i;
+    ASSERT_EQ(cached2.diagnostics().status, plain2.diagnostics().status) << "step " << i;
+    ASSERT_EQ(cached2.diagnostics().iterations, plain2.diagnostics().iterations) << "step " << i;
+    if (i >= 40 && i < 42) {
+      EXPECT_EQ(cached.diagnostics().status, MpcStatus::IterationCap) << i;
+    }
+    EXPECT_NEAR(a.steer_rad, b.steer_rad, 1e-9) << i;
+    EXPECT_NEAR(a.throttle, b.throttle, 1e-9) << i;
+    EXPECT_NEAR(a.brake, b.brake, 1e-9) << i;
+    for (const auto& [p, q] : {std::pair{&cached, &plain}, std::pair{&cached2, &plain2}})
+      for (std::size_t k = 0; k < p->plan().size(); ++k) {
+        EXPECT_NEAR(p->plan()[k].steer_rad, q->plan()[k].steer_rad, 1e-9) << i << " " << k;
+        EXPECT_NEAR(p->plan()[k].ax_mps2, q->plan()[k].ax_mps2, 1e-9) << i << " " << k;
+      }
+    car.steer_cmd = a.steer_rad;
+    car.throttle = a.throttle;
+    car.brake = a.brake;
+    for (int j = 0; j < 50; ++j) car.step(0.001);
+  }
+  const Ma27OnMumpsStats after = ma27_on_mumps_stats();
+  // Two patterns: at most two analyses (none if an earlier test of this
+  // thread analysed them), a factorization and a back-solve per Newton step
+  // at least.
+  EXPECT_LE(after.analyses - before.analyses, 2);
+  const long steps = static_cast<long>(cached.diagnostics().total_iterations +
+                                       cached2.diagnostics().total_iterations);
+  EXPECT_GE(after.factorizations - before.factorizations, steps);
+  EXPECT_GE(after.solves - before.solves, steps);  // (an inertia correction factorizes again)
 }
 
 TEST(MpcSolverReuse, CpuTimeCapCountsFromEachSolve) {
