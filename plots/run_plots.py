@@ -36,7 +36,9 @@ SERIES = [
     ("delta", "front wheel steering angle (rad)", "steering.png"),
     ("a_y", "lateral acceleration (m/s$^2$)", "lat_accel.png"),
     ("e_y", "lateral error $e_y$ (m)", "lateral_error.png"),
-    ("sideslip", "sideslip angle $\\beta$ (rad)", "sideslip.png"),
+    # the paper's sideslip angle (Fig. 19): the rear tyre's, eq. 20
+    ("rear_slip", "sideslip angle $\\alpha_r$ (rad)", "sideslip.png"),
+    ("sideslip", "body sideslip angle $\\beta$ (rad)", "body_sideslip.png"),
 ]
 
 
@@ -220,7 +222,8 @@ def make_plots(runs, out_dir):
         plot_localization(runs[0], os.path.join(out_dir, "localization.png"))
         plot_localization_error(runs[0], os.path.join(out_dir, "localization_error.png"))
     for column, ylabel, name in SERIES:
-        plot_series(runs, column, ylabel, os.path.join(out_dir, name))
+        if any(column in r["cols"] for r in runs):  # runs from before rear_slip lack it
+            plot_series(runs, column, ylabel, os.path.join(out_dir, name))
 
 
 def main(argv):

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -46,6 +47,9 @@ RunSummary read_report(const std::string& run_dir) {
     r.lateral_error_rms_m = number(m, "lateral_error_rms_m");
     r.avg_speed_mps = number(m, "avg_speed_mps");
     r.avg_sideslip_rad = number(m, "avg_sideslip_rad");
+    r.avg_rear_slip_rad = m.contains("avg_rear_slip_rad")
+                              ? number(m, "avg_rear_slip_rad")
+                              : std::numeric_limits<double>::quiet_NaN();
     r.max_lat_accel_mps2 = number(m, "max_lat_accel_mps2");
     r.cones_hit = static_cast<int>(number(m, "cones_hit"));
     r.off_course = static_cast<int>(number(m, "off_course"));
@@ -93,7 +97,8 @@ void read_last_lap(const std::string& run_dir, RunSummary& r) {
     return it == names.end() ? -1 : static_cast<int>(it - names.begin());
   };
   const int it = col("time"), ix = col("x"), iy = col("y"), iu = col("U"), iv = col("V"),
-            iay = col("a_y"), iey = col("e_y"), ib = col("sideslip"), ias = col("as_state");
+            iay = col("a_y"), iey = col("e_y"), ib = col("sideslip"), ias = col("as_state"),
+            iar = col("rear_slip");
   if (std::min({it, ix, iy, iu, iv, iay, iey, ib, ias}) < 0) return;
   std::vector<LapSample> rows;
   std::vector<std::string> cells;
@@ -106,7 +111,8 @@ void read_last_lap(const std::string& run_dir, RunSummary& r) {
     auto d = [&](int i) {
       return std::strtod(cells[static_cast<std::size_t>(i)].c_str(), nullptr);
     };
-    rows.push_back({d(it), d(ix), d(iy), std::hypot(d(iu), d(iv)), d(iay), d(iey), d(ib)});
+    rows.push_back({d(it), d(ix), d(iy), std::hypot(d(iu), d(iv)), d(iay), d(iey), d(ib),
+                    iar < 0 ? std::numeric_limits<double>::quiet_NaN() : d(iar)});
   }
   last_lap_window(rows, ax, ay, bx, by, r);
 }
@@ -135,7 +141,7 @@ void last_lap_window(const std::vector<LapSample>& rows, double ax, double ay, d
   }
   if (cross.size() < 2) return;
   const std::size_t from = cross[cross.size() - 2], to = cross.back();
-  double n = 0, mean_ay = 0, m2_ay = 0, ey2 = 0, speed = 0, beta = 0;
+  double n = 0, mean_ay = 0, m2_ay = 0, ey2 = 0, speed = 0, beta = 0, alpha_r = 0;
   for (std::size_t i = from; i < to; ++i) {
     const LapSample& q = rows[i];
     n += 1.0;
@@ -145,6 +151,7 @@ void last_lap_window(const std::vector<LapSample>& rows, double ax, double ay, d
     ey2 += q.ey_m * q.ey_m;
     speed += q.speed_mps;
     beta += std::abs(q.sideslip_rad);
+    alpha_r += std::abs(q.rear_slip_rad);  // NaN stays NaN: not recorded
   }
   if (n < 1.0) return;
   r.has_last_lap = true;
@@ -153,6 +160,7 @@ void last_lap_window(const std::vector<LapSample>& rows, double ax, double ay, d
   r.last_lap_lateral_error_rms_m = std::sqrt(ey2 / n);
   r.last_lap_avg_speed_mps = speed / n;
   r.last_lap_avg_sideslip_rad = beta / n;
+  r.last_lap_avg_rear_slip_rad = alpha_r / n;
 }
 
 std::string comparison_table(const std::vector<RunSummary>& runs) {
@@ -186,7 +194,12 @@ std::string comparison_table(const std::vector<RunSummary>& runs) {
       [&](const RunSummary& r) { return num(r.lateral_error_mean_m, 3); });
   row("lateral error RMS (m)", [&](const RunSummary& r) { return num(r.lateral_error_rms_m, 3); });
   row("average speed (m/s)", [&](const RunSummary& r) { return num(r.avg_speed_mps, 3); });
-  row("average sideslip |beta| (rad)",
+  // The paper's "sideslip angle" is the rear tyre's (eq. 20, limited by
+  // eq. 26); the body's |beta| is kept beside it.
+  auto maybe = [&](double v, int d) { return std::isnan(v) ? std::string("-") : num(v, d); };
+  row("average sideslip angle |alpha_r| (rad)",
+      [&](const RunSummary& r) { return maybe(r.avg_rear_slip_rad, 4); });
+  row("average body sideslip |beta| (rad)",
       [&](const RunSummary& r) { return num(r.avg_sideslip_rad, 4); });
   row("max lateral acceleration (m/s^2)",
       [&](const RunSummary& r) { return num(r.max_lat_accel_mps2, 3); });
@@ -202,7 +215,10 @@ std::string comparison_table(const std::vector<RunSummary>& runs) {
   row("last lap: std dev of lat. accel (m/s^2)", last(&RunSummary::last_lap_lat_accel_std_mps2, 3));
   row("last lap: lateral error RMS (m)", last(&RunSummary::last_lap_lateral_error_rms_m, 3));
   row("last lap: average speed (m/s)", last(&RunSummary::last_lap_avg_speed_mps, 3));
-  row("last lap: average sideslip (rad)", last(&RunSummary::last_lap_avg_sideslip_rad, 4));
+  row("last lap: sideslip angle |alpha_r| (rad)", [&](const RunSummary& r) {
+    return r.has_last_lap ? maybe(r.last_lap_avg_rear_slip_rad, 4) : std::string("-");
+  });
+  row("last lap: body sideslip |beta| (rad)", last(&RunSummary::last_lap_avg_sideslip_rad, 4));
   row("last lap: time, telemetry (s)", last(&RunSummary::last_lap_time_s, 2));
   row("localization RMSE (m)", [&](const RunSummary& r) { return num(r.localization_rmse_m, 4); });
   row("localization max error (m)",

@@ -18,7 +18,10 @@ struct RunSummary {
   double lateral_error_mean_m = 0.0;
   double lateral_error_rms_m = 0.0;
   double avg_speed_mps = 0.0;
-  double avg_sideslip_rad = 0.0;
+  double avg_sideslip_rad = 0.0;  // body sideslip |beta|
+  // Rear tyre slip angle |alpha_r| (paper eq. 20), the paper's "sideslip
+  // angle"; NaN for reports from before it was recorded.
+  double avg_rear_slip_rad = 0.0;
   double max_lat_accel_mps2 = 0.0;
   int cones_hit = 0;
   int off_course = 0;
@@ -37,12 +40,14 @@ struct RunSummary {
   double last_lap_lateral_error_rms_m = 0.0;
   double last_lap_avg_speed_mps = 0.0;
   double last_lap_avg_sideslip_rad = 0.0;
+  double last_lap_avg_rear_slip_rad = 0.0;  // NaN when telemetry has no rear_slip
 };
 
 // One telemetry sample while driving (for the last-lap window).
 struct LapSample {
   double t_s = 0.0, x_m = 0.0, y_m = 0.0;
   double speed_mps = 0.0, ay_mps2 = 0.0, ey_m = 0.0, sideslip_rad = 0.0;
+  double rear_slip_rad = 0.0;  // NaN when not recorded
 };
 // The last-lap rows from driving samples and the start/finish gate a-b: the
 // samples between the last two crossings of the gate in the direction of the

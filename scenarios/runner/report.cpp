@@ -116,6 +116,7 @@ std::string report_json(const RunOutcome& o) {
   j << "    \"lat_accel_std_mps2\": " << fixed(m.lat_accel_std_mps2) << ",\n";
   j << "    \"max_lat_accel_mps2\": " << fixed(m.max_lat_accel_mps2) << ",\n";
   j << "    \"avg_sideslip_rad\": " << fixed(m.avg_sideslip_rad) << ",\n";
+  j << "    \"avg_rear_slip_rad\": " << fixed(m.avg_rear_slip_rad) << ",\n";
   j << "    \"cones_hit\": " << m.cones_hit << ",\n";
   j << "    \"off_course\": " << m.off_course << ",\n";
   const LocalizationSummary& L = o.localization;
@@ -232,15 +233,29 @@ std::string report_json(const RunOutcome& o) {
 
 std::string telemetry_csv(const std::vector<TelemetryRow>& rows) {
   std::string out =
-      "time,x,y,yaw,U,V,r,delta,a_x,a_y,e_y,e_psi,sideslip,steer_cmd,throttle,brake,as_state,s,"
+      "time,x,y,yaw,U,V,r,delta,a_x,a_y,e_y,e_psi,sideslip,rear_slip,steer_cmd,throttle,brake,as_"
+      "state,s,"
       "est_x,est_y,est_yaw,est_vx,pos_err,yaw_err,gnss_x,gnss_y,lo_x,lo_y,"
       "imu_ok,gnss_ok,wheels_ok,lidar_ok,loc_ok,imu_frozen\n";
   out.reserve(out.size() + rows.size() * 160);
   for (const auto& r : rows) {
-    const double vals[] = {
-        r.t_s,       r.x_m,     r.y_m,     r.yaw_rad, r.vx_mps,    r.vy_mps,       r.yaw_rate_radps,
-        r.steer_rad, r.ax_mps2, r.ay_mps2, r.e_y_m,   r.e_psi_rad, r.sideslip_rad, r.steer_cmd_rad,
-        r.throttle,  r.brake};
+    const double vals[] = {r.t_s,
+                           r.x_m,
+                           r.y_m,
+                           r.yaw_rad,
+                           r.vx_mps,
+                           r.vy_mps,
+                           r.yaw_rate_radps,
+                           r.steer_rad,
+                           r.ax_mps2,
+                           r.ay_mps2,
+                           r.e_y_m,
+                           r.e_psi_rad,
+                           r.sideslip_rad,
+                           r.rear_slip_rad,
+                           r.steer_cmd_rad,
+                           r.throttle,
+                           r.brake};
     for (const double v : vals) {
       out += fixed(v);
       out += ',';

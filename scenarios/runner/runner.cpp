@@ -208,6 +208,7 @@ class LocalizationProbe {
             scorer.last_e_y(),
             scorer.last_e_psi(),
             v.sideslip_rad(),
+            v.alpha_rear_rad,
             cmd.steer_rad,
             cmd.throttle,
             cmd.brake,

@@ -35,6 +35,7 @@ namespace shark::scenarios {
 struct TelemetryRow {
   double t_s, x_m, y_m, yaw_rad, vx_mps, vy_mps, yaw_rate_radps, steer_rad;
   double ax_mps2, ay_mps2, e_y_m, e_psi_rad, sideslip_rad;
+  double rear_slip_rad;  // alpha_r, paper eq. 20
   double steer_cmd_rad, throttle, brake;
   autonomy::AsState as_state;
   double s_m;  // progress along the centerline from the start (unwrapped on loops)

@@ -80,7 +80,7 @@ std::optional<double> gate_crossing(const tracks::Gate& gate, const Eigen::Vecto
   return u;
 }
 
-void MetricsAccumulator::add(double e_y, double a_y, double speed, double beta) {
+void MetricsAccumulator::add(double e_y, double a_y, double speed, double beta, double alpha_r) {
   ++n_;
   sum_abs_ey_ += std::abs(e_y);
   sum_ey2_ += e_y * e_y;
@@ -91,6 +91,7 @@ void MetricsAccumulator::add(double e_y, double a_y, double speed, double beta) 
   max_abs_ay_ = std::max(max_abs_ay_, std::abs(a_y));
   sum_speed_ += speed;
   sum_abs_beta_ += std::abs(beta);
+  sum_abs_alpha_r_ += std::abs(alpha_r);
 }
 
 Metrics MetricsAccumulator::result() const {
@@ -104,6 +105,7 @@ Metrics MetricsAccumulator::result() const {
   m.lat_accel_std_mps2 = std::sqrt(ay_m2_ / n);
   m.max_lat_accel_mps2 = max_abs_ay_;
   m.avg_sideslip_rad = sum_abs_beta_ / n;
+  m.avg_rear_slip_rad = sum_abs_alpha_r_ / n;
   m.max_lateral_error_m = max_abs_ey_;
   return m;
 }
@@ -240,7 +242,7 @@ void Scorer::on_sample(const ScoreSample& s) {
   const bool driving = s.as_state == autonomy::AsState::Driving;
   if (driving) driving_seen_ = true;
   if (driving && !finished()) {
-    acc_.add(e_y_, v.ay_mps2, speed, v.sideslip_rad());
+    acc_.add(e_y_, v.ay_mps2, speed, v.sideslip_rad(), v.alpha_rear_rad);
     if (speed < cfg_.stuck_speed_mps) {
       if (slow_since_s_ < 0.0) slow_since_s_ = s.t_s;
       if (s.t_s - slow_since_s_ > cfg_.stuck_time_s && dnf_.empty()) dnf_ = "stuck";

@@ -48,7 +48,10 @@ struct Metrics {
   double lateral_error_rms_m = 0.0;
   double lat_accel_std_mps2 = 0.0;  // population standard deviation
   double max_lat_accel_mps2 = 0.0;
-  double avg_sideslip_rad = 0.0;     // mean |beta|
+  double avg_sideslip_rad = 0.0;  // mean |beta|, the body's sideslip atan2(V, U)
+  // mean |alpha_r|, the rear tyre's slip angle (paper eq. 20): what the paper
+  // calls the sideslip angle (eq. 26 limits it; Table II averages it)
+  double avg_rear_slip_rad = 0.0;
   double max_lateral_error_m = 0.0;  // max |e_y|
   int cones_hit = 0;
   int off_course = 0;
@@ -63,14 +66,15 @@ std::optional<double> gate_crossing(const tracks::Gate& gate, const Eigen::Vecto
 // Running sums for the Table II metrics (Welford for the variance).
 class MetricsAccumulator {
  public:
-  void add(double e_y_m, double a_y_mps2, double speed_mps, double sideslip_rad);
+  void add(double e_y_m, double a_y_mps2, double speed_mps, double sideslip_rad,
+           double rear_slip_rad);
   Metrics result() const;  // cones_hit/off_course left 0
 
  private:
   std::size_t n_ = 0;
   double sum_abs_ey_ = 0.0, sum_ey2_ = 0.0, max_abs_ey_ = 0.0;
   double ay_mean_ = 0.0, ay_m2_ = 0.0, max_abs_ay_ = 0.0;
-  double sum_speed_ = 0.0, sum_abs_beta_ = 0.0;
+  double sum_speed_ = 0.0, sum_abs_beta_ = 0.0, sum_abs_alpha_r_ = 0.0;
 };
 
 // One scoring sample of the car (at the sample rate).

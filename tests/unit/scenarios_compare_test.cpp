@@ -52,6 +52,11 @@ TEST(Compare, ReadsBackWhatTheRunWrote) {
   EXPECT_NEAR(a.avg_speed_mps, fast.metrics.avg_speed_mps, 1e-6);
   EXPECT_NEAR(b.lateral_error_rms_m, slow.metrics.lateral_error_rms_m, 1e-6);
   EXPECT_GT(a.avg_speed_mps, b.avg_speed_mps + 2.0);  // 6 m/s cap vs ~10 m/s
+  EXPECT_NEAR(a.avg_rear_slip_rad, fast.metrics.avg_rear_slip_rad, 1e-6);
+  // The rear tyre slips more at the higher lateral acceleration; the body's
+  // sideslip falls with speed on the same circle (l_r / R less the rear slip).
+  EXPECT_GT(a.avg_rear_slip_rad, b.avg_rear_slip_rad);
+  EXPECT_LT(a.avg_sideslip_rad, b.avg_sideslip_rad);
 
   const std::string table = sc::comparison_table({a, b});
   EXPECT_NE(table.find(fixed(fast.metrics.avg_speed_mps, 3)), std::string::npos) << table;
@@ -81,6 +86,7 @@ TEST(Compare, LastLapWindowIsBetweenTheLastTwoForwardCrossings) {
     q.ay_mps2 = lap3 ? 2.0 + std::sin(3.0 * t) : 0.0;
     q.ey_m = lap3 ? 0.3 : 1.0;
     q.sideslip_rad = lap3 ? -0.05 : 0.2;
+    q.rear_slip_rad = lap3 ? 0.02 : -0.1;
     rows.push_back(q);
   }
   sc::RunSummary r;
@@ -90,6 +96,7 @@ TEST(Compare, LastLapWindowIsBetweenTheLastTwoForwardCrossings) {
   EXPECT_NEAR(r.last_lap_avg_speed_mps, 12.0, 0.3);  // at most one sample of lap 2
   EXPECT_NEAR(r.last_lap_lateral_error_rms_m, 0.3, 0.05);
   EXPECT_NEAR(r.last_lap_avg_sideslip_rad, 0.05, 0.01);
+  EXPECT_NEAR(r.last_lap_avg_rear_slip_rad, 0.02, 0.005);
   EXPECT_NEAR(r.last_lap_lat_accel_std_mps2, std::sqrt(0.5), 0.08);  // std of sin
 
   // Stopped after one crossing: no lap is bounded by two.

@@ -201,11 +201,12 @@ TEST(Scorer, WrongDirection) {
 
 TEST(Metrics, TableTwoByHand) {
   sc::MetricsAccumulator acc;
-  // e_y: 0.1, -0.3, 0.2, 0.0; a_y: 1, 3, 5, 7; speed 4, 6, 8, 10; beta -0.02, 0.04, 0, 0.02
-  acc.add(0.1, 1.0, 4.0, -0.02);
-  acc.add(-0.3, 3.0, 6.0, 0.04);
-  acc.add(0.2, 5.0, 8.0, 0.0);
-  acc.add(0.0, 7.0, 10.0, 0.02);
+  // e_y: 0.1, -0.3, 0.2, 0.0; a_y: 1, 3, 5, 7; speed 4, 6, 8, 10; beta -0.02, 0.04, 0, 0.02;
+  // alpha_r 0.01, -0.03, 0.002, 0
+  acc.add(0.1, 1.0, 4.0, -0.02, 0.01);
+  acc.add(-0.3, 3.0, 6.0, 0.04, -0.03);
+  acc.add(0.2, 5.0, 8.0, 0.0, 0.002);
+  acc.add(0.0, 7.0, 10.0, 0.02, 0.0);
   const auto m = acc.result();
   EXPECT_EQ(m.samples, 4u);
   EXPECT_NEAR(m.lateral_error_mean_m, 0.6 / 4, 1e-12);             // (0.1+0.3+0.2+0)/4
@@ -215,6 +216,7 @@ TEST(Metrics, TableTwoByHand) {
   EXPECT_NEAR(m.max_lat_accel_mps2, 7.0, 1e-12);
   EXPECT_NEAR(m.avg_speed_mps, 7.0, 1e-12);
   EXPECT_NEAR(m.avg_sideslip_rad, 0.08 / 4, 1e-12);
+  EXPECT_NEAR(m.avg_rear_slip_rad, 0.042 / 4, 1e-12);
 }
 
 TEST(Metrics, EmptyIsZero) {
