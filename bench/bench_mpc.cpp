@@ -283,6 +283,14 @@ static void report_agreement(benchmark::State& state, const char* name, const Ag
       a.new_cpu_median_ms);
 }
 
+// ref against cand on the same inputs at arg 0 m/s for 60 s.
+static void run_agreement(benchmark::State& state, const au::MpcConfig& ref,
+                          const au::MpcConfig& cand, const char* name) {
+  Agreement a;
+  for (auto _ : state) a = agreement(ref, cand, static_cast<double>(state.range(0)), 60.0);
+  report_agreement(state, name, a);
+}
+
 // The defaults against Ipopt's own mu_min (1e-11), a solver built anew per
 // solve (OptimizeTNLP) and Ipopt's own MUMPS interface, i.e. the solver
 // settings before 2026-12-13's speed-ups (the derivative code is the same in
@@ -293,10 +301,7 @@ static void BM_MpcPlanAgreement(benchmark::State& state) {
   ref.min_barrier = 1e-11;
   ref.reuse_solver = false;
   ref.cached_analysis = false;
-  au::MpcConfig cand;
-  Agreement a;
-  for (auto _ : state) a = agreement(ref, cand, static_cast<double>(state.range(0)), 60.0);
-  report_agreement(state, "plan agreement", a);
+  run_agreement(state, ref, au::MpcConfig{}, "plan agreement");
 }
 BENCHMARK(BM_MpcPlanAgreement)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 
@@ -307,10 +312,7 @@ BENCHMARK(BM_MpcPlanAgreement)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond)
 static void BM_MpcCachedAnalysis(benchmark::State& state) {
   au::MpcConfig ref;
   ref.cached_analysis = false;
-  au::MpcConfig cand;
-  Agreement a;
-  for (auto _ : state) a = agreement(ref, cand, static_cast<double>(state.range(0)), 60.0);
-  report_agreement(state, "cached analysis vs Ipopt's MUMPS interface", a);
+  run_agreement(state, ref, au::MpcConfig{}, "cached analysis vs Ipopt's MUMPS interface");
 }
 BENCHMARK(BM_MpcCachedAnalysis)->Arg(12)->Iterations(1)->Unit(benchmark::kSecond);
 

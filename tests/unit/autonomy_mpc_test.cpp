@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <vector>
 
@@ -822,61 +823,81 @@ void burn_cpu(double seconds) {
     for (int i = 0; i < 100000; ++i) x = x + 1e-9;
 }
 
+// Drives controllers on the same inputs round the 15 m circle, from 0.3 m
+// outside at 8 m/s, the car following the first one's commands: warm solves,
+// a reset of all at step 25, at step 40 a push off the line with the
+// iteration cap at 1 for the `capped` ones (one iteration cannot absorb it),
+// lifted at step 42. check(i, commands) after every step.
+void scripted_circle(const std::vector<MpcController*>& all,
+                     const std::vector<MpcController*>& capped, int steps,
+                     const std::function<void(int, const std::vector<ControlCommand>&)>& check) {
+  Plant car;
+  car.x = 15.3;
+  car.yaw = std::numbers::pi / 2;
+  car.u = 8.0;
+  std::vector<PathPoint> path;
+  std::vector<double> speeds;
+  std::vector<ControlCommand> cmds(all.size());
+  const double dt = 0.05;
+  for (int i = 0; i < steps; ++i) {
+    if (i == 25)
+      for (MpcController* m : all) m->reset();
+    if (i == 40) {
+      for (MpcController* m : capped) m->set_solver_caps(1, 1.0);
+      car.x += 0.4;
+    }
+    if (i == 42)
+      for (MpcController* m : capped)
+        m->set_solver_caps(MpcConfig{}.max_iterations, MpcConfig{}.max_cpu_time_s);
+    circle_path(car.x, car.y, path, speeds);
+    const VehicleStateEstimate st = car.estimate(i * dt);
+    for (std::size_t j = 0; j < all.size(); ++j) cmds[j] = all[j]->control(st, path, speeds, dt);
+    check(i, cmds);
+    car.steer_cmd = cmds[0].steer_rad;
+    car.throttle = cmds[0].throttle;
+    car.brake = cmds[0].brake;
+    for (int j = 0; j < 50; ++j) car.step(0.001);
+  }
+}
+
+// a and b ran the same iterations to the same status, and their commands and
+// plans agree to rounding.
+void expect_same_solves(int i, const MpcController& a, const MpcController& b,
+                        const ControlCommand& ca, const ControlCommand& cb) {
+  ASSERT_EQ(a.diagnostics().status, b.diagnostics().status) << "step " << i;
+  ASSERT_EQ(a.diagnostics().iterations, b.diagnostics().iterations) << "step " << i;
+  EXPECT_NEAR(ca.steer_rad, cb.steer_rad, 1e-9) << i;
+  EXPECT_NEAR(ca.throttle, cb.throttle, 1e-9) << i;
+  EXPECT_NEAR(ca.brake, cb.brake, 1e-9) << i;
+  for (std::size_t k = 0; k < a.plan().size(); ++k) {
+    EXPECT_NEAR(a.plan()[k].steer_rad, b.plan()[k].steer_rad, 1e-9) << i << " " << k;
+    EXPECT_NEAR(a.plan()[k].ax_mps2, b.plan()[k].ax_mps2, 1e-9) << i << " " << k;
+    EXPECT_NEAR(a.plan()[k].ey_m, b.plan()[k].ey_m, 1e-9) << i << " " << k;
+  }
+}
+
 TEST(MpcSolverReuse, SameSolutionsAsASolverBuiltPerSolve) {
   // The reused solver (ReOptimizeTNLP) against one built anew for every
-  // solve, fed the same states and paths: warm solves, a reset (cold start,
-  // rebuilt), failed solves at an iteration cap (the next one is rebuilt),
-  // recovery. Ipopt runs the same iterations either way, so the plans agree
-  // to rounding.
+  // solve, fed the same states and paths (scripted_circle: warm solves, a
+  // reset (cold start, rebuilt), failed solves at an iteration cap (the next
+  // one is rebuilt), recovery). Ipopt runs the same iterations either way, so
+  // the plans agree to rounding.
   MpcConfig reuse_cfg;
   reuse_cfg.reuse_solver = true;
   MpcConfig fresh_cfg = reuse_cfg;
   fresh_cfg.reuse_solver = false;
   MpcController reused(reuse_cfg), fresh(fresh_cfg);
-  Plant car;
-  car.x = 15.3;  // 0.3 m outside the circle
-  car.yaw = std::numbers::pi / 2;
-  car.u = 8.0;
-  std::vector<PathPoint> path;
-  std::vector<double> speeds;
-  const double dt = 0.05;
   int compared = 0;
-  for (int i = 0; i < 60; ++i) {
-    if (i == 25) reused.reset(), fresh.reset();
-    if (i == 40) {
-      // A push off the line that one iteration cannot absorb.
-      reused.set_solver_caps(1, 1.0), fresh.set_solver_caps(1, 1.0);
-      car.x += 0.4;
-    }
-    if (i == 42)
-      for (MpcController* m : {&reused, &fresh})
-        m->set_solver_caps(reuse_cfg.max_iterations, reuse_cfg.max_cpu_time_s);
-    circle_path(car.x, car.y, path, speeds);
-    const VehicleStateEstimate st = car.estimate(i * dt);
-    const ControlCommand a = reused.control(st, path, speeds, dt);
-    const ControlCommand b = fresh.control(st, path, speeds, dt);
-    const MpcDiagnostics& da = reused.diagnostics();
-    const MpcDiagnostics& db = fresh.diagnostics();
-    ASSERT_EQ(da.status, db.status) << "step " << i;
-    ASSERT_EQ(da.iterations, db.iterations) << "step " << i;
-    if (i < 40 || i >= 42)
-      EXPECT_TRUE(da.status == MpcStatus::Solved || da.status == MpcStatus::Acceptable) << i;
-    else
-      EXPECT_EQ(da.status, MpcStatus::IterationCap) << i;
-    EXPECT_NEAR(a.steer_rad, b.steer_rad, 1e-9) << i;
-    EXPECT_NEAR(a.throttle, b.throttle, 1e-9) << i;
-    EXPECT_NEAR(a.brake, b.brake, 1e-9) << i;
-    for (std::size_t k = 0; k < reused.plan().size(); ++k) {
-      EXPECT_NEAR(reused.plan()[k].steer_rad, fresh.plan()[k].steer_rad, 1e-9) << i << " " << k;
-      EXPECT_NEAR(reused.plan()[k].ax_mps2, fresh.plan()[k].ax_mps2, 1e-9) << i << " " << k;
-      EXPECT_NEAR(reused.plan()[k].ey_m, fresh.plan()[k].ey_m, 1e-9) << i << " " << k;
-    }
-    ++compared;
-    car.steer_cmd = a.steer_rad;
-    car.throttle = a.throttle;
-    car.brake = a.brake;
-    for (int j = 0; j < 50; ++j) car.step(0.001);
-  }
+  scripted_circle({&reused, &fresh}, {&reused, &fresh}, 60,
+                  [&](int i, const std::vector<ControlCommand>& c) {
+                    expect_same_solves(i, reused, fresh, c[0], c[1]);
+                    const MpcStatus st = reused.diagnostics().status;
+                    if (i < 40 || i >= 42)
+                      EXPECT_TRUE(st == MpcStatus::Solved || st == MpcStatus::Acceptable) << i;
+                    else
+                      EXPECT_EQ(st, MpcStatus::IterationCap) << i;
+                    ++compared;
+                  });
   EXPECT_EQ(compared, 60);
   EXPECT_EQ(reused.diagnostics().failures, 2u);
   EXPECT_FALSE(reused.fallen_back());
@@ -885,9 +906,10 @@ TEST(MpcSolverReuse, SameSolutionsAsASolverBuiltPerSolve) {
 TEST(MpcCachedAnalysis, SamePlansAsIpoptsMumpsInterfaceWithOneAnalysisPerPattern) {
   // MUMPS behind Ipopt's MA27 interface, its analysis kept per pattern
   // (ma27_on_mumps.h), against Ipopt's own MUMPS interface, which analyses
-  // on every solve; two horizons (two patterns) interleaved, warm solves, a
-  // reset and failed solves at an iteration cap. The factorizations are the
-  // same, so the iterations are, and the plans agree to rounding.
+  // on every solve; two horizons (two patterns) interleaved, through
+  // scripted_circle (warm solves, a reset, failed solves at an iteration cap
+  // for the long horizon). The factorizations are the same, so the
+  // iterations are, and the plans agree to rounding.
   MpcConfig cached_cfg;
   cached_cfg.cached_analysis = true;
   MpcConfig plain_cfg = cached_cfg;
@@ -896,49 +918,14 @@ TEST(MpcCachedAnalysis, SamePlansAsIpoptsMumpsInterfaceWithOneAnalysisPerPattern
   cached_short.problem.horizon_steps = plain_short.problem.horizon_steps = 20;
   MpcController cached(cached_cfg), plain(plain_cfg), cached2(cached_short), plain2(plain_short);
   const Ma27OnMumpsStats before = ma27_on_mumps_stats();
-  Plant car;
-  car.x = 15.3;
-  car.yaw = std::numbers::pi / 2;
-  car.u = 8.0;
-  std::vector<PathPoint> path;
-  std::vector<double> speeds;
-  const double dt = 0.05;
-  for (int i = 0; i < 50; ++i) {
-    if (i == 25)
-      for (MpcController* m : {&cached, &plain, &cached2, &plain2}) m->reset();
-    if (i == 40) {
-      for (MpcController* m : {&cached, &plain}) m->set_solver_caps(1, 1.0);
-      car.x += 0.4;
-    }
-    if (i == 42)
-      for (MpcController* m : {&cached, &plain})
-        m->set_solver_caps(cached_cfg.max_iterations, cached_cfg.max_cpu_time_s);
-    circle_path(car.x, car.y, path, speeds);
-    const VehicleStateEstimate st = car.estimate(i * dt);
-    const ControlCommand a = cached.control(st, path, speeds, dt);
-    const ControlCommand b = plain.control(st, path, speeds, dt);
-    cached2.control(st, path, speeds, dt);
-    plain2.control(st, path, speeds, dt);
-    ASSERT_EQ(cached.diagnostics().status, plain.diagnostics().status) << "step " << i;
-    ASSERT_EQ(cached.diagnostics().iterations, plain.diagnostics().iterations) << "step " << i;
-    ASSERT_EQ(cached2.diagnostics().status, plain2.diagnostics().status) << "step " << i;
-    ASSERT_EQ(cached2.diagnostics().iterations, plain2.diagnostics().iterations) << "step " << i;
-    if (i >= 40 && i < 42) {
-      EXPECT_EQ(cached.diagnostics().status, MpcStatus::IterationCap) << i;
-    }
-    EXPECT_NEAR(a.steer_rad, b.steer_rad, 1e-9) << i;
-    EXPECT_NEAR(a.throttle, b.throttle, 1e-9) << i;
-    EXPECT_NEAR(a.brake, b.brake, 1e-9) << i;
-    for (const auto& [p, q] : {std::pair{&cached, &plain}, std::pair{&cached2, &plain2}})
-      for (std::size_t k = 0; k < p->plan().size(); ++k) {
-        EXPECT_NEAR(p->plan()[k].steer_rad, q->plan()[k].steer_rad, 1e-9) << i << " " << k;
-        EXPECT_NEAR(p->plan()[k].ax_mps2, q->plan()[k].ax_mps2, 1e-9) << i << " " << k;
-      }
-    car.steer_cmd = a.steer_rad;
-    car.throttle = a.throttle;
-    car.brake = a.brake;
-    for (int j = 0; j < 50; ++j) car.step(0.001);
-  }
+  scripted_circle({&cached, &plain, &cached2, &plain2}, {&cached, &plain}, 50,
+                  [&](int i, const std::vector<ControlCommand>& c) {
+                    expect_same_solves(i, cached, plain, c[0], c[1]);
+                    expect_same_solves(i, cached2, plain2, c[2], c[3]);
+                    if (i >= 40 && i < 42) {
+                      EXPECT_EQ(cached.diagnostics().status, MpcStatus::IterationCap) << i;
+                    }
+                  });
   const Ma27OnMumpsStats after = ma27_on_mumps_stats();
   // Two patterns: at most two analyses (none if an earlier test of this
   // thread analysed them), a factorization and a back-solve per Newton step
