@@ -67,9 +67,9 @@ void print_summary(const scenarios::RunOutcome& o, const std::string& dir) {
     const auto& m = o.metrics;
     std::printf(
         "  avg speed %.2f m/s, lateral error mean %.3f m rms %.3f m, a_y std %.2f m/s^2 max %.2f "
-        "m/s^2, sideslip %.4f rad\n",
+        "m/s^2, sideslip alpha_r %.4f rad (body beta %.4f)\n",
         m.avg_speed_mps, m.lateral_error_mean_m, m.lateral_error_rms_m, m.lat_accel_std_mps2,
-        m.max_lat_accel_mps2, m.avg_sideslip_rad);
+        m.max_lat_accel_mps2, m.avg_rear_slip_rad, m.avg_sideslip_rad);
     const auto& L = o.localization;
     std::printf(
         "  localization %s: rmse %.4f m, max %.4f m, heading rmse %.5f rad, NEES mean %.2f "
