@@ -233,8 +233,8 @@ std::string report_json(const RunOutcome& o) {
 
 std::string telemetry_csv(const std::vector<TelemetryRow>& rows) {
   std::string out =
-      "time,x,y,yaw,U,V,r,delta,a_x,a_y,e_y,e_psi,sideslip,rear_slip,steer_cmd,throttle,brake,as_"
-      "state,s,"
+      "time,x,y,yaw,U,V,r,delta,a_x,a_y,e_y,e_psi,sideslip,rear_slip,"
+      "steer_cmd,throttle,brake,as_state,s,"
       "est_x,est_y,est_yaw,est_vx,pos_err,yaw_err,gnss_x,gnss_y,lo_x,lo_y,"
       "imu_ok,gnss_ok,wheels_ok,lidar_ok,loc_ok,imu_frozen\n";
   out.reserve(out.size() + rows.size() * 160);

@@ -963,11 +963,26 @@ TEST(MpcSolverReuse, CpuTimeCapCountsFromEachSolve) {
     for (int j = 0; j < 50; ++j) car.step(0.001);
   }
   EXPECT_EQ(mpc.diagnostics().cap_hits, 0u);
-  // The cap itself still works on a reused solver.
+  // The cap itself still works on a reused solver. Ipopt reads the process'
+  // user CPU time (getrusage), which the kernel may advance in steps of a
+  // tick: a warm solve of ~1 ms can finish before it moves at all, and then
+  // no cap can be seen. So the car is pushed off the line (a solve of several
+  // iterations) until a reused solve stops at the cap; a solve that does not
+  // stop leaves the solver reusable for the next try.
   mpc.set_solver_caps(cfg.max_iterations, 1e-9);
-  circle_path(car.x, car.y, path, speeds);
-  mpc.control(car.estimate(0.3), path, speeds, 0.05);
-  EXPECT_EQ(mpc.diagnostics().status, MpcStatus::TimeCap);
+  bool capped = false;
+  for (int k = 0; k < 20 && !capped; ++k) {
+    car.x += 0.2;
+    circle_path(car.x, car.y, path, speeds);
+    mpc.control(car.estimate(0.3 + 0.05 * k), path, speeds, 0.05);
+    capped = mpc.diagnostics().status == MpcStatus::TimeCap;
+    if (!capped) {
+      ASSERT_TRUE(mpc.diagnostics().status == MpcStatus::Solved ||
+                  mpc.diagnostics().status == MpcStatus::Acceptable)
+          << k << ": " << to_string(mpc.diagnostics().status);
+    }
+  }
+  EXPECT_TRUE(capped);
 }
 
 TEST(MpcController, BadInputBrakes) {
