@@ -4,7 +4,6 @@
 #include <dmumps_c.h>
 
 #include <algorithm>
-#include <cstring>
 #include <limits>
 #include <memory>
 #include <mutex>
