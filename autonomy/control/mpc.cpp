@@ -251,7 +251,8 @@ MpcController::MpcController(const MpcConfig& cfg)
   // every solve, then ~0.5 ms per factorization and ~0.2 ms per back-solve,
   // mostly fixed per-call cost at this size, n = 782), and in the analysis the
   // ordering: QAMD (6) instead of the automatic choice (AMF here) saved ~15 %
-  // of the solve time.
+  // of the solve time. The mumps_* options are those of Ipopt's own MUMPS
+  // interface (cached_analysis false); ma27_on_mumps.h uses the same values.
   o.SetIntegerValue("min_refinement_steps", 0);
   o.SetIntegerValue("mumps_pivot_order", 6);
   // MUMPS' workspace: 50 % over its estimate instead of Ipopt's 1000 %. The
