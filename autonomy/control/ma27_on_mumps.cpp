@@ -28,9 +28,6 @@ namespace {
 constexpr int kTag = 0x53484b4d;  // "SHKM"
 constexpr std::size_t kMaxPatterns = 4;
 
-std::mutex options_mutex;
-Ma27OnMumpsOptions options_now;
-
 struct Instance {
   DMUMPS_STRUC_C id{};
   std::vector<int> irn, jcn;  // the pattern (1-based); MUMPS points at these
@@ -78,11 +75,6 @@ Instance* instance_for(int n, int nz, const int* irn, const int* jcn, int& slot)
     cache.slots[i]->end();
   }
   Instance& s = *cache.slots[i];
-  Ma27OnMumpsOptions o;
-  {
-    const std::lock_guard<std::mutex> lock(options_mutex);
-    o = options_now;
-  }
   s.id = DMUMPS_STRUC_C{};
   s.id.job = -1;
   s.id.par = 1;                 // the host works (sequential MUMPS)
@@ -95,12 +87,12 @@ Instance* instance_for(int n, int nz, const int* irn, const int* jcn, int& slot)
   s.id.icntl[1] = 0;
   s.id.icntl[2] = 0;
   s.id.icntl[3] = 0;
-  s.id.icntl[5] = o.permuting_scaling;
-  s.id.icntl[6] = o.pivot_order;
-  s.id.icntl[7] = o.scaling;
+  s.id.icntl[5] = 7;  // permuting and scaling: automatic (Ipopt's default)
+  s.id.icntl[6] = kMumpsPivotOrder;
+  s.id.icntl[7] = 77;  // scaling: automatic (Ipopt's default)
   s.id.icntl[9] = 0;   // no iterative refinement (Ipopt refines)
   s.id.icntl[12] = 1;  // no ScaLAPACK on the root: an exact inertia
-  s.id.icntl[13] = o.mem_percent;
+  s.id.icntl[13] = kMumpsMemPercent;
   s.irn.assign(irn, irn + nz);
   s.jcn.assign(jcn, jcn + nz);
   s.a.assign(static_cast<std::size_t>(nz), 0.0);
@@ -222,11 +214,7 @@ void shark_ma27cd(ipfint* n, double* /*a*/, ipfint* /*la*/, ipfint* iw, ipfint* 
 
 }  // namespace
 
-void install_ma27_on_mumps(const Ma27OnMumpsOptions& options) {
-  {
-    const std::lock_guard<std::mutex> lock(options_mutex);
-    options_now = options;
-  }
+void install_ma27_on_mumps() {
   static std::once_flag once;
   std::call_once(once, [] { LSL_setMA27(shark_ma27ad, shark_ma27bd, shark_ma27cd, shark_ma27id); });
 }

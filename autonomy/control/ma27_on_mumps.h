@@ -14,16 +14,15 @@
 
 namespace shark::autonomy {
 
-struct Ma27OnMumpsOptions {
-  int permuting_scaling = 7;  // MUMPS ICNTL(6)
-  int pivot_order = 6;        // ICNTL(7): QAMD
-  int scaling = 77;           // ICNTL(8)
-  int mem_percent = 50;       // ICNTL(14)
-};
+// MUMPS' ordering (ICNTL(7), 6 = QAMD) and workspace margin (ICNTL(14), %),
+// here and for Ipopt's own MUMPS interface (mpc.cpp's mumps_* options):
+// QAMD saved ~15 % of a solve against the automatic choice; 50 % instead of
+// Ipopt's 1000 % saved the bigger block's allocation (docs/mpc.md).
+inline constexpr int kMumpsPivotOrder = 6;
+inline constexpr int kMumpsMemPercent = 50;
 
-// Hands the routines to Ipopt (once per process; later calls only update
-// the options, which apply to patterns analysed after the call).
-void install_ma27_on_mumps(const Ma27OnMumpsOptions& options = {});
+// Hands the routines to Ipopt (the first call; later calls do nothing).
+void install_ma27_on_mumps();
 
 // Counters of the calling thread, for tests and benchmarks.
 struct Ma27OnMumpsStats {

@@ -252,15 +252,15 @@ MpcController::MpcController(const MpcConfig& cfg)
   // mostly fixed per-call cost at this size, n = 782), and in the analysis the
   // ordering: QAMD (6) instead of the automatic choice (AMF here) saved ~15 %
   // of the solve time. The mumps_* options are those of Ipopt's own MUMPS
-  // interface (cached_analysis false); ma27_on_mumps.h uses the same values.
+  // interface (cached_analysis false); ma27_on_mumps.cpp uses the same values.
   o.SetIntegerValue("min_refinement_steps", 0);
-  o.SetIntegerValue("mumps_pivot_order", 6);
+  o.SetIntegerValue("mumps_pivot_order", kMumpsPivotOrder);
   // MUMPS' workspace: 50 % over its estimate instead of Ipopt's 1000 %. The
   // bigger block costs its allocation on every analysis and factorization
   // (bench_mpc: -5 % of the MUMPS time, the same calls, the same results
   // bit for bit); should a factorization ever need more, Ipopt doubles it and
   // factorizes again.
-  o.SetIntegerValue("mumps_mem_percent", 50);
+  o.SetIntegerValue("mumps_mem_percent", kMumpsMemPercent);
   // A warm start is close to the solution: do not push it far into the interior.
   o.SetNumericValue("warm_start_bound_push", 1e-6);
   o.SetNumericValue("warm_start_bound_frac", 1e-6);
