@@ -45,6 +45,9 @@ find_package(Torch REQUIRED CONFIG)
 add_library(torch_deps INTERFACE)
 target_include_directories(torch_deps SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
 target_link_libraries(torch_deps INTERFACE ${TORCH_LIBRARIES})
+# oneDNN (the library under libtorch's CPU convolutions), called directly by
+# the camera detector's inference (autonomy/perception/vision/dnnl_yolo.cpp).
+find_package(dnnl 2.6 REQUIRED CONFIG)
 # Ipopt (the MPC) and OSMesa (the camera renderer), through pkg-config.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET GLOBAL ipopt)
@@ -76,7 +79,7 @@ target_include_directories(shark_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 # autonomy is the code that would run on the car: only its own types + Eigen.
 shark_library(autonomy autonomy)
 target_link_libraries(shark_autonomy PUBLIC shark::common Eigen3::Eigen geographiclib PRIVATE pcl_deps
-                      torch_deps PkgConfig::IPOPT opencv_deps)
+                      torch_deps DNNL::dnnl PkgConfig::IPOPT opencv_deps)
 
 shark_library(tracks tracks)
 target_link_libraries(shark_tracks PUBLIC shark::common Eigen3::Eigen yaml-cpp)

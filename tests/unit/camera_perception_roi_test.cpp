@@ -276,3 +276,52 @@ TEST(DetectorFused, SameOutputsAsTheTrainedModules) {
 }
 
 }  // namespace
+
+namespace {
+
+bool same_detections(const std::vector<a::ImageDetection>& x,
+                     const std::vector<a::ImageDetection>& y) {
+  if (x.size() != y.size()) return false;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (x[i].cls != y[i].cls || x[i].score != y[i].score || x[i].left_px != y[i].left_px ||
+        x[i].right_px != y[i].right_px || x[i].top_px != y[i].top_px ||
+        x[i].bottom_px != y[i].bottom_px || x[i].class_prob != y[i].class_prob)
+      return false;
+  return true;
+}
+
+// The fused network run on oneDNN directly against the same network through
+// libtorch's mkldnn_convolution: the same kernels, so the same bits, on the
+// whole frame (raw outputs), on the window below the horizon and with the
+// far band (the three input sizes the stack and the evaluation use).
+TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
+  a::YoloDetectorConfig cfg;
+  a::YoloConeDetector direct(kModel, cfg);
+  cfg.onednn_direct = false;
+  a::YoloConeDetector torch_path(kModel, cfg);
+  const std::vector<float> rd = direct.raw_output(frame().image);
+  const std::vector<float> rt = torch_path.raw_output(frame().image);
+  ASSERT_EQ(rd.size(), rt.size());
+  ASSERT_GT(rd.size(), 1000u);
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < rd.size(); ++i) differ += rd[i] != rt[i];
+  EXPECT_EQ(differ, 0u) << "of " << rd.size() << " raw outputs";
+  const std::vector<a::ImageDetection> whole = direct.detect(frame().image);
+  EXPECT_GE(whole.size(), 10u);
+  EXPECT_TRUE(same_detections(whole, torch_path.detect(frame().image)));
+  const int row = 200;  // a little above the horizon of this frame
+  EXPECT_TRUE(same_detections(direct.detect_rows(frame().image, row),
+                              torch_path.detect_rows(frame().image, row)));
+  a::YoloDetectorConfig band = a::YoloDetectorConfig{};
+  band.far_band_rows = 40;
+  a::YoloConeDetector band_direct(kModel, band);
+  band.onednn_direct = false;
+  a::YoloConeDetector band_torch(kModel, band);
+  const std::vector<a::ImageDetection> bd = band_direct.detect_rows(frame().image, row);
+  EXPECT_GE(bd.size(), 10u);
+  EXPECT_TRUE(same_detections(bd, band_torch.detect_rows(frame().image, row)));
+  // A second frame size through the same detector (a new plan) and back.
+  EXPECT_TRUE(same_detections(direct.detect(frame().image), whole));
+}
+
+}  // namespace

@@ -18,6 +18,7 @@
 
 #include "autonomy/perception/vision/detector_data.h"
 #include "autonomy/perception/vision/detector_metrics.h"
+#include "autonomy/perception/vision/dnnl_yolo.h"
 #include "autonomy/perception/vision/yolo_decode.h"
 #include "common/rng.h"
 
@@ -138,6 +139,27 @@ struct FusedNet {
     head8 = FusedConv::plain(n->head8);
     head16 = FusedConv::plain(n->head16);
   }
+
+  // The same layers for DnnlYoloNet.
+  std::array<DnnlConv, DnnlYoloNet::kLayers> layers() const {
+    std::array<DnnlConv, DnnlYoloNet::kLayers> out;
+    auto put = [](const FusedConv& f, DnnlConv& d) {
+      const torch::Tensor w = f.w.to(torch::kFloat32).contiguous();
+      const torch::Tensor b = f.b.to(torch::kFloat32).contiguous();
+      d.weights.assign(w.data_ptr<float>(), w.data_ptr<float>() + w.numel());
+      d.bias.assign(b.data_ptr<float>(), b.data_ptr<float>() + b.numel());
+      d.out_channels = static_cast<int>(w.size(0));
+      d.in_channels = static_cast<int>(w.size(1));
+      d.kernel = static_cast<int>(w.size(3));
+      d.stride = static_cast<int>(f.stride);
+      d.pad = static_cast<int>(f.pad);
+      d.leaky_relu = f.act;
+    };
+    for (std::size_t i = 0; i < c.size(); ++i) put(c[i], out[i]);
+    put(head8, out[9]);
+    put(head16, out[10]);
+    return out;
+  }
   FusedNet() = default;
 
   // As YoloNetImpl::forward.
@@ -224,7 +246,8 @@ struct YoloConeDetector::Impl {
   YoloArch arch;
   YoloDetectorConfig cfg;
   YoloNet net{nullptr};
-  FusedNet fused;  // when cfg.fused_inference
+  FusedNet fused;                       // when cfg.fused_inference
+  std::unique_ptr<DnnlYoloNet> direct;  // ... and cfg.onednn_direct
   std::vector<std::uint8_t> resized;
   std::vector<std::uint8_t> band_px;  // the far band's rows, blurred
 
@@ -258,8 +281,20 @@ struct YoloConeDetector::Impl {
     resized.resize(static_cast<std::size_t>(arch.input_w) * in_rows * 3);
     resize_rgb(image.rgb.data() + static_cast<std::size_t>(win.frame_row) * image.width * 3,
                image.width, frame_rows, arch.input_w, in_rows, resized.data());
-    const torch::Tensor u8 =
-        torch::from_blob(resized.data(), {1, in_rows, arch.input_w, 3}, torch::kUInt8);
+    return forward(resized.data(), in_rows, arch.input_w);
+  }
+
+  // The network on an RGB8 image [rows, cols, 3]: the heads [1, A, gh, gw, D].
+  std::vector<torch::Tensor> forward(std::uint8_t* rgb, int rows, int cols) {
+    if (direct) {
+      std::vector<torch::Tensor> heads;
+      for (const DnnlYoloNet::Head& h : direct->forward(rgb, rows, cols))
+        heads.push_back(torch::from_blob(const_cast<float*>(h.data),
+                                         {1, kYoloAnchorsPerHead, h.grid_h, h.grid_w, kDepth},
+                                         torch::kFloat32));
+      return heads;
+    }
+    const torch::Tensor u8 = torch::from_blob(rgb, {1, rows, cols, 3}, torch::kUInt8);
     const torch::Tensor x = to_float(u8);
     return cfg.fused_inference ? fused.forward(x) : net->forward(x);
   }
@@ -309,11 +344,7 @@ struct YoloConeDetector::Impl {
       cv::GaussianBlur(src, out, cv::Size(0, 0), cfg.far_band_blur_sigma_px);
     else
       src.copyTo(out);
-    const torch::Tensor u8 =
-        torch::from_blob(band_px.data(), {1, rows, image.width, 3}, torch::kUInt8);
-    const torch::Tensor x = to_float(u8);
-    const std::vector<torch::Tensor> heads =
-        cfg.fused_inference ? fused.forward(x) : net->forward(x);
+    const std::vector<torch::Tensor> heads = forward(band_px.data(), rows, image.width);
     // Scores times far_band_score_scale, then the detector's threshold.
     const double scale = cfg.far_band_score_scale;
     std::vector<ImageDetection> dets =
@@ -417,7 +448,12 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
     throw std::runtime_error(what + " unreadable: " + e.what_without_backtrace());
   }
   impl_->net->eval();
-  if (cfg.fused_inference) impl_->fused = FusedNet(impl_->net);
+  if (cfg.fused_inference) {
+    impl_->fused = FusedNet(impl_->net);
+    if (cfg.onednn_direct)
+      impl_->direct =
+          std::make_unique<DnnlYoloNet>(impl_->fused.layers(), kYoloAnchorsPerHead, kDepth);
+  }
   // One intra-op thread: the detector's budget is one core, and results do
   // not depend on the machine's core count.
   torch::set_num_threads(1);

@@ -51,6 +51,11 @@ struct YoloDetectorConfig {
   // oneDNN (yolo_detector.cpp): the same outputs up to float rounding, ~40 %
   // less CPU per frame here (bench_detector). false: the trained modules.
   bool fused_inference = true;
+  // ... and that network run on oneDNN directly (dnnl_yolo.h: weights
+  // reordered once, the leaky ReLU a post-op of its convolution, activations
+  // kept channels-last): the same numbers as through libtorch's
+  // mkldnn_convolution, bit for bit, at less CPU. false: through libtorch.
+  bool onednn_direct = true;
   // detect_rows(): network input rows the network also sees above the first
   // row, so that boxes there come out as on the whole frame. Zero padding at
   // the cut changes every output whose receptive field reaches it: up to 55

@@ -1,0 +1,224 @@
+#include "autonomy/perception/vision/dnnl_yolo.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <oneapi/dnnl/dnnl.hpp>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace shark::autonomy {
+
+namespace {
+
+using dnnl::memory;
+using Tag = memory::format_tag;
+constexpr memory::data_type kF32 = memory::data_type::f32;
+
+enum Layer { B1, B2, B3, B4, B5, B6, B7, Lat, Fuse, Head8, Head16 };
+
+int out_size(int in, const DnnlConv& c) { return (in + 2 * c.pad - c.kernel) / c.stride + 1; }
+
+// torch's upsample_nearest2d source index for an output size (ATen's
+// nearest_idx without scale factors).
+int nearest_index(int out_index, int in_size, int out_size) {
+  if (out_size == in_size) return out_index;
+  if (out_size == 2 * in_size) return out_index >> 1;
+  const float scale = static_cast<float>(in_size) / static_cast<float>(out_size);
+  return std::min(static_cast<int>(std::floor(static_cast<float>(out_index) * scale)), in_size - 1);
+}
+
+}  // namespace
+
+struct DnnlYoloNet::Impl {
+  std::array<DnnlConv, kLayers> layers;
+  int anchors = 0, depth = 0;
+  dnnl::engine eng{dnnl::engine::kind::cpu, 0};
+  dnnl::stream strm{eng};
+
+  // An activation, channels-last ([h, w, c] dense).
+  struct Act {
+    int c = 0, h = 0, w = 0;
+    std::vector<float> v;
+    memory mem;
+  };
+  struct Conv {
+    dnnl::convolution_forward prim;
+    memory weights, bias, scratch;
+    std::vector<float> scratch_buf;
+    int src = 0, dst = 0;  // Act indices
+  };
+  // Everything for one input size.
+  struct Plan {
+    int h = 0, w = 0;
+    // 0 input, 1..7 b1..b7, 8 lat, 9 cat [up(lat), p3], 10 fuse, 11 head8, 12 head16
+    std::array<Act, 13> act;
+    std::array<Conv, kLayers> conv;
+    std::array<std::vector<float>, 2> heads;  // [A, gh, gw, D]
+  };
+  std::vector<std::unique_ptr<Plan>> plans;  // a few sizes (window, band)
+
+  void make_act(Act& a, int c, int h, int w) {
+    a.c = c;
+    a.h = h;
+    a.w = w;
+    a.v.assign(static_cast<std::size_t>(c) * h * w, 0.0f);
+    a.mem = memory(memory::desc({1, c, h, w}, kF32, Tag::acdb), eng, a.v.data());
+  }
+
+  // The convolution as libtorch's mkldnn_convolution sets it up (forward
+  // training, channels-last source and destination, weights in the
+  // kernel's choice of layout, user scratchpad), the activation a post-op.
+  void make_conv(Plan& p, int layer, int src, int dst) {
+    const DnnlConv& c = layers[static_cast<std::size_t>(layer)];
+    Act& s = p.act[static_cast<std::size_t>(src)];
+    Act& d = p.act[static_cast<std::size_t>(dst)];
+    const memory::desc wd({c.out_channels, c.in_channels, c.kernel, c.kernel}, kF32, Tag::any);
+    const memory::desc bd({c.out_channels}, kF32, Tag::a);
+    const dnnl::convolution_forward::desc desc(
+        dnnl::prop_kind::forward_training, dnnl::algorithm::convolution_direct, s.mem.get_desc(),
+        wd, bd, d.mem.get_desc(), {c.stride, c.stride}, {c.pad, c.pad}, {c.pad, c.pad});
+    dnnl::primitive_attr attr;
+    attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+    if (c.leaky_relu) {
+      dnnl::post_ops po;
+      po.append_eltwise(1.0f, dnnl::algorithm::eltwise_relu, 0.1f, 0.0f);
+      attr.set_post_ops(po);
+    }
+    const dnnl::convolution_forward::primitive_desc pd(desc, attr, eng);
+    Conv& k = p.conv[static_cast<std::size_t>(layer)];
+    k.prim = dnnl::convolution_forward(pd);
+    memory user_w(
+        memory::desc({c.out_channels, c.in_channels, c.kernel, c.kernel}, kF32, Tag::oihw), eng,
+        const_cast<float*>(c.weights.data()));
+    k.weights = memory(pd.weights_desc(), eng);
+    dnnl::reorder(user_w, k.weights).execute(strm, user_w, k.weights);
+    k.bias = memory(bd, eng, const_cast<float*>(c.bias.data()));
+    k.scratch_buf.assign(pd.scratchpad_desc().get_size() / sizeof(float) + 1, 0.0f);
+    k.scratch = memory(pd.scratchpad_desc(), eng, k.scratch_buf.data());
+    k.src = src;
+    k.dst = dst;
+  }
+
+  Plan& plan(int h, int w) {
+    for (auto& p : plans)
+      if (p->h == h && p->w == w) return *p;
+    if (plans.size() >= 4) plans.erase(plans.begin());
+    auto p = std::make_unique<Plan>();
+    p->h = h;
+    p->w = w;
+    auto lay = [&](int l) -> const DnnlConv& { return layers[static_cast<std::size_t>(l)]; };
+    make_act(p->act[0], 3, h, w);
+    int ch = h, cw = w;
+    for (int l = B1; l <= B7; ++l) {
+      ch = out_size(ch, lay(l));
+      cw = out_size(cw, lay(l));
+      make_act(p->act[static_cast<std::size_t>(l + 1)], lay(l).out_channels, ch, cw);
+    }
+    const Act& p3 = p->act[5];
+    const Act& p4 = p->act[7];
+    make_act(p->act[8], lay(Lat).out_channels, out_size(p4.h, lay(Lat)), out_size(p4.w, lay(Lat)));
+    make_act(p->act[9], lay(Lat).out_channels + p3.c, p3.h, p3.w);
+    make_act(p->act[10], lay(Fuse).out_channels, out_size(p3.h, lay(Fuse)),
+             out_size(p3.w, lay(Fuse)));
+    const Act& f3 = p->act[10];
+    make_act(p->act[11], lay(Head8).out_channels, out_size(f3.h, lay(Head8)),
+             out_size(f3.w, lay(Head8)));
+    make_act(p->act[12], lay(Head16).out_channels, out_size(p4.h, lay(Head16)),
+             out_size(p4.w, lay(Head16)));
+    for (int l = B1; l <= B7; ++l) make_conv(*p, l, l, l + 1);
+    make_conv(*p, Lat, 7, 8);
+    make_conv(*p, Fuse, 9, 10);
+    make_conv(*p, Head8, 10, 11);
+    make_conv(*p, Head16, 7, 12);
+    strm.wait();
+    plans.push_back(std::move(p));
+    return *plans.back();
+  }
+
+  void run(Plan& p, int layer) {
+    Conv& k = p.conv[static_cast<std::size_t>(layer)];
+    k.prim.execute(strm, {{DNNL_ARG_SRC, p.act[static_cast<std::size_t>(k.src)].mem},
+                          {DNNL_ARG_WEIGHTS, k.weights},
+                          {DNNL_ARG_BIAS, k.bias},
+                          {DNNL_ARG_DST, p.act[static_cast<std::size_t>(k.dst)].mem},
+                          {DNNL_ARG_SCRATCHPAD, k.scratch}});
+  }
+
+  // cat([nearest up-sampling of lat to p3's size, p3]) along channels.
+  static void up_and_cat(const Act& lat, const Act& p3, Act& cat) {
+    const std::size_t lc = static_cast<std::size_t>(lat.c), pc = static_cast<std::size_t>(p3.c);
+    for (int y = 0; y < cat.h; ++y) {
+      const int sy = nearest_index(y, lat.h, cat.h);
+      for (int x = 0; x < cat.w; ++x) {
+        const int sx = nearest_index(x, lat.w, cat.w);
+        float* o = cat.v.data() + (static_cast<std::size_t>(y) * cat.w + x) * (lc + pc);
+        const float* a = lat.v.data() + (static_cast<std::size_t>(sy) * lat.w + sx) * lc;
+        const float* b = p3.v.data() + (static_cast<std::size_t>(y) * p3.w + x) * pc;
+        std::copy(a, a + lc, o);
+        std::copy(b, b + pc, o + lc);
+      }
+    }
+  }
+
+  // [gh, gw, A * D] -> [A, gh, gw, D] (YoloNetImpl::layout).
+  void layout(const Act& h, std::vector<float>& out) const {
+    const std::size_t cells = static_cast<std::size_t>(h.h) * h.w;
+    const auto d = static_cast<std::size_t>(depth);
+    out.resize(cells * static_cast<std::size_t>(anchors) * d);
+    for (std::size_t a = 0; a < static_cast<std::size_t>(anchors); ++a)
+      for (std::size_t cell = 0; cell < cells; ++cell) {
+        const float* s = h.v.data() + cell * static_cast<std::size_t>(h.c) + a * d;
+        std::copy(s, s + d, out.data() + (a * cells + cell) * d);
+      }
+  }
+};
+
+DnnlYoloNet::DnnlYoloNet(std::array<DnnlConv, kLayers> layers, int anchors, int depth)
+    : impl_(std::make_unique<Impl>()) {
+  for (std::size_t i = 0; i < layers.size(); ++i) {
+    const DnnlConv& c = layers[i];
+    const auto kk = static_cast<std::size_t>(c.kernel) * static_cast<std::size_t>(c.kernel);
+    if (c.out_channels < 1 || c.in_channels < 1 || c.kernel < 1 || c.stride < 1 || c.pad < 0 ||
+        c.weights.size() != static_cast<std::size_t>(c.out_channels) * c.in_channels * kk ||
+        c.bias.size() != static_cast<std::size_t>(c.out_channels))
+      throw std::invalid_argument("DnnlYoloNet: layer " + std::to_string(i) + " is malformed");
+  }
+  if (layers[Head8].out_channels != anchors * depth ||
+      layers[Head16].out_channels != anchors * depth)
+    throw std::invalid_argument("DnnlYoloNet: the heads must have anchors x depth channels");
+  impl_->layers = std::move(layers);
+  impl_->anchors = anchors;
+  impl_->depth = depth;
+}
+
+DnnlYoloNet::~DnnlYoloNet() = default;
+DnnlYoloNet::DnnlYoloNet(DnnlYoloNet&&) noexcept = default;
+DnnlYoloNet& DnnlYoloNet::operator=(DnnlYoloNet&&) noexcept = default;
+
+std::array<DnnlYoloNet::Head, 2> DnnlYoloNet::forward(const unsigned char* rgb, int h, int w) {
+  if (h < 32 || w < 32 || h % 16 != 0 || w % 16 != 0)
+    throw std::invalid_argument("DnnlYoloNet: input " + std::to_string(w) + "x" +
+                                std::to_string(h) + " must be multiples of 16, at least 32");
+  Impl& m = *impl_;
+  Impl::Plan& p = m.plan(h, w);
+  // As to_float(): u8 -> float, divided by 255 (IEEE division, as torch's div).
+  float* x = p.act[0].v.data();
+  const std::size_t n = static_cast<std::size_t>(h) * w * 3;
+  for (std::size_t i = 0; i < n; ++i) x[i] = static_cast<float>(rgb[i]) / 255.0f;
+  for (int l = B1; l <= B7; ++l) m.run(p, l);
+  m.run(p, Lat);
+  m.strm.wait();
+  Impl::up_and_cat(p.act[8], p.act[5], p.act[9]);
+  m.run(p, Fuse);
+  m.run(p, Head8);
+  m.run(p, Head16);
+  m.strm.wait();
+  m.layout(p.act[11], p.heads[0]);
+  m.layout(p.act[12], p.heads[1]);
+  return {Head{p.heads[0].data(), p.act[11].h, p.act[11].w},
+          Head{p.heads[1].data(), p.act[12].h, p.act[12].w}};
+}
+
+}  // namespace shark::autonomy
