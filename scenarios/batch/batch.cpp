@@ -17,6 +17,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -245,6 +246,10 @@ RunRecord read_run_record(const WorkUnit& unit, int wait_status) {
       r.lateral_error_rms_m = m.at("lateral_error_rms_m").get<double>();
       r.lat_accel_std_mps2 = m.at("lat_accel_std_mps2").get<double>();
       r.avg_sideslip_rad = m.at("avg_sideslip_rad").get<double>();
+      // Reports of builds before session 18 have no alpha_r.
+      r.avg_rear_slip_rad = m.contains("avg_rear_slip_rad")
+                                ? m.at("avg_rear_slip_rad").get<double>()
+                                : std::numeric_limits<double>::quiet_NaN();
     }
   } catch (const std::exception& e) {
     r.result = "error";
@@ -368,6 +373,11 @@ namespace {
 const char* kCsvHeader =
     "candidate,track,seed,result,laps_done,laps_required,total_time_s,lap_total_s,best_lap_s,"
     "penalty_s,doo,oc,avg_speed_mps,lateral_error_rms_m,lat_accel_std_mps2,avg_sideslip_rad,"
+    "avg_rear_slip_rad,objective,reason";
+// The header before avg_rear_slip_rad (session 19): still read, alpha_r NaN.
+const char* kCsvHeaderV1 =
+    "candidate,track,seed,result,laps_done,laps_required,total_time_s,lap_total_s,best_lap_s,"
+    "penalty_s,doo,oc,avg_speed_mps,lateral_error_rms_m,lat_accel_std_mps2,avg_sideslip_rad,"
     "objective,reason";
 
 std::string csv_quote(const std::string& s) {
@@ -414,10 +424,10 @@ std::string runs_csv(const std::vector<RunRecord>& records) {
   std::string out = std::string(kCsvHeader) + "\n";
   char b[512];
   for (const auto& r : records) {
-    std::snprintf(b, sizeof b, "%d,%d,%.9g,%.9g,%.9g,%.9g,%d,%d,%.9g,%.9g,%.9g,%.9g,%.17g,",
+    std::snprintf(b, sizeof b, "%d,%d,%.9g,%.9g,%.9g,%.9g,%d,%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.17g,",
                   r.laps_done, r.laps_required, r.total_time_s, r.lap_total_s, r.best_lap_s,
                   r.penalty_s, r.doo, r.oc, r.avg_speed_mps, r.lateral_error_rms_m,
-                  r.lat_accel_std_mps2, r.avg_sideslip_rad, r.objective);
+                  r.lat_accel_std_mps2, r.avg_sideslip_rad, r.avg_rear_slip_rad, r.objective);
     out += csv_quote(r.candidate) + "," + csv_quote(r.track) + "," + std::to_string(r.seed) + "," +
            r.result + "," + b + csv_quote(r.reason) + "\n";
   }
@@ -427,8 +437,10 @@ std::string runs_csv(const std::vector<RunRecord>& records) {
 std::vector<RunRecord> read_runs_csv(const std::string& path) {
   std::istringstream in(read_file(path));
   std::string line;
-  if (!std::getline(in, line) || line != kCsvHeader)
+  if (!std::getline(in, line) || (line != kCsvHeader && line != kCsvHeaderV1))
     throw std::runtime_error(path + ":1: not a shark runs.csv (header differs)");
+  const bool v1 = line == kCsvHeaderV1;
+  const std::size_t fields = v1 ? 18 : 19;
   std::vector<RunRecord> out;
   int ln = 1;
   while (std::getline(in, line)) {
@@ -436,8 +448,9 @@ std::vector<RunRecord> read_runs_csv(const std::string& path) {
     if (line.empty()) continue;
     const auto f = csv_split(line);
     const std::string where = path + ":" + std::to_string(ln);
-    if (f.size() != 18)
-      throw std::runtime_error(where + ": expected 18 fields, found " + std::to_string(f.size()));
+    if (f.size() != fields)
+      throw std::runtime_error(where + ": expected " + std::to_string(fields) + " fields, found " +
+                               std::to_string(f.size()));
     auto num = [&](std::size_t i) {
       std::size_t used = 0;
       double v = 0.0;
@@ -471,8 +484,10 @@ std::vector<RunRecord> read_runs_csv(const std::string& path) {
     r.lateral_error_rms_m = num(13);
     r.lat_accel_std_mps2 = num(14);
     r.avg_sideslip_rad = num(15);
-    r.objective = num(16);
-    r.reason = f[17];
+    const std::size_t k = v1 ? 16 : 17;  // objective's field
+    r.avg_rear_slip_rad = v1 ? std::numeric_limits<double>::quiet_NaN() : num(16);
+    r.objective = num(k);
+    r.reason = f[k + 1];
     out.push_back(r);
   }
   return out;
@@ -512,7 +527,7 @@ struct Summary {
 Summary summarise(const std::vector<RunRecord>& rs) {
   Summary s;
   s.runs = rs.size();
-  std::vector<double> best, total, speed, lat, ay, slip, pen;
+  std::vector<double> best, total, speed, lat, ay, slip, rear_slip, pen;
   for (const auto& r : rs) {
     if (r.result == "pass") ++s.passed;
     if (r.result == "fail") ++s.failed;
@@ -531,12 +546,16 @@ Summary summarise(const std::vector<RunRecord>& rs) {
     lat.push_back(r.lateral_error_rms_m);
     ay.push_back(r.lat_accel_std_mps2);
     slip.push_back(r.avg_sideslip_rad);
+    if (std::isfinite(r.avg_rear_slip_rad)) rear_slip.push_back(r.avg_rear_slip_rad);
   }
-  s.stats = {
-      {"best lap [s]", stat_of(best)},         {"total time, finished runs [s]", stat_of(total)},
-      {"penalties [s]", stat_of(pen)},         {"avg speed [m/s]", stat_of(speed)},
-      {"lateral error rms [m]", stat_of(lat)}, {"lateral accel std [m/s^2]", stat_of(ay)},
-      {"avg sideslip [rad]", stat_of(slip)}};
+  s.stats = {{"best lap [s]", stat_of(best)},
+             {"total time, finished runs [s]", stat_of(total)},
+             {"penalties [s]", stat_of(pen)},
+             {"avg speed [m/s]", stat_of(speed)},
+             {"lateral error rms [m]", stat_of(lat)},
+             {"lateral accel std [m/s^2]", stat_of(ay)},
+             {"rear sideslip alpha_r [rad]", stat_of(rear_slip)},
+             {"body sideslip |beta| [rad]", stat_of(slip)}};
   return s;
 }
 

@@ -85,8 +85,9 @@ struct RunRecord {
   double avg_speed_mps = 0.0;
   double lateral_error_rms_m = 0.0;
   double lat_accel_std_mps2 = 0.0;
-  double avg_sideslip_rad = 0.0;
-  double objective = 0.0;  // run_objective, filled in by the caller
+  double avg_sideslip_rad = 0.0;   // the body's |beta|
+  double avg_rear_slip_rad = 0.0;  // the rear tyre's |alpha_r| (the paper's Table II); NaN: unknown
+  double objective = 0.0;          // run_objective, filled in by the caller
   bool ran() const { return result == "pass" || result == "fail"; }
   bool finished() const { return ran() && laps_required > 0 && laps_done >= laps_required; }
 };

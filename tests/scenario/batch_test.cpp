@@ -4,9 +4,11 @@
 // improves on its start, and interrupt + resume giving the same bytes as an
 // uninterrupted tuning. Runs go through the shark binary (SHARK_CLI) as in use.
 #include <gtest/gtest.h>
+
 #include <sys/stat.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -143,13 +145,31 @@ TEST_F(BatchTest, RunsCsvRoundTripsAndRejectsDamage) {
   r.laps_done = 1;
   r.laps_required = 2;
   r.total_time_s = 31.25;
+  r.avg_sideslip_rad = 0.0264;
+  r.avg_rear_slip_rad = 0.0215;
   r.objective = 131.25000000000001;
   spit(path("runs.csv"), runs_csv({r, r}));
   const auto back = read_runs_csv(path("runs.csv"));
   ASSERT_EQ(back.size(), 2u);
   EXPECT_EQ(back[1].reason, r.reason);
   EXPECT_EQ(back[1].objective, r.objective);
+  EXPECT_EQ(back[1].avg_sideslip_rad, r.avg_sideslip_rad);
+  EXPECT_EQ(back[1].avg_rear_slip_rad, r.avg_rear_slip_rad);
   EXPECT_EQ(runs_csv(back), runs_csv({r, r}));
+  // A runs.csv from before alpha_r (one column fewer) still reads: alpha_r
+  // unknown, everything else as written.
+  const std::string v1 =
+      "candidate,track,seed,result,laps_done,laps_required,total_time_s,lap_total_s,best_lap_s,"
+      "penalty_s,doo,oc,avg_speed_mps,lateral_error_rms_m,lat_accel_std_mps2,avg_sideslip_rad,"
+      "objective,reason\n"
+      "e0001,gen-4,3,fail,1,2,31.25,0,0,0,0,0,0,0,0,0.0264,131.25000000000001,\"off course\"\n";
+  spit(path("v1.csv"), v1);
+  const auto old = read_runs_csv(path("v1.csv"));
+  ASSERT_EQ(old.size(), 1u);
+  EXPECT_TRUE(std::isnan(old[0].avg_rear_slip_rad));
+  EXPECT_EQ(old[0].avg_sideslip_rad, 0.0264);
+  EXPECT_EQ(old[0].objective, r.objective);
+  EXPECT_EQ(old[0].reason, "off course");
   std::string text = slurp(path("runs.csv"));
   spit(path("bad.csv"), text.substr(0, text.rfind(",fail,")) + ",flew,1\n");
   try {
