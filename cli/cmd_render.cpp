@@ -49,7 +49,9 @@ const char* kDatasetHelp =
     "  --width W --height H   image size (default 640 x 480)\n"
     "  --val-tracks M         the last M tracks go to val.txt (default 0)\n"
     "  --min-visible-px P     fewer visible pixels: no label (default 12)\n"
-    "  --png-compression L    zlib level 0..9 (default 1)\n";
+    "  --png-compression L    zlib level 0..9 (default 1)\n"
+    "  --near-start M         every pose within M m before the start line, the start gate's\n"
+    "                         big orange cones ahead (default 0: anywhere on the lap)\n";
 
 tracks::ColorScheme parse_scheme(const std::string& v) {
   if (v == "fsac") return tracks::ColorScheme::FSAC;
@@ -162,6 +164,8 @@ int cmd_dataset_camera(int argc, char** argv) {
         cfg.labels.min_visible_px = checked_int(k, a.value(), 1, 1000000);
       else if (k == "--png-compression")
         cfg.png_compression = checked_int(k, a.value(), 0, 9);
+      else if (k == "--near-start")
+        cfg.near_start_m = static_cast<double>(checked_int(k, a.value(), 1, 1000));
       else
         a.unknown();
     }

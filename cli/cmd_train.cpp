@@ -119,6 +119,9 @@ const char* kDetectorUsage =
     "  --val-every K      validation mAP every K epochs (default 5, and after the last)\n"
     "  --flip 0|1         random horizontal flips (default 1)\n"
     "  --threads T        libtorch threads (default 1)\n"
+    "  --init MODEL       fine-tune: start from MODEL's weights and anchors (its input size\n"
+    "                     and channels must match --input and --channels)\n"
+    "  --extra DIR        also train on DIR/train.txt (another dataset folder; repeatable)\n"
     "Prints the loss parts and time per epoch and the validation mAP@0.5.\n";
 
 int train_detector(int argc, char** argv, const std::string& command) {
@@ -152,6 +155,10 @@ int train_detector(int argc, char** argv, const std::string& command) {
       const std::string v = a.value();
       if (v != "0" && v != "1") throw std::runtime_error("--flip takes 0 or 1, got " + v);
       cfg.flip = v == "1";
+    } else if (s == "--init") {
+      cfg.init_model = a.value();
+    } else if (s == "--extra") {
+      cfg.extra_train_dirs.push_back(a.value());
     } else if (s == "--input") {
       const std::string v = a.value();
       const auto x = v.find('x');

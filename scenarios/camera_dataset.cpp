@@ -79,6 +79,8 @@ void validate(const CameraDatasetConfig& c) {
   if (c.frames_per_track < 1) bad("frames_per_track must be >= 1");
   if (c.val_tracks < 0 || c.val_tracks > c.tracks) bad("val_tracks must be in 0..tracks");
   if (!(c.lateral_max_m >= 0.0 && c.lateral_max_m <= 5.0)) bad("lateral_max_m must be in [0, 5]");
+  if (!(c.near_start_m >= 0.0 && c.near_start_m <= 1000.0))
+    bad("near_start_m must be in [0, 1000]");
   if (!(c.heading_sigma_rad >= 0.0 && c.heading_sigma_rad <= 1.0))
     bad("heading_sigma_rad must be in [0, 1]");
   if (c.png_compression < 0 || c.png_compression > 9) bad("png_compression must be in 0..9");
@@ -90,7 +92,13 @@ void validate(const CameraDatasetConfig& c) {
 DatasetPose draw_pose(const tracks::Track& track, const CameraDatasetConfig& cfg, Rng& rng) {
   if (track.centerline.size() < 2) throw std::invalid_argument("dataset camera: no centerline");
   const std::size_t n = track.centerline.size();
-  const auto i = static_cast<std::size_t>(rng.uniform_int(0, static_cast<std::int64_t>(n) - 1));
+  std::size_t first = 0;  // the centerline points poses are drawn from: [first, n)
+  if (cfg.near_start_m > 0.0) {
+    const double from = track.centerline.back().s_m - cfg.near_start_m;
+    while (first + 1 < n && track.centerline[first].s_m < from) ++first;
+  }
+  const auto i = static_cast<std::size_t>(
+      rng.uniform_int(static_cast<std::int64_t>(first), static_cast<std::int64_t>(n) - 1));
   const tracks::CenterlinePoint& p = track.centerline[i];
   const double lat = rng.uniform(-cfg.lateral_max_m, cfg.lateral_max_m);
   const double herr = rng.normal(0.0, cfg.heading_sigma_rad);
@@ -205,7 +213,7 @@ CameraDatasetStats write_camera_dataset(const CameraDatasetConfig& cfg, const st
   nlohmann::json per_class = nlohmann::json::object();
   for (std::size_t c = 0; c < render::class_names().size(); ++c)
     per_class[render::class_names()[c]] = st.per_class[c];
-  const nlohmann::json manifest = {
+  nlohmann::json manifest = {
       {"format", "shark-camera-dataset v1"},
       {"seed", cfg.seed},
       {"scheme", tracks::to_string(cfg.scheme)},
@@ -227,6 +235,7 @@ CameraDatasetStats write_camera_dataset(const CameraDatasetConfig& cfg, const st
         {"per_class", per_class}}},
       {"tracks", tracks_j},
       {"images", images_j}};
+  if (cfg.near_start_m > 0.0) manifest["near_start_m"] = cfg.near_start_m;
   std::ofstream mf(root / "manifest.json");
   mf << manifest.dump(1) << "\n";
   if (!mf) throw std::runtime_error("dataset camera: cannot write manifest.json");

@@ -36,7 +36,11 @@ struct CameraDatasetConfig {
   render::CameraConfig camera;
   render::AppearanceRanges appearance;
   render::LabelConfig labels;
-  double lateral_max_m = 0.6;       // [m] largest offset from the centerline
+  double lateral_max_m = 0.6;  // [m] largest offset from the centerline
+  // > 0: every pose within this arc length before the start line (the
+  // start/finish gate's big orange cones ahead) instead of along the whole
+  // lap [m]; 0: the whole lap
+  double near_start_m = 0.0;
   double heading_sigma_rad = 0.08;  // [rad] 1-sigma heading about the path's
   int val_tracks = 0;               // last tracks listed in val.txt instead of train.txt
   int png_compression = 1;          // zlib level 0..9

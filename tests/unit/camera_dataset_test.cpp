@@ -117,6 +117,27 @@ TEST(CameraDataset, PosesStayOnTheTrack) {
   }
 }
 
+// --near-start: every pose within that arc length before the start line;
+// without it the poses spread over the lap.
+TEST(CameraDataset, NearStartPosesFaceTheStartGate) {
+  const tracks::Track t = tracks::generate_track(3);
+  const double lap = t.centerline.back().s_m;
+  auto c = tiny();
+  c.near_start_m = 25.0;
+  Rng rng(1);
+  for (int i = 0; i < 200; ++i) {
+    const scenarios::DatasetPose p = scenarios::draw_pose(t, c, rng);
+    EXPECT_GE(p.s_m, lap - 25.0 - 1.0) << i;  // the centerline's spacing
+  }
+  c.near_start_m = 0.0;
+  Rng rng2(1);
+  double lowest = lap;
+  for (int i = 0; i < 200; ++i) lowest = std::min(lowest, scenarios::draw_pose(t, c, rng2).s_m);
+  EXPECT_LT(lowest, 0.25 * lap);
+  c.near_start_m = -1.0;
+  EXPECT_THROW(scenarios::validate(c), std::invalid_argument);
+}
+
 // The camera draws the cones the LiDAR casts against: same plate, radii, height.
 TEST(RenderFrame, ConeSizesMatchTheLidar) {
   using tracks::ConeColor;

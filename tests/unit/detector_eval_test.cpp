@@ -69,6 +69,54 @@ TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
   EXPECT_EQ(da.raw_output(img), db.raw_output(img));
 }
 
+// Fine-tuning: --init starts from a model's weights and anchors (a first
+// epoch from there has a far lower loss than one from fresh weights), --extra
+// adds another folder's training images; a model of another input size is
+// refused by name.
+TEST(DetectorTraining, FineTuneStartsFromTheModelAndTakesExtraData) {
+  const std::string data = tiny_dataset();
+  const auto tmp = std::filesystem::temp_directory_path();
+  const auto extra = tmp / "shark_detector_eval_test_extra";
+  std::filesystem::remove_all(extra);
+  CameraDatasetConfig ecfg;
+  ecfg.tracks = 1;
+  ecfg.frames_per_track = 3;
+  ecfg.seed = 4343;
+  ecfg.near_start_m = 20.0;
+  write_camera_dataset(ecfg, extra.string());
+  autonomy::YoloTrainConfig cfg;
+  cfg.epochs = 20;
+  cfg.batch = 4;
+  cfg.warmup_iterations = 2;
+  cfg.val_every = 100;
+  const std::string base = (tmp / "shark_detector_eval_test_base.pt").string();
+  const autonomy::YoloTrainResult r0 = autonomy::train_yolo_detector(data, cfg, base);
+  autonomy::YoloTrainConfig ft = cfg;
+  ft.epochs = 1;
+  ft.learning_rate = 1e-5;
+  ft.init_model = base;
+  const std::string tuned = (tmp / "shark_detector_eval_test_tuned.pt").string();
+  const autonomy::YoloTrainResult r1 = autonomy::train_yolo_detector(data, ft, tuned);
+  EXPECT_EQ(r1.train_images, 4u);
+  ASSERT_EQ(r1.epochs.size(), 1u);
+  // Where the 20 epochs ended, not where fresh weights start.
+  EXPECT_LT(r1.epochs[0].total, 0.6 * r0.epochs.front().total)
+      << "fresh " << r0.epochs.front().total << ", after 20 epochs " << r0.epochs.back().total
+      << ", from the model " << r1.epochs[0].total;
+  ft.extra_train_dirs = {extra.string()};
+  const autonomy::YoloTrainResult r2 = autonomy::train_yolo_detector(data, ft, tuned);
+  EXPECT_EQ(r2.train_images, 4u + 3u);
+  EXPECT_GT(r2.train_boxes, r1.train_boxes);
+  ft.input_w = 384;
+  ft.input_h = 288;
+  try {
+    autonomy::train_yolo_detector(data, ft, tuned);
+    FAIL() << "a 320x240 model was fine-tuned at 384x288";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("--input"), std::string::npos) << e.what();
+  }
+}
+
 // Finds nothing: recall 0, every truth box counted once, mAP 0.
 class NoDetector final : public autonomy::ConeDetector {
  public:

@@ -240,6 +240,48 @@ std::vector<YoloHead> head_views(const std::vector<torch::Tensor>& heads, const 
   return v;
 }
 
+// Reads a model file written by save_model: its architecture and weights.
+void load_model(const std::string& model_path, YoloArch& arch, YoloNet& net) {
+  const std::string what = "detector model " + model_path;
+  if (!std::filesystem::is_regular_file(model_path)) throw std::runtime_error(what + " not found");
+  try {
+    torch::serialize::InputArchive archive;
+    archive.load_from(model_path);
+    torch::Tensor version, arch_t, anchors_t;
+    if (!archive.try_read("shark_yolo_version", version) || version.numel() != 1 ||
+        version.item<std::int64_t>() != kModelVersion)
+      throw std::runtime_error(what + ": not a shark YOLO cone detector v" +
+                               std::to_string(kModelVersion));
+    if (!archive.try_read("shark_yolo_arch", arch_t) || arch_t.numel() != 5 ||
+        !archive.try_read("shark_yolo_anchors", anchors_t) ||
+        anchors_t.numel() != kYoloHeads * kYoloAnchorsPerHead * 2)
+      throw std::runtime_error(what + ": architecture record missing or malformed");
+    arch_t = arch_t.to(torch::kInt64).contiguous();
+    const auto* ap = arch_t.data_ptr<std::int64_t>();
+    if (ap[4] != kYoloAnchorsPerHead)
+      throw std::runtime_error(what + ": " + std::to_string(ap[4]) +
+                               " anchors per head, expected " +
+                               std::to_string(kYoloAnchorsPerHead));
+    YoloArch& a = arch;
+    a.input_w = static_cast<int>(ap[0]);
+    a.input_h = static_cast<int>(ap[1]);
+    a.base_channels = static_cast<int>(ap[2]);
+    a.classes = static_cast<int>(ap[3]);
+    anchors_t = anchors_t.to(torch::kFloat64).contiguous();
+    const double* an = anchors_t.data_ptr<double>();
+    for (int l = 0; l < kYoloHeads; ++l)
+      for (int k = 0; k < kYoloAnchorsPerHead; ++k)
+        for (int j = 0; j < 2; ++j)
+          a.anchors[static_cast<std::size_t>(l)][static_cast<std::size_t>(k)]
+                   [static_cast<std::size_t>(j)] = an[(l * kYoloAnchorsPerHead + k) * 2 + j];
+    check_arch(a, what);
+    net = YoloNet(a.base_channels);
+    net->load(archive);
+  } catch (const c10::Error& e) {
+    throw std::runtime_error(what + " unreadable: " + e.what_without_backtrace());
+  }
+}
+
 }  // namespace
 
 struct YoloConeDetector::Impl {
@@ -409,44 +451,7 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
   // contend with it.
   cv::setNumThreads(1);
   impl_->cfg = cfg;
-  const std::string what = "detector model " + model_path;
-  if (!std::filesystem::is_regular_file(model_path)) throw std::runtime_error(what + " not found");
-  try {
-    torch::serialize::InputArchive archive;
-    archive.load_from(model_path);
-    torch::Tensor version, arch_t, anchors_t;
-    if (!archive.try_read("shark_yolo_version", version) || version.numel() != 1 ||
-        version.item<std::int64_t>() != kModelVersion)
-      throw std::runtime_error(what + ": not a shark YOLO cone detector v" +
-                               std::to_string(kModelVersion));
-    if (!archive.try_read("shark_yolo_arch", arch_t) || arch_t.numel() != 5 ||
-        !archive.try_read("shark_yolo_anchors", anchors_t) ||
-        anchors_t.numel() != kYoloHeads * kYoloAnchorsPerHead * 2)
-      throw std::runtime_error(what + ": architecture record missing or malformed");
-    arch_t = arch_t.to(torch::kInt64).contiguous();
-    const auto* ap = arch_t.data_ptr<std::int64_t>();
-    if (ap[4] != kYoloAnchorsPerHead)
-      throw std::runtime_error(what + ": " + std::to_string(ap[4]) +
-                               " anchors per head, expected " +
-                               std::to_string(kYoloAnchorsPerHead));
-    YoloArch& a = impl_->arch;
-    a.input_w = static_cast<int>(ap[0]);
-    a.input_h = static_cast<int>(ap[1]);
-    a.base_channels = static_cast<int>(ap[2]);
-    a.classes = static_cast<int>(ap[3]);
-    anchors_t = anchors_t.to(torch::kFloat64).contiguous();
-    const double* an = anchors_t.data_ptr<double>();
-    for (int l = 0; l < kYoloHeads; ++l)
-      for (int k = 0; k < kYoloAnchorsPerHead; ++k)
-        for (int j = 0; j < 2; ++j)
-          a.anchors[static_cast<std::size_t>(l)][static_cast<std::size_t>(k)]
-                   [static_cast<std::size_t>(j)] = an[(l * kYoloAnchorsPerHead + k) * 2 + j];
-    check_arch(a, what);
-    impl_->net = YoloNet(a.base_channels);
-    impl_->net->load(archive);
-  } catch (const c10::Error& e) {
-    throw std::runtime_error(what + " unreadable: " + e.what_without_backtrace());
-  }
+  load_model(model_path, impl_->arch, impl_->net);
   impl_->net->eval();
   if (cfg.fused_inference) {
     impl_->fused = FusedNet(impl_->net);
@@ -781,6 +786,11 @@ void write_sidecar(const std::string& path, const std::string& data_dir, const Y
     << " (2 heads, strides 8 and 16, 3 anchors each)\",\n"
     << "  \"command\": \"" << json_escape(cfg.command) << "\",\n"
     << "  \"data\": \"" << json_escape(data_dir) << "\",\n"
+    << "  \"init_model\": \"" << json_escape(cfg.init_model) << "\",\n"
+    << "  \"extra_train_dirs\": [";
+  for (std::size_t i = 0; i < cfg.extra_train_dirs.size(); ++i)
+    f << (i ? ", " : "") << "\"" << json_escape(cfg.extra_train_dirs[i]) << "\"";
+  f << "],\n"
     << "  \"input_w\": " << r.arch.input_w << ",\n  \"input_h\": " << r.arch.input_h << ",\n"
     << "  \"base_channels\": " << r.arch.base_channels << ",\n  \"anchors_px\": [";
   for (int l = 0; l < kYoloHeads; ++l)
@@ -843,8 +853,20 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
 
   torch::set_num_threads(cfg.threads);
   torch::manual_seed(cfg.seed);
-  const Split train = load_split(data_dir, "train.txt", cfg.max_images, cfg.input_w, cfg.input_h);
+  Split train = load_split(data_dir, "train.txt", cfg.max_images, cfg.input_w, cfg.input_h);
   if (train.labels.empty()) bad(data_dir + "/train.txt lists no images");
+  for (const std::string& extra : cfg.extra_train_dirs) {
+    Split e = load_split(extra, "train.txt", 0, cfg.input_w, cfg.input_h);
+    if (e.labels.empty()) bad(extra + "/train.txt lists no images");
+    if (e.image_w != train.image_w || e.image_h != train.image_h)
+      bad(extra + ": its frames are " + std::to_string(e.image_w) + "x" +
+          std::to_string(e.image_h) + ", DATA's " + std::to_string(train.image_w) + "x" +
+          std::to_string(train.image_h));
+    train.images = torch::cat({train.images, e.images}, 0);
+    train.labels.insert(train.labels.end(), std::make_move_iterator(e.labels.begin()),
+                        std::make_move_iterator(e.labels.end()));
+    train.boxes += e.boxes;
+  }
   const std::string val_list = (std::filesystem::path(data_dir) / "val.txt").string();
   Split val;
   if (std::filesystem::exists(val_list))
@@ -852,7 +874,18 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
   r.train_images = train.labels.size();
   r.val_images = val.labels.size();
   r.train_boxes = train.boxes;
-  kmeans_anchors(train, r.arch);
+  YoloNet net{nullptr};
+  if (cfg.init_model.empty()) {
+    kmeans_anchors(train, r.arch);
+    net = YoloNet(cfg.base_channels);
+  } else {
+    load_model(cfg.init_model, r.arch, net);
+    if (r.arch.input_w != cfg.input_w || r.arch.input_h != cfg.input_h ||
+        r.arch.base_channels != cfg.base_channels)
+      bad(cfg.init_model + " is a " + std::to_string(r.arch.input_w) + "x" +
+          std::to_string(r.arch.input_h) + " network of base width " +
+          std::to_string(r.arch.base_channels) + ": give --input and --channels to match");
+  }
   if (log) {
     std::ostringstream s;
     s.precision(3);
@@ -863,7 +896,6 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
     log(s.str());
   }
 
-  YoloNet net(cfg.base_channels);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(cfg.learning_rate));
   Rng rng(cfg.seed);
   const std::size_t n = train.labels.size();

@@ -184,7 +184,14 @@ struct YoloTrainConfig {
   double box_gain = 0.05, obj_gain = 0.5, cls_gain = 0.05;  // loss weights
   double obj_balance_p3 = 4.0;  // stride-8 objectness weight (stride 16: 1), YOLOv5's
   int threads = 1;              // libtorch intra-op threads
-  std::string command;          // recorded in MODEL.json
+  // Fine-tuning: start from this model's weights and anchors (its input
+  // size and base channels must be the config's) instead of fresh weights
+  // and k-means anchors. "": from scratch.
+  std::string init_model;
+  // More `shark dataset camera` folders whose train.txt images join the
+  // training set (their val.txt is not read; validation stays DATA's).
+  std::vector<std::string> extra_train_dirs;
+  std::string command;  // recorded in MODEL.json
 };
 
 struct YoloEpochStats {
