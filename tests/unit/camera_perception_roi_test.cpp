@@ -10,6 +10,7 @@
 #include <cmath>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "autonomy/perception/vision/camera_cone_perception.h"
@@ -249,6 +250,13 @@ TEST(DetectorRoi, SameConesInThePerception) {
   }
 }
 
+// The shipped model's raw outputs on the frame with the default config and
+// with `other`.
+std::pair<std::vector<float>, std::vector<float>> raw_outputs(const a::YoloDetectorConfig& other) {
+  a::YoloConeDetector def(kModel, a::YoloDetectorConfig{}), alt(kModel, other);
+  return {def.raw_output(frame().image), alt.raw_output(frame().image)};
+}
+
 // Batch norm folded into the convolutions, oneDNN for all of them: the
 // same raw outputs up to float rounding and the same boxes.
 TEST(DetectorFused, SameOutputsAsTheTrainedModules) {
@@ -256,8 +264,7 @@ TEST(DetectorFused, SameOutputsAsTheTrainedModules) {
   a::YoloConeDetector fused(kModel, cfg);
   cfg.fused_inference = false;
   a::YoloConeDetector plain(kModel, cfg);
-  const std::vector<float> rf = fused.raw_output(frame().image);
-  const std::vector<float> rp = plain.raw_output(frame().image);
+  const auto [rf, rp] = raw_outputs(cfg);
   ASSERT_EQ(rf.size(), rp.size());
   ASSERT_GT(rf.size(), 1000u);
   double worst = 0.0;
@@ -299,8 +306,7 @@ TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
   a::YoloConeDetector direct(kModel, cfg);
   cfg.onednn_direct = false;
   a::YoloConeDetector torch_path(kModel, cfg);
-  const std::vector<float> rd = direct.raw_output(frame().image);
-  const std::vector<float> rt = torch_path.raw_output(frame().image);
+  const auto [rd, rt] = raw_outputs(cfg);
   ASSERT_EQ(rd.size(), rt.size());
   ASSERT_GT(rd.size(), 1000u);
   std::size_t differ = 0;

@@ -24,14 +24,17 @@ constexpr double kMinMap = 0.6;
 constexpr double kMinNearRecall = 0.9;
 constexpr double kMinPrecision = 0.75;
 
-std::string tiny_dataset() {
-  const auto dir = std::filesystem::temp_directory_path() / "shark_detector_eval_test_data";
+// A fresh dataset folder in the temp directory.
+std::string tiny_dataset(const std::string& name = "data", int tracks = 2, int frames = 4,
+                         int val_tracks = 1, std::uint64_t seed = 4242, double near_start_m = 0.0) {
+  const auto dir = std::filesystem::temp_directory_path() / ("shark_detector_eval_test_" + name);
   std::filesystem::remove_all(dir);
   CameraDatasetConfig cfg;
-  cfg.tracks = 2;
-  cfg.frames_per_track = 4;
-  cfg.val_tracks = 1;
-  cfg.seed = 4242;
+  cfg.tracks = tracks;
+  cfg.frames_per_track = frames;
+  cfg.val_tracks = val_tracks;
+  cfg.seed = seed;
+  cfg.near_start_m = near_start_m;
   write_camera_dataset(cfg, dir.string());
   return dir.string();
 }
@@ -75,15 +78,8 @@ TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
 // refused by name.
 TEST(DetectorTraining, FineTuneStartsFromTheModelAndTakesExtraData) {
   const std::string data = tiny_dataset();
+  const std::string extra = tiny_dataset("extra", 1, 3, 0, 4343, 20.0);
   const auto tmp = std::filesystem::temp_directory_path();
-  const auto extra = tmp / "shark_detector_eval_test_extra";
-  std::filesystem::remove_all(extra);
-  CameraDatasetConfig ecfg;
-  ecfg.tracks = 1;
-  ecfg.frames_per_track = 3;
-  ecfg.seed = 4343;
-  ecfg.near_start_m = 20.0;
-  write_camera_dataset(ecfg, extra.string());
   autonomy::YoloTrainConfig cfg;
   cfg.epochs = 20;
   cfg.batch = 4;
@@ -103,7 +99,7 @@ TEST(DetectorTraining, FineTuneStartsFromTheModelAndTakesExtraData) {
   EXPECT_LT(r1.epochs[0].total, 0.6 * r0.epochs.front().total)
       << "fresh " << r0.epochs.front().total << ", after 20 epochs " << r0.epochs.back().total
       << ", from the model " << r1.epochs[0].total;
-  ft.extra_train_dirs = {extra.string()};
+  ft.extra_train_dirs = {extra};
   const autonomy::YoloTrainResult r2 = autonomy::train_yolo_detector(data, ft, tuned);
   EXPECT_EQ(r2.train_images, 4u + 3u);
   EXPECT_GT(r2.train_boxes, r1.train_boxes);
