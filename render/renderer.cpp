@@ -5,6 +5,8 @@
 #include <GL/glext.h>
 #include <GL/osmesa.h>
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -219,9 +221,25 @@ std::uint64_t hash_cones(const std::vector<SceneCone>& cones) {
 
 // RGBA -> RGB: four-byte copies that overlap the next pixel's first byte
 // (rewritten by the next copy) instead of a byte loop.
+// Four pixels a step with one byte shuffle (SSSE3, which baseline x86-64
+// does not assume: chosen at run time); each store writes 16 bytes of which
+// the last 4 the next step overwrites.
+[[gnu::target("ssse3")]] std::size_t rgba_to_rgb_ssse3(const std::uint8_t* src, std::size_t n,
+                                                       std::uint8_t* dst) {
+  const __m128i pick = _mm_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
+  std::size_t i = 0;
+  for (; i + 6 <= n; i += 4) {  // 3 i + 16 <= 3 n
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + 4 * i));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 3 * i), _mm_shuffle_epi8(v, pick));
+  }
+  return i;
+}
+
 void rgba_to_rgb(const std::uint8_t* src, std::size_t n, std::uint8_t* dst) {
   if (n == 0) return;
-  for (std::size_t i = 0; i + 1 < n; ++i) std::memcpy(dst + 3 * i, src + 4 * i, 4);
+  static const bool ssse3 = __builtin_cpu_supports("ssse3");
+  std::size_t i = ssse3 ? rgba_to_rgb_ssse3(src, n, dst) : 0;
+  for (; i + 1 < n; ++i) std::memcpy(dst + 3 * i, src + 4 * i, 4);
   std::memcpy(dst + 3 * (n - 1), src + 4 * (n - 1), 3);
 }
 
@@ -320,6 +338,8 @@ struct OsMesaRenderer::Impl {
   std::vector<std::uint32_t> vfirst, vcount;  // per mesh (as first/count): its vertex range
   std::vector<float> vpos;                    // vertex positions (world), xyz
   std::vector<float> vuv;                     // this frame: canvas pixel (u, v), u NaN if near
+  std::vector<std::uint32_t> vuv_frame;       // the cull() call that last set vuv[2k..2k+1]
+  std::uint32_t frame_no = 0;
   bool pixel_cull = true;
   std::vector<float> faces;  // per triangle: centroid xyz, unit normal xyz (world)
   // The frame's triangles: the cones in view less their surely back-facing
@@ -509,6 +529,8 @@ void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
   vpos.resize(verts.size() * 3);
   for (std::size_t k = 0; k < verts.size(); ++k) std::copy_n(verts[k].p, 3, &vpos[3 * k]);
   vuv.assign(verts.size() * 2, 0.0f);
+  vuv_frame.assign(verts.size(), 0);
+  frame_no = 0;
   faces.resize(idx.size() * 2);
   for (std::size_t t = 0; t < idx.size() / 3; ++t) {
     const float* a = verts[idx[3 * t]].p;
@@ -545,6 +567,10 @@ void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
 void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d& w2c,
                                 const Eigen::Vector3d& cam_pos) {
   frame_idx.clear();
+  if (++frame_no == 0) {  // wrapped: every stamp is stale again
+    std::fill(vuv_frame.begin(), vuv_frame.end(), 0u);
+    frame_no = 1;
+  }
   const double a0 = (-0.5 - ccx) / cam.fx(), a1 = (cw - 0.5 - ccx) / cam.fx();
   const double b0 = (-0.5 - ccy) / cam.fy(), b1 = (ch - 0.5 - ccy) / cam.fy();
   const double na0 = std::sqrt(1.0 + a0 * a0), na1 = std::sqrt(1.0 + a1 * a1);
@@ -581,23 +607,27 @@ void OsMesaRenderer::Impl::cull(const CameraModel& cam, const Eigen::Isometry3d&
     const std::size_t i = p.z() > lod_k * r ? nc + cone : cone;
     const std::size_t t0 = static_cast<std::size_t>(first[i]) / 3;
     const std::size_t t1 = t0 + static_cast<std::size_t>(count[i]) / 3;
-    if (pixel_cull) {
-      for (std::uint32_t k = vfirst[i], e = vfirst[i] + vcount[i]; k < e; ++k) {
+    // A vertex's pixel, worked out the first time a face that is not culled
+    // as facing away uses it (about half of a cone's vertices are on faces
+    // turned away): the same numbers as for every vertex up front.
+    const auto uv = [&](std::uint32_t k) -> const float* {
+      if (vuv_frame[k] != frame_no) {
+        vuv_frame[k] = frame_no;
         const Eigen::Vector3d q =
             w2c * Eigen::Vector3d(vpos[3 * k], vpos[3 * k + 1], vpos[3 * k + 2]);
         const bool ok = q.z() > zmin;
         vuv[2 * k] = ok ? static_cast<float>(fx * q.x() / q.z() + ccx) : nan;
         vuv[2 * k + 1] = ok ? static_cast<float>(fy * q.y() / q.z() + ccy) : nan;
       }
-    }
+      return &vuv[2 * k];
+    };
     for (std::size_t t = t0; t < t1; ++t) {
       const float* fc = &faces[6 * t];
       const float dx = ex - fc[0], dy = ey - fc[1], dz = ez - fc[2];
       const float along = dx * fc[3] + dy * fc[4] + dz * fc[5];
       if (along < 0.0f && along * along > kBackFaceSin2 * (dx * dx + dy * dy + dz * dz)) continue;
       const std::uint32_t* tri = &indices[3 * t];
-      if (pixel_cull && !covers_pixel_centre(&vuv[2 * tri[0]], &vuv[2 * tri[1]], &vuv[2 * tri[2]]))
-        continue;
+      if (pixel_cull && !covers_pixel_centre(uv(tri[0]), uv(tri[1]), uv(tri[2]))) continue;
       frame_idx.insert(frame_idx.end(), tri, tri + 3);
     }
   }
