@@ -241,7 +241,7 @@ std::vector<YoloHead> head_views(const std::vector<torch::Tensor>& heads, const 
 }
 
 // Reads a model file written by save_model: its architecture and weights.
-void load_model(const std::string& model_path, YoloArch& arch, YoloNet& net) {
+void load_model(const std::string& model_path, YoloArch& a, YoloNet& net) {
   const std::string what = "detector model " + model_path;
   if (!std::filesystem::is_regular_file(model_path)) throw std::runtime_error(what + " not found");
   try {
@@ -262,7 +262,6 @@ void load_model(const std::string& model_path, YoloArch& arch, YoloNet& net) {
       throw std::runtime_error(what + ": " + std::to_string(ap[4]) +
                                " anchors per head, expected " +
                                std::to_string(kYoloAnchorsPerHead));
-    YoloArch& a = arch;
     a.input_w = static_cast<int>(ap[0]);
     a.input_h = static_cast<int>(ap[1]);
     a.base_channels = static_cast<int>(ap[2]);
