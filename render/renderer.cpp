@@ -219,11 +219,9 @@ std::uint64_t hash_cones(const std::vector<SceneCone>& cones) {
   return h;
 }
 
-// RGBA -> RGB: four-byte copies that overlap the next pixel's first byte
-// (rewritten by the next copy) instead of a byte loop.
-// Four pixels a step with one byte shuffle (SSSE3, which baseline x86-64
-// does not assume: chosen at run time); each store writes 16 bytes of which
-// the last 4 the next step overwrites.
+// RGBA -> RGB, four pixels a step with one byte shuffle (SSSE3, which
+// baseline x86-64 does not assume: chosen at run time); each store writes 16
+// bytes of which the last 4 the next step overwrites. Returns the pixels done.
 [[gnu::target("ssse3")]] std::size_t rgba_to_rgb_ssse3(const std::uint8_t* src, std::size_t n,
                                                        std::uint8_t* dst) {
   const __m128i pick = _mm_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
@@ -235,6 +233,8 @@ std::uint64_t hash_cones(const std::vector<SceneCone>& cones) {
   return i;
 }
 
+// RGBA -> RGB: the SSSE3 steps, then four-byte copies that overlap the next
+// pixel's first byte (rewritten by the next copy) instead of a byte loop.
 void rgba_to_rgb(const std::uint8_t* src, std::size_t n, std::uint8_t* dst) {
   if (n == 0) return;
   static const bool ssse3 = __builtin_cpu_supports("ssse3");
