@@ -77,8 +77,9 @@ TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
 // adds another folder's training images; a model of another input size is
 // refused by name.
 TEST(DetectorTraining, FineTuneStartsFromTheModelAndTakesExtraData) {
-  const std::string data = tiny_dataset();
-  const std::string extra = tiny_dataset("extra", 1, 3, 0, 4343, 20.0);
+  // Folders of its own: ctest runs the tests of this file in parallel.
+  const std::string data = tiny_dataset("ft_data");
+  const std::string extra = tiny_dataset("ft_extra", 1, 3, 0, 4343, 20.0);
   const auto tmp = std::filesystem::temp_directory_path();
   autonomy::YoloTrainConfig cfg;
   cfg.epochs = 20;
