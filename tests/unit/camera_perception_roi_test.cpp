@@ -250,11 +250,10 @@ TEST(DetectorRoi, SameConesInThePerception) {
   }
 }
 
-// The shipped model's raw outputs on the frame with the default config and
-// with `other`.
-std::pair<std::vector<float>, std::vector<float>> raw_outputs(const a::YoloDetectorConfig& other) {
-  a::YoloConeDetector def(kModel, a::YoloDetectorConfig{}), alt(kModel, other);
-  return {def.raw_output(frame().image), alt.raw_output(frame().image)};
+// Two detectors' raw outputs on the frame.
+std::pair<std::vector<float>, std::vector<float>> raw_outputs(a::YoloConeDetector& x,
+                                                              a::YoloConeDetector& y) {
+  return {x.raw_output(frame().image), y.raw_output(frame().image)};
 }
 
 // Batch norm folded into the convolutions, oneDNN for all of them: the
@@ -264,7 +263,7 @@ TEST(DetectorFused, SameOutputsAsTheTrainedModules) {
   a::YoloConeDetector fused(kModel, cfg);
   cfg.fused_inference = false;
   a::YoloConeDetector plain(kModel, cfg);
-  const auto [rf, rp] = raw_outputs(cfg);
+  const auto [rf, rp] = raw_outputs(fused, plain);
   ASSERT_EQ(rf.size(), rp.size());
   ASSERT_GT(rf.size(), 1000u);
   double worst = 0.0;
@@ -306,7 +305,7 @@ TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
   a::YoloConeDetector direct(kModel, cfg);
   cfg.onednn_direct = false;
   a::YoloConeDetector torch_path(kModel, cfg);
-  const auto [rd, rt] = raw_outputs(cfg);
+  const auto [rd, rt] = raw_outputs(direct, torch_path);
   ASSERT_EQ(rd.size(), rt.size());
   ASSERT_GT(rd.size(), 1000u);
   std::size_t differ = 0;

@@ -287,8 +287,8 @@ struct YoloConeDetector::Impl {
   YoloArch arch;
   YoloDetectorConfig cfg;
   YoloNet net{nullptr};
-  FusedNet fused;                       // when cfg.fused_inference
-  std::unique_ptr<DnnlYoloNet> direct;  // ... and cfg.onednn_direct
+  FusedNet fused;                       // cfg.fused_inference through libtorch
+  std::unique_ptr<DnnlYoloNet> direct;  // cfg.fused_inference on oneDNN (onednn_direct)
   std::vector<std::uint8_t> resized;
   std::vector<std::uint8_t> band_px;  // the far band's rows, blurred
 
@@ -453,10 +453,12 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
   load_model(model_path, impl_->arch, impl_->net);
   impl_->net->eval();
   if (cfg.fused_inference) {
-    impl_->fused = FusedNet(impl_->net);
+    // One copy of the folded weights: oneDNN's, or libtorch's.
+    FusedNet folded(impl_->net);
     if (cfg.onednn_direct)
-      impl_->direct =
-          std::make_unique<DnnlYoloNet>(impl_->fused.layers(), kYoloAnchorsPerHead, kDepth);
+      impl_->direct = std::make_unique<DnnlYoloNet>(folded.layers(), kYoloAnchorsPerHead, kDepth);
+    else
+      impl_->fused = std::move(folded);
   }
   // One intra-op thread: the detector's budget is one core, and results do
   // not depend on the machine's core count.
