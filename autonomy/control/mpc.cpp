@@ -656,13 +656,12 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
   Ipopt::OptionsList& o = *solver_->app->Options();
   const bool warm = cfg_.warm_start && have_prev_ && !cold_next_;
   o.SetStringValue("warm_start_init_point", warm ? "yes" : "no");
-  // ReOptimizeTNLP keeps Ipopt's algorithm objects and its MUMPS instance
-  // (MUMPS' analysis is redone either way: Ipopt 3.11 resets it on every
-  // solve). The iterate initializer is chosen when the algorithm is built,
-  // so a change between cold and warm start builds anew (OptimizeTNLP), as
-  // does the solve after a failed one. Ipopt 3.11 counts max_cpu_time from
-  // the build (IpoptData::Initialize), so the cap is moved on by the CPU time
-  // spent since then.
+  // ReOptimizeTNLP keeps Ipopt's algorithm objects (Ipopt's own MUMPS
+  // interface still redoes MUMPS' analysis on every solve; with
+  // cached_analysis ma27_on_mumps.cpp keeps it). The iterate initializer is chosen when the
+  // algorithm is built, so a change between cold and warm start builds anew (OptimizeTNLP), as does
+  // the solve after a failed one. Ipopt 3.11 counts max_cpu_time from the build
+  // (IpoptData::Initialize), so the cap is moved on by the CPU time spent since then.
   Ipopt::ApplicationReturnStatus rs;
   if (cfg_.reuse_solver && solver_->reusable && solver_->built_warm == warm) {
     o.SetNumericValue("max_cpu_time",
