@@ -4,11 +4,13 @@
 # when all packages are already present.
 set -euo pipefail
 
+# ocl-icd-opencl-dev: Debian's dnnl-config.cmake (its GPU runtime is OpenCL)
+# requires find_package(OpenCL) even for CPU-only use.
 PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config clang-format
   libbox2d-dev libeigen3-dev libyaml-cpp-dev
   libpcl-dev libopencv-dev coinor-libipopt-dev libmumps-seq-dev libosmesa6-dev
-  libtorch-dev libdnnl-dev libgeographiclib-dev libnlopt-cxx-dev nlohmann-json3-dev libpng-dev
+  libtorch-dev libdnnl-dev ocl-icd-opencl-dev libgeographiclib-dev libnlopt-cxx-dev nlohmann-json3-dev libpng-dev
   libgtest-dev libgmock-dev libbenchmark-dev parallel
   python3 python3-matplotlib python3-numpy
 )
