@@ -20,6 +20,10 @@ foreach(src ${test_srcs})
     set(lib shark::scenarios)
   endif()
   target_link_libraries(${name} PRIVATE ${lib} GTest::gtest_main GTest::gmock)
+  # Tests that compare a module with PCL itself.
+  if(name MATCHES "^autonomy_point_search")
+    target_link_libraries(${name} PRIVATE pcl_deps)
+  endif()
   target_compile_definitions(${name} PRIVATE
     SHARK_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
     SHARK_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")

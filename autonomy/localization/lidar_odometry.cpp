@@ -3,6 +3,7 @@
 #include "autonomy/localization/lidar_odometry.h"
 
 #include "autonomy/motion.h"
+#include "autonomy/point_search.h"
 
 // GCC 12 reports a false -Warray-bounds in Eigen's unaligned SSE loads of a
 // Vector3f inside PCL's registration templates (Umeyama, 2-D estimation);
@@ -43,6 +44,47 @@ namespace {
 using Point = pcl::PointXYZ;
 using Cloud = pcl::PointCloud<Point>;
 using Tree = pcl::search::KdTree<Point>;
+
+const float* xyz_of(const Cloud& c) { return c.empty() ? nullptr : &c.points[0].x; }
+constexpr std::size_t kPointStride = sizeof(Point) / sizeof(float);
+
+// PCL's point-to-point correspondences (CorrespondenceEstimation: each source
+// point's nearest target point, kept when within the maximum distance, in
+// the source's order), the nearest points found in one batch (PointSearch:
+// what the k-d tree PCL searches point by point answers, bit for bit).
+class BatchCorrespondences
+    : public pcl::registration::CorrespondenceEstimation<Point, Point, float> {
+ public:
+  const PointSearch* target_search = nullptr;  // over the target cloud
+
+  void determineCorrespondences(pcl::Correspondences& correspondences,
+                                double max_distance) override {
+    if (!target_search) throw std::logic_error("BatchCorrespondences: no target search");
+    if (!initCompute()) return;
+    const double max_dist_sqr = max_distance * max_distance;
+    const pcl::Indices& idx = *indices_;
+    queries_.clear();
+    for (const pcl::index_t i : idx) queries_.push_back((*input_)[static_cast<std::size_t>(i)]);
+    target_search->nearest(xyz_of(queries_), queries_.size(), kPointStride, match_, d2_);
+    correspondences.resize(idx.size());
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      if (d2_[k] > max_dist_sqr) continue;  // also an empty target (+inf)
+      correspondences[n++] = pcl::Correspondence(idx[k], match_[k], d2_[k]);
+    }
+    correspondences.resize(n);
+    deinitCompute();
+  }
+
+  pcl::registration::CorrespondenceEstimationBase<Point, Point, float>::Ptr clone() const override {
+    return pcl::make_shared<BatchCorrespondences>(*this);
+  }
+
+ private:
+  Cloud queries_;
+  std::vector<int> match_;
+  std::vector<float> d2_;
+};
 
 void validate(const LidarOdometryConfig& c) {
   auto require = [](bool ok, const char* what) {
@@ -99,7 +141,11 @@ struct LidarOdometry::Impl {
   bool has_prev = false;
   double prev_stamp = 0.0;
   Cloud::Ptr prev{new Cloud};
-  Tree::Ptr prev_tree{new Tree};
+  PointSearch prev_search;  // over prev
+  // ICP's own k-d tree, never built: its correspondences come from
+  // prev_search (BatchCorrespondences), so ICP is told not to build it.
+  Tree::Ptr unbuilt_tree{new Tree};
+  pcl::shared_ptr<BatchCorrespondences> correspondences{new BatchCorrespondences};
 
   // Per-scan buffers, kept to avoid allocating in the loop.
   std::vector<Eigen::Vector3f> pts;
@@ -117,8 +163,9 @@ struct LidarOdometry::Impl {
   pcl::IterativeClosestPoint<Point, Point> icp;
   pcl::GeneralizedIterativeClosestPoint<Point, Point> gicp;
   pcl::NormalDistributionsTransform<Point, Point> ndt;
-  pcl::Indices nn_index{0};
-  std::vector<float> nn_d2{0.0f};
+  Cloud eval_queries;
+  std::vector<int> nn_index;
+  std::vector<float> nn_d2;
   int last_input = 0;
   int last_ground = 0;
 
@@ -140,6 +187,8 @@ struct LidarOdometry::Impl {
 
     icp.setTransformationEstimation(
         pcl::make_shared<pcl::registration::TransformationEstimation2D<Point, Point>>());
+    correspondences->target_search = &prev_search;
+    icp.setCorrespondenceEstimation(correspondences);
     icp.setMaxCorrespondenceDistance(cfg.max_correspondence_m);
     icp.setMaximumIterations(cfg.max_iterations);
     icp.setTransformationEpsilon(1e-8);
@@ -330,7 +379,7 @@ struct LidarOdometry::Impl {
       case RegistrationMethod::Icp:
         icp.setInputSource(cur);
         icp.setInputTarget(prev);
-        icp.setSearchMethodTarget(prev_tree, true);
+        icp.setSearchMethodTarget(unbuilt_tree, true);
         icp.align(aligned, init);
         converged = icp.hasConverged();
         result = icp.getFinalTransformation();
@@ -361,15 +410,23 @@ struct LidarOdometry::Impl {
     Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
     double sum_e2 = 0.0, sum_d2 = 0.0;
     int n = 0;
+    eval_queries.clear();
     for (const Point& p : cur->points) {
       const double rx = c * p.x - s * p.y, ry = s * p.x + c * p.y;
-      const Point q(static_cast<float>(rx + d.x()), static_cast<float>(ry + d.y()), p.z);
-      if (prev_tree->nearestKSearch(q, 1, nn_index, nn_d2) < 1) continue;
-      if (nn_d2[0] > max_d2) continue;
-      const Point& t = prev->points[static_cast<std::size_t>(nn_index[0])];
+      eval_queries.push_back(
+          Point(static_cast<float>(rx + d.x()), static_cast<float>(ry + d.y()), p.z));
+    }
+    prev_search.nearest(xyz_of(eval_queries), eval_queries.size(), kPointStride, nn_index, nn_d2);
+    for (std::size_t k = 0; k < eval_queries.size(); ++k) {
+      if (nn_index[k] < 0) continue;
+      if (nn_d2[k] > max_d2) continue;
+      const Point& p = cur->points[k];
+      const Point& q = eval_queries[k];
+      const double rx = c * p.x - s * p.y, ry = s * p.x + c * p.y;
+      const Point& t = prev->points[static_cast<std::size_t>(nn_index[k])];
       const double ex = q.x - t.x, ey = q.y - t.y;
       sum_e2 += ex * ex + ey * ey;
-      sum_d2 += nn_d2[0];
+      sum_d2 += nn_d2[k];
       // J = [1 0 -ry; 0 1 rx]
       Eigen::Matrix<double, 2, 3> j;
       j << 1.0, 0.0, -ry, 0.0, 1.0, rx;
@@ -421,8 +478,7 @@ struct LidarOdometry::Impl {
     // bad pair does not poison the next one).
     if (usable) {
       prev = cur;
-      prev_tree.reset(new Tree);
-      prev_tree->setInputCloud(prev);
+      prev_search.build(xyz_of(*prev), prev->size(), kPointStride);
       prev_stamp = scan.stamp_s;
       has_prev = true;
     } else {
@@ -443,7 +499,7 @@ OdometryResult LidarOdometry::process(const LidarScan& scan, const Eigen::Vector
 void LidarOdometry::reset() {
   impl_->has_prev = false;
   impl_->prev.reset(new Cloud);
-  impl_->prev_tree.reset(new Tree);
+  impl_->prev_search.build(nullptr, 0, kPointStride);
 }
 
 std::vector<Eigen::Vector3f> LidarOdometry::last_cloud() const {

@@ -3,10 +3,11 @@
 #include "autonomy/perception/lidar/lidar_cone_detector.h"
 
 #include "autonomy/motion.h"
+#include "autonomy/point_search.h"
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-#include <pcl/search/kdtree.h>
+#include <pcl/search/search.h>
 #include <pcl/segmentation/extract_clusters.h>
 
 #include <Eigen/Dense>
@@ -20,6 +21,30 @@
 namespace shark::autonomy {
 
 namespace {
+
+// Every point's radius neighbours, worked out in one batch (PointSearch: the
+// lists pcl::search::KdTree(false) gives, in its order), handed to PCL's
+// Euclidean cluster extraction, which asks for them by point index.
+class NeighbourLists : public pcl::search::Search<pcl::PointXYZ> {
+ public:
+  NeighbourLists() : pcl::search::Search<pcl::PointXYZ>("NeighbourLists", false) {}
+  std::vector<std::vector<int>> lists;
+
+  using pcl::search::Search<pcl::PointXYZ>::radiusSearch;
+  int radiusSearch(pcl::index_t index, double /*radius*/, pcl::Indices& k_indices,
+                   std::vector<float>& k_sqr_distances, unsigned int /*max_nn*/) const override {
+    k_indices = lists[static_cast<std::size_t>(index)];
+    k_sqr_distances.clear();  // extractEuclideanClusters reads only the indices
+    return static_cast<int>(k_indices.size());
+  }
+  int radiusSearch(const pcl::PointXYZ&, double, pcl::Indices&, std::vector<float>&,
+                   unsigned int) const override {
+    throw std::logic_error("NeighbourLists: neighbours are asked for by point index");
+  }
+  int nearestKSearch(const pcl::PointXYZ&, int, pcl::Indices&, std::vector<float>&) const override {
+    throw std::logic_error("NeighbourLists: no nearest-k search");
+  }
+};
 
 void validate(const LidarConeDetectorConfig& c) {
   auto require = [](bool ok, const char* what) {
@@ -149,8 +174,8 @@ struct LidarConeDetector::Impl {
   // Unsorted neighbours: the clusters are the same (PCL sorts each cluster's
   // indices and orders the clusters by size), without sorting every radius
   // search's result by distance.
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree{new pcl::search::KdTree<pcl::PointXYZ>(false)};
-  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ece;
+  PointSearch search;
+  std::shared_ptr<NeighbourLists> neighbours = std::make_shared<NeighbourLists>();
   std::vector<pcl::PointIndices> clusters;
   std::vector<int> cloud_of;  // cloud point -> index into seg
 
@@ -167,10 +192,6 @@ struct LidarConeDetector::Impl {
       sector_cos.push_back(std::cos(az));
       sector_sin.push_back(std::sin(az));
     }
-    ece.setClusterTolerance(cfg.cluster.tolerance_m);
-    ece.setMinClusterSize(cfg.cluster.min_points);
-    ece.setMaxClusterSize(cfg.cluster.max_points);
-    ece.setSearchMethod(tree);
   }
 
   // vel: the car's body velocity (vx, vy, r) during the scan; non-zero undoes
@@ -424,9 +445,18 @@ struct LidarConeDetector::Impl {
     }
     clusters.clear();
     if (!cloud->empty()) {
-      tree->setInputCloud(cloud);
-      ece.setInputCloud(cloud);
-      ece.extract(clusters);
+      // What pcl::EuclideanClusterExtraction::extract does with a k-d tree
+      // (the tolerance through a float, the clusters largest first), each
+      // point's neighbours from one batch of searches instead of a search
+      // per point.
+      const float tolerance = static_cast<float>(cfg.cluster.tolerance_m);
+      search.build(&(*cloud)[0].x, cloud->size(), sizeof(pcl::PointXYZ) / sizeof(float));
+      search.neighbours_of_each(tolerance, neighbours->lists);
+      neighbours->setInputCloud(cloud);
+      pcl::extractEuclideanClusters<pcl::PointXYZ>(*cloud, neighbours, tolerance, clusters,
+                                                   static_cast<unsigned>(cfg.cluster.min_points),
+                                                   static_cast<unsigned>(cfg.cluster.max_points));
+      std::sort(clusters.rbegin(), clusters.rend(), pcl::comparePointClusters);
     }
     const double sx = cfg.mount.x_m, sy = cfg.mount.y_m;
     for (const pcl::PointIndices& c : clusters) {
