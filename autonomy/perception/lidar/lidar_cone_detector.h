@@ -2,9 +2,10 @@
 // Himmelsbach et al. 2010 (the paper's [6]: polar sectors and range bins,
 // lines fitted through the lowest points of each bin, points within a
 // threshold of the closest line are ground), Euclidean clustering of the rest
-// (PCL k-d tree + EuclideanClusterExtraction), clusters filtered by a cone's
-// envelope, and each cone's position from its cluster corrected for seeing
-// only the near side. PCL stays inside the .cpp files.
+// (PCL's FLANN k-d tree, searched in one batch, and PCL's Euclidean cluster
+// extraction, as EuclideanClusterExtraction runs them), clusters filtered by
+// a cone's envelope, and each cone's position from its cluster corrected for
+// seeing only the near side. PCL stays inside the .cpp files.
 #pragma once
 
 #include <Eigen/Core>
