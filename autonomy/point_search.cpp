@@ -35,6 +35,9 @@ struct PointSearch::Impl {
   std::unique_ptr<Tree> tree;
   std::vector<float> queries;  // a batch's points, 3 floats each
   std::vector<std::size_t> found;
+  // Radius results, kept from batch to batch with their capacity.
+  std::vector<std::vector<std::size_t>> within;
+  std::vector<std::vector<float>> within_d2;
 };
 
 PointSearch::PointSearch() : impl_(std::make_unique<Impl>()) {}
@@ -88,20 +91,21 @@ void PointSearch::nearest(const float* xyz, std::size_t n, std::size_t stride,
 
 void PointSearch::neighbours_of_each(double radius, std::vector<std::vector<int>>& out) const {
   Impl& m = *impl_;
-  out.assign(m.n_input, {});
+  // Lists are cleared, not freed: their capacity serves the next batch.
+  out.resize(m.n_input);
+  for (std::vector<int>& o : out) o.clear();
   if (!m.tree) return;
-  std::vector<std::vector<std::size_t>> nb;
-  std::vector<std::vector<float>> dist;
+  const std::size_t n = m.input_of.size();
+  // FLANN sizes each row's result itself and keeps rows beyond the batch.
   // The squared radius as pcl::KdTreeFLANN::radiusSearch passes it.
-  m.tree->radiusSearch(flann::Matrix<float>(m.points.data(), m.input_of.size(), 3), nb, dist,
+  m.tree->radiusSearch(flann::Matrix<float>(m.points.data(), n, 3), m.within, m.within_d2,
                        static_cast<float>(radius * radius), kRadiusParams);
-  for (std::size_t t = 0; t < nb.size(); ++t) {
+  for (std::size_t t = 0; t < n; ++t) {
+    const std::vector<std::size_t>& nb = m.within[t];
     std::vector<int>& o = out[static_cast<std::size_t>(m.input_of[t])];
-    o.resize(nb[t].size());
-    for (std::size_t k = 0; k < nb[t].size(); ++k) {
-      const auto j = static_cast<std::size_t>(nb[t][k]);
-      o[k] = m.identity ? static_cast<int>(j) : m.input_of[j];
-    }
+    o.resize(nb.size());
+    for (std::size_t k = 0; k < nb.size(); ++k)
+      o[k] = m.identity ? static_cast<int>(nb[k]) : m.input_of[nb[k]];
   }
 }
 
