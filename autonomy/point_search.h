@@ -13,6 +13,8 @@
 // of the default scenario's 5 s.
 //
 // Points are x, y, z floats `stride` floats apart (4 for pcl::PointXYZ).
+// The queries reuse buffers inside the object: one PointSearch serves one
+// thread at a time.
 #pragma once
 
 #include <cstddef>

@@ -163,7 +163,8 @@ struct LidarOdometry::Impl {
   pcl::IterativeClosestPoint<Point, Point> icp;
   pcl::GeneralizedIterativeClosestPoint<Point, Point> gicp;
   pcl::NormalDistributionsTransform<Point, Point> ndt;
-  Cloud eval_queries;
+  Cloud eval_queries;                         // cur moved by the solution
+  std::vector<Eigen::Vector2d> eval_rotated;  // cur's (x, y) rotated by it
   std::vector<int> nn_index;
   std::vector<float> nn_d2;
   int last_input = 0;
@@ -411,8 +412,10 @@ struct LidarOdometry::Impl {
     double sum_e2 = 0.0, sum_d2 = 0.0;
     int n = 0;
     eval_queries.clear();
+    eval_rotated.clear();
     for (const Point& p : cur->points) {
       const double rx = c * p.x - s * p.y, ry = s * p.x + c * p.y;
+      eval_rotated.emplace_back(rx, ry);
       eval_queries.push_back(
           Point(static_cast<float>(rx + d.x()), static_cast<float>(ry + d.y()), p.z));
     }
@@ -420,9 +423,8 @@ struct LidarOdometry::Impl {
     for (std::size_t k = 0; k < eval_queries.size(); ++k) {
       if (nn_index[k] < 0) continue;
       if (nn_d2[k] > max_d2) continue;
-      const Point& p = cur->points[k];
       const Point& q = eval_queries[k];
-      const double rx = c * p.x - s * p.y, ry = s * p.x + c * p.y;
+      const double rx = eval_rotated[k].x(), ry = eval_rotated[k].y();
       const Point& t = prev->points[static_cast<std::size_t>(nn_index[k])];
       const double ex = q.x - t.x, ey = q.y - t.y;
       sum_e2 += ex * ex + ey * ey;
