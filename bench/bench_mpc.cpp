@@ -48,6 +48,7 @@ struct Figures {
   double ey_rms_m = 0, mean_speed_mps = 0;
   std::uint64_t failures = 0, fallback_steps = 0, solves = 0;
   int doo = 0;
+  bool cheap_clock = false;              // Ipopt's clocks through autonomy/control/ipopt_clock.h
   std::vector<int> iteration_histogram;  // solves by Ipopt iterations (last bin: >= size - 1)
 };
 
@@ -135,6 +136,7 @@ Figures run(const au::MpcConfig& cfg, double max_speed_mps, double seconds) {
   f.cpu_median_ms = percentile(cpu_ms, 0.5);
   f.cpu_p99_ms = percentile(cpu_ms, 0.99);
   const au::MpcDiagnostics& d = mpc.diagnostics();
+  f.cheap_clock = mpc.cheap_ipopt_clock();
   f.solves = d.solves;
   f.iters = static_cast<double>(d.total_iterations) / static_cast<double>(d.solves);
   f.cap_fraction = static_cast<double>(d.cap_hits) / static_cast<double>(d.solves);
@@ -219,11 +221,13 @@ void report(benchmark::State& state, const char* name, const Figures& f) {
   std::printf(
       "%s: solves %llu wall median %.2f ms p99 %.2f ms max %.2f ms (thread cpu median %.2f ms "
       "p99 %.2f ms), %.2f iterations/solve, cap %.4f, "
-      "failures %llu, fallback steps %llu; e_y RMS %.3f m, mean speed %.2f m/s, DOO %d\n",
+      "failures %llu, fallback steps %llu; e_y RMS %.3f m, mean speed %.2f m/s, DOO %d; "
+      "Ipopt's clocks %s\n",
       name, static_cast<unsigned long long>(f.solves), f.median_ms, f.p99_ms, f.max_ms,
       f.cpu_median_ms, f.cpu_p99_ms, f.iters, f.cap_fraction,
       static_cast<unsigned long long>(f.failures),
-      static_cast<unsigned long long>(f.fallback_steps), f.ey_rms_m, f.mean_speed_mps, f.doo);
+      static_cast<unsigned long long>(f.fallback_steps), f.ey_rms_m, f.mean_speed_mps, f.doo,
+      f.cheap_clock ? "ipopt_clock.cpp's (a getrusage a ms)" : "Ipopt's own (a getrusage a call)");
   std::printf("%s: solves by iterations", name);
   for (std::size_t i = 0; i < f.iteration_histogram.size(); ++i)
     std::printf(" %zu%s: %d", i, i + 1 == f.iteration_histogram.size() ? "+" : "",

@@ -1,5 +1,6 @@
 #include "autonomy/control/mpc.h"
 
+#include "autonomy/control/ipopt_clock.h"
 #include "autonomy/control/ma27_on_mumps.h"
 
 #include <coin/IpIpoptApplication.hpp>
@@ -207,6 +208,9 @@ struct MpcController::Solver {
   // the algorithm was built for a warm (or a cold) start at that CPU time.
   bool reusable = false, built_warm = false;
   double cpu_at_build_s = 0.0;  // Ipopt::CpuTime() [s]
+  // Ipopt's clocks are ipopt_clock.cpp's (one getrusage a millisecond); a
+  // link that lost the interposition is still right, only slower.
+  bool cheap_clock = false;
 };
 
 MpcController::MpcController(const MpcConfig& cfg)
@@ -219,6 +223,7 @@ MpcController::MpcController(const MpcConfig& cfg)
   pose_.assign(3 * (cfg_.problem.horizon_steps + 1), 0.0);
   solver_->tnlp = new Adapter(nlp_, w_, zl_, zu_, lam_);
   solver_->app = IpoptApplicationFactory();
+  solver_->cheap_clock = ipopt_clock_interposed();
   Ipopt::OptionsList& o = *solver_->app->Options();
   o.SetIntegerValue("print_level", 0);
   o.SetStringValue("sb", "yes");
@@ -273,6 +278,8 @@ MpcController::MpcController(const MpcConfig& cfg)
 }
 
 MpcController::~MpcController() = default;
+
+bool MpcController::cheap_ipopt_clock() const { return solver_->cheap_clock; }
 
 void MpcController::reset() {
   solver_->reusable = false;

@@ -190,6 +190,8 @@ class MpcController {
   explicit MpcController(const MpcConfig& cfg);  // throws std::invalid_argument on bad config
   ~MpcController();
   MpcController(const MpcController&) = delete;
+  // Whether Ipopt reads its clocks through ipopt_clock.h's replacement.
+  bool cheap_ipopt_clock() const;
   MpcController& operator=(const MpcController&) = delete;
 
   // path in the world frame with corridor widths, speeds per point; dt since

@@ -5,6 +5,7 @@
 // constraints of every plan, and the failure policy.
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <coin/IpUtils.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -12,6 +13,7 @@
 #include <numbers>
 #include <vector>
 
+#include "autonomy/control/ipopt_clock.h"
 #include "autonomy/control/ma27_on_mumps.h"
 #include "autonomy/control/mpc.h"
 #include "common/rng.h"
@@ -935,6 +937,31 @@ TEST(MpcCachedAnalysis, SamePlansAsIpoptsMumpsInterfaceWithOneAnalysisPerPattern
                                        cached2.diagnostics().total_iterations);
   EXPECT_GE(after.factorizations - before.factorizations, steps);
   EXPECT_GE(after.solves - before.solves, steps);  // (an inertia correction factorizes again)
+}
+
+TEST(IpoptClock, ReplacesIpoptsAndKeepsTheProcessCpuTime) {
+  // The dynamic linker binds Ipopt's clock to ipopt_clock.cpp's, in this
+  // binary as in shark's (both link autonomy the same way).
+  EXPECT_TRUE(ipopt_clock_interposed());
+  const MpcController mpc{MpcConfig{}};
+  EXPECT_TRUE(mpc.cheap_ipopt_clock());
+  // It is the process' user CPU time to within the re-read interval (1 ms)
+  // and the kernel's tick (process_cpu_s is getrusage, like Ipopt's own),
+  // and it never goes back, asked in a tight loop.
+  const double c0 = Ipopt::CpuTime(), p0 = process_cpu_s();
+  double last = c0;
+  bool monotone = true;
+  while (process_cpu_s() - p0 < 0.2) {
+    const double c = Ipopt::CpuTime();
+    monotone = monotone && c >= last;
+    last = c;
+  }
+  const double c1 = Ipopt::CpuTime(), p1 = process_cpu_s();
+  EXPECT_TRUE(monotone);
+  EXPECT_NEAR(c0, p0, 0.02);
+  EXPECT_NEAR(c1, p1, 0.02);
+  EXPECT_NEAR(c1 - c0, p1 - p0, 0.02);
+  EXPECT_GE(Ipopt::SysTime(), 0.0);
 }
 
 TEST(MpcSolverReuse, CpuTimeCapCountsFromEachSolve) {

@@ -1,0 +1,74 @@
+#include "autonomy/control/ipopt_clock.h"
+
+#include <dlfcn.h>
+#include <sys/resource.h>
+#include <coin/IpUtils.hpp>
+
+#include <algorithm>
+#include <ctime>
+
+namespace {
+
+constexpr double kRereadS = 1e-3;  // monotonic time between two getrusage readings [s]
+
+struct Reading {
+  double wall_s = -1e300;  // monotonic clock at the reading [s]
+  double user_s = 0.0, sys_s = 0.0;
+  double last_user_s = 0.0;  // the last user time returned (kept monotone)
+};
+thread_local Reading reading;
+
+double monotonic_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);  // the vDSO: no system call
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double seconds(const timeval& t) {
+  return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
+}
+
+// Re-reads the kernel's figures when the last reading is too old; returns
+// the monotonic time now.
+double refresh() {
+  const double now = monotonic_s();
+  if (now - reading.wall_s > kRereadS) {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    reading.wall_s = now;
+    reading.user_s = seconds(u.ru_utime);
+    reading.sys_s = seconds(u.ru_stime);
+  }
+  return now;
+}
+
+}  // namespace
+
+// The replacements (IpUtils.hpp declares them; Ipopt's own read
+// getrusage's ru_utime and ru_stime on every call).
+namespace Ipopt {
+
+Number CpuTime() {
+  const double now = refresh();
+  const double t = std::max(reading.last_user_s, reading.user_s + (now - reading.wall_s));
+  reading.last_user_s = t;
+  return t;
+}
+
+Number SysTime() {
+  refresh();
+  return reading.sys_s;
+}
+
+}  // namespace Ipopt
+
+namespace shark::autonomy {
+
+bool ipopt_clock_interposed() {
+  // What the name resolves to for the whole process (RTLD_DEFAULT searches
+  // the executable first, as the dynamic linker does for libipopt's PLT).
+  void* const bound = dlsym(RTLD_DEFAULT, "_ZN5Ipopt7CpuTimeEv");
+  return bound == reinterpret_cast<void*>(&Ipopt::CpuTime);
+}
+
+}  // namespace shark::autonomy
