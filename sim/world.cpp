@@ -10,10 +10,15 @@
 #include <stdexcept>
 #include <string>
 #include "common/math.h"
+#include "sim/box2d_timer.h"
 
 namespace shark::sim {
 
 namespace {
+
+// Links box2d_timer.cpp's no-op timers in (they replace Box2D's by ELF
+// interposition; nothing calls them by name).
+[[gnu::used]] bool (*const kBox2dTimers)() = &box2d_timers_are_noops;
 
 constexpr double kGravity = 9.81;               // m/s^2
 constexpr double kSmallConeRadius = 0.228 / 2;  // m, FS small cone base 228 mm

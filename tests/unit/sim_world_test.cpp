@@ -6,6 +6,9 @@
 #include <cstdio>
 #include <numbers>
 
+#include <box2d/b2_timer.h>
+
+#include "sim/box2d_timer.h"
 #include "sim/cone_sensor.h"
 #include "sim/world.h"
 
@@ -30,6 +33,16 @@ tracks::Track cone_track() {
              {20.0, 6.0, tracks::ConeRole::Right},
              {30.0, -6.0, tracks::ConeRole::BigOrange}};
   return t;
+}
+
+TEST(Box2dTimers, AreNoOpsForTheWholeProcess) {
+  // libbox2d's own calls are bound to sim/box2d_timer.cpp's timers (this
+  // binary links sim as shark does): no clock is read, the profile is 0.
+  EXPECT_TRUE(box2d_timers_are_noops());
+  b2Timer t;
+  volatile double x = 0.0;
+  for (int i = 0; i < 2000000; ++i) x = x + 1.0;
+  EXPECT_EQ(t.GetMilliseconds(), 0.0f);
 }
 
 TEST(Cones, HitConeSlidesStopsAndIsDoo) {
