@@ -1356,6 +1356,7 @@ const Table<autonomy::MpcConfig>& mpc_table() {
       real("min_barrier", &M::min_barrier, 1e-14, 1.0, "", "Ipopt mu_min, <= tolerance"),
       flag("reuse_solver", &M::reuse_solver),
       flag("cached_analysis", &M::cached_analysis),
+      flag("kkt_blocks", &M::kkt_blocks),
       flag("cornering_feedforward", &M::cornering_feedforward),
       real("engage_speed_mps", &M::engage_speed_mps, 0.0, 100.0, "m/s",
            "launch on pure pursuit until this speed (once per run)"),

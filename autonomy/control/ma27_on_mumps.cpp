@@ -1,5 +1,7 @@
 #include "autonomy/control/ma27_on_mumps.h"
 
+#include "autonomy/control/kkt_block_ldl.h"
+
 #include <HSLLoader.h>
 #include <dmumps_c.h>
 
@@ -34,19 +36,34 @@ struct Instance {
   std::vector<double> a;      // the values of the last factorization
   int generation = 0;
   bool live = false;
+  // The row blocks asked for at the analysis (empty: none), and whether the
+  // pattern took them: the block-tridiagonal solver (kkt_block_ldl.h)
+  // instead of MUMPS.
+  std::vector<int> asked;
+  bool structured = false;
+  KktBlockLdl blocks;
   Instance() = default;
   Instance(const Instance&) = delete;
   Instance& operator=(const Instance&) = delete;
   ~Instance() { end(); }
   void end() {
     if (!live) return;
-    id.job = -2;
-    dmumps_c(&id);
+    if (!structured) {
+      id.job = -2;
+      dmumps_c(&id);
+    }
+    asked.clear();
+    structured = false;
+    blocks = KktBlockLdl{};
     live = false;
   }
-  bool same(int n, int nz, const int* r, const int* c) const {
-    return live && id.n == n && static_cast<int>(irn.size()) == nz &&
-           std::equal(irn.begin(), irn.end(), r) && std::equal(jcn.begin(), jcn.end(), c);
+  int rows() const { return structured ? blocks.size() : id.n; }
+  // The same pattern, analysed for the same request (the same blocks, or none).
+  bool same(int n, int nz, const int* r, const int* c, const std::vector<int>* want) const {
+    if (!live || rows() != n || static_cast<int>(irn.size()) != nz ||
+        !std::equal(irn.begin(), irn.end(), r) || !std::equal(jcn.begin(), jcn.end(), c))
+      return false;
+    return want ? asked == *want : asked.empty();
   }
 };
 
@@ -57,12 +74,15 @@ struct Cache {
   Ma27OnMumpsStats stats;
 };
 thread_local Cache cache;
+thread_local const std::vector<int>* block_hint = nullptr;
 
 // The instance for this pattern, analysed (a new one, or the oldest reused);
 // nullptr if MUMPS fails. `slot` is its index.
 Instance* instance_for(int n, int nz, const int* irn, const int* jcn, int& slot) {
+  const std::vector<int>* want =
+      block_hint && static_cast<int>(block_hint->size()) == n ? block_hint : nullptr;
   for (std::size_t i = 0; i < cache.slots.size(); ++i)
-    if (cache.slots[i]->same(n, nz, irn, jcn)) {
+    if (cache.slots[i]->same(n, nz, irn, jcn, want)) {
       slot = static_cast<int>(i);
       return cache.slots[i].get();
     }
@@ -75,6 +95,18 @@ Instance* instance_for(int n, int nz, const int* irn, const int* jcn, int& slot)
     cache.slots[i]->end();
   }
   Instance& s = *cache.slots[i];
+  s.irn.assign(irn, irn + nz);
+  s.jcn.assign(jcn, jcn + nz);
+  s.asked = want ? *want : std::vector<int>{};
+  if (want && s.blocks.analyse(n, nz, irn, jcn, *want)) {
+    s.structured = true;
+    s.live = true;
+    s.generation = ++cache.generations;
+    ++cache.stats.analyses;
+    ++cache.stats.block_analyses;
+    slot = static_cast<int>(i);
+    return &s;
+  }
   s.id = DMUMPS_STRUC_C{};
   s.id.job = -1;
   s.id.par = 1;                 // the host works (sequential MUMPS)
@@ -93,8 +125,6 @@ Instance* instance_for(int n, int nz, const int* irn, const int* jcn, int& slot)
   s.id.icntl[9] = 0;   // no iterative refinement (Ipopt refines)
   s.id.icntl[12] = 1;  // no ScaLAPACK on the root: an exact inertia
   s.id.icntl[13] = kMumpsMemPercent;
-  s.irn.assign(irn, irn + nz);
-  s.jcn.assign(jcn, jcn + nz);
   s.a.assign(static_cast<std::size_t>(nz), 0.0);
   s.id.n = n;
   s.id.nz = nz;
@@ -168,6 +198,19 @@ void shark_ma27bd(ipfint* n, ipfint* nz, const ipfint* irn, const ipfint* icn, d
     info[0] = -1;
     return;
   }
+  if (s->structured) {
+    ++cache.stats.factorizations;
+    ++cache.stats.block_factorizations;
+    if (s->blocks.factorize(a) != KktBlockLdl::Status::Ok) {
+      info[0] = -5;  // singular: Ipopt perturbs the system and tries again
+      return;
+    }
+    info[14] = s->blocks.negative_eigenvalues();
+    iw[0] = slot;
+    iw[1] = kTag;
+    iw[2] = s->generation;
+    return;
+  }
   std::copy(a, a + *nz, s->a.begin());
   s->id.cntl[0] = cntl[0];
   s->id.job = 2;
@@ -197,10 +240,15 @@ void shark_ma27cd(ipfint* n, double* /*a*/, ipfint* /*la*/, ipfint* iw, ipfint* 
                   double* /*w*/, ipfint* /*maxfrt*/, double* rhs, ipfint* /*iw1*/,
                   ipfint* /*nsteps*/, ipfint* /*icntl*/, double* /*cntl*/) {
   Instance* s = tagged(iw);
-  if (!s || s->id.n != *n) {
+  if (!s || s->rows() != *n) {
     // No factorization to solve with (cannot happen through Ipopt): a NaN
     // solution makes Ipopt reject the step instead of taking a wrong one.
     std::fill(rhs, rhs + *n, std::numeric_limits<double>::quiet_NaN());
+    return;
+  }
+  if (s->structured) {
+    s->blocks.solve(rhs);
+    ++cache.stats.solves;
     return;
   }
   s->id.rhs = rhs;
@@ -220,5 +268,7 @@ void install_ma27_on_mumps() {
 }
 
 Ma27OnMumpsStats ma27_on_mumps_stats() { return cache.stats; }
+
+void set_kkt_blocks(const std::vector<int>* block_of_row) { block_hint = block_of_row; }
 
 }  // namespace shark::autonomy

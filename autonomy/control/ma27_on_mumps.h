@@ -10,7 +10,14 @@
 // analysed once, per pattern (per thread). Ipopt drives them as it drives
 // MA27: `linear_solver ma27`, `linear_system_scaling none` (MUMPS scales),
 // the pivot tolerance in CNTL(1), the inertia in INFO(15).
+//
+// The MPC's systems go instead to the block-tridiagonal solver of
+// kkt_block_ldl.h when the caller names each row's block (set_kkt_blocks
+// below) and the pattern fits those blocks; the pivot tolerance does not
+// apply to it (it pivots by Bunch-Kaufman within each block).
 #pragma once
+
+#include <vector>
 
 namespace shark::autonomy {
 
@@ -27,7 +34,16 @@ void install_ma27_on_mumps();
 // Counters of the calling thread, for tests and benchmarks.
 struct Ma27OnMumpsStats {
   long analyses = 0, factorizations = 0, solves = 0;
+  long block_analyses = 0, block_factorizations = 0;  // of them on KktBlockLdl
 };
+
+// The calling thread's KKT systems of n = block_of_row->size() rows go to
+// the block-tridiagonal solver (kkt_block_ldl.h) with these row blocks,
+// when their pattern fits (no entry between blocks more than one apart;
+// otherwise MUMPS); nullptr: all on MUMPS. The vector must outlive the
+// solves. Rows are in the order of Ipopt's augmented system: x (free
+// variables), s (inequality slacks), y_c, y_d.
+void set_kkt_blocks(const std::vector<int>* block_of_row);
 Ma27OnMumpsStats ma27_on_mumps_stats();
 
 }  // namespace shark::autonomy

@@ -24,6 +24,33 @@ namespace {
 
 double sq(double v) { return v * v; }
 
+// The node block of each row of the KKT system Ipopt factorizes, in its
+// augmented system's order (StdAugSystemSolver): the free variables x (Ipopt
+// takes a variable with equal bounds out of the problem,
+// fixed_variable_treatment make_parameter), the slacks s of the
+// inequalities, the multipliers y_c of the equalities, then y_d of the
+// inequalities (Ipopt splits g by g_l == g_u, each part in g's order). A
+// variable's block is its node; a defect's (between nodes k and k+1) and an
+// inequality's (node k) the later node's. kkt_block_ldl.h then finds every
+// entry within a block or between neighbours; ma27_on_mumps.cpp checks it.
+void kkt_node_blocks(const MpcTranscription& nlp, const std::vector<double>& x_l,
+                     const std::vector<double>& x_u, const std::vector<double>& g_l,
+                     const std::vector<double>& g_u, std::vector<int>& out) {
+  const int N = nlp.horizon();
+  out.clear();
+  for (int v = 0; v < nlp.num_variables(); ++v)
+    if (x_l[v] != x_u[v]) out.push_back(v / kNode);
+  auto node_of_constraint = [&](int j) {
+    return j < N * kNs ? j / kNs + 1 : (j - N * kNs) / 4 + 1;
+  };
+  std::vector<int> eq, ineq;
+  for (int j = 0; j < nlp.num_constraints(); ++j)
+    (g_l[j] == g_u[j] ? eq : ineq).push_back(node_of_constraint(j));
+  out.insert(out.end(), ineq.begin(), ineq.end());  // s
+  out.insert(out.end(), eq.begin(), eq.end());      // y_c
+  out.insert(out.end(), ineq.begin(), ineq.end());  // y_d
+}
+
 double wrap(double a) {
   const double two_pi = 2.0 * std::numbers::pi;
   a = std::fmod(a + std::numbers::pi, two_pi);
@@ -211,6 +238,10 @@ struct MpcController::Solver {
   // Ipopt's clocks are ipopt_clock.cpp's (one getrusage a millisecond); a
   // link that lost the interposition is still right, only slower.
   bool cheap_clock = false;
+  // The KKT rows' node blocks (MpcConfig::kkt_blocks), with the bounds they
+  // were worked out from.
+  std::vector<int> kkt_blocks;
+  std::vector<double> x_l, x_u, g_l, g_u;
 };
 
 MpcController::MpcController(const MpcConfig& cfg)
@@ -669,6 +700,20 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
   // algorithm is built, so a change between cold and warm start builds anew (OptimizeTNLP), as does
   // the solve after a failed one. Ipopt 3.11 counts max_cpu_time from the build
   // (IpoptData::Initialize), so the cap is moved on by the CPU time spent since then.
+  if (cfg_.kkt_blocks && cfg_.cached_analysis) {
+    Solver& sv = *solver_;
+    sv.x_l.resize(w_.size());
+    sv.x_u.resize(w_.size());
+    sv.g_l.resize(lam_.size());
+    sv.g_u.resize(lam_.size());
+    nlp_.bounds(sv.x_l.data(), sv.x_u.data(), sv.g_l.data(), sv.g_u.data());
+    kkt_node_blocks(nlp_, sv.x_l, sv.x_u, sv.g_l, sv.g_u, sv.kkt_blocks);
+    set_kkt_blocks(&sv.kkt_blocks);
+  }
+  // The hint is this solve's only (another controller on this thread may not want it).
+  struct ClearHint {
+    ~ClearHint() { set_kkt_blocks(nullptr); }
+  } clear_hint;
   Ipopt::ApplicationReturnStatus rs;
   if (cfg_.reuse_solver && solver_->reusable && solver_->built_warm == warm) {
     o.SetNumericValue("max_cpu_time",

@@ -112,6 +112,9 @@ struct MpcConfig {
   // solve to solve; false: Ipopt's own MUMPS interface, which analyses the
   // pattern again on every solve.
   bool cached_analysis = true;
+  // With cached_analysis: the KKT systems on the block-tridiagonal solver
+  // (kkt_block_ldl.h, one block per node) instead of MUMPS.
+  bool kkt_blocks = true;
   bool cornering_feedforward = true;  // cornering resistance in the pedal force (above)
   // Launch on pure pursuit below this speed, once per reset (0: solve from
   // the start) [m/s]

@@ -914,6 +914,7 @@ TEST(MpcCachedAnalysis, SamePlansAsIpoptsMumpsInterfaceWithOneAnalysisPerPattern
   // iterations are, and the plans agree to rounding.
   MpcConfig cached_cfg;
   cached_cfg.cached_analysis = true;
+  cached_cfg.kkt_blocks = false;  // MUMPS (the blocks: MpcKktBlocks below)
   MpcConfig plain_cfg = cached_cfg;
   plain_cfg.cached_analysis = false;
   MpcConfig cached_short = cached_cfg, plain_short = plain_cfg;
@@ -937,6 +938,51 @@ TEST(MpcCachedAnalysis, SamePlansAsIpoptsMumpsInterfaceWithOneAnalysisPerPattern
                                        cached2.diagnostics().total_iterations);
   EXPECT_GE(after.factorizations - before.factorizations, steps);
   EXPECT_GE(after.solves - before.solves, steps);  // (an inertia correction factorizes again)
+}
+
+TEST(MpcKktBlocks, SamePlansAsMumpsWithEveryFactorizationOnTheBlocks) {
+  // The block-tridiagonal KKT solver (kkt_block_ldl.h) against MUMPS behind
+  // the same MA27 interface, through scripted_circle (warm solves, a reset,
+  // failed solves at an iteration cap), two horizons interleaved: the same
+  // inertia every time, so Ipopt takes the same iterations, and solutions to
+  // rounding, so the plans agree.
+  MpcConfig blocks_cfg;
+  blocks_cfg.kkt_blocks = true;
+  MpcConfig mumps_cfg = blocks_cfg;
+  mumps_cfg.kkt_blocks = false;
+  MpcConfig blocks_short = blocks_cfg, mumps_short = mumps_cfg;
+  blocks_short.problem.horizon_steps = mumps_short.problem.horizon_steps = 20;
+  MpcController blocks(blocks_cfg), mumps(mumps_cfg), blocks2(blocks_short), mumps2(mumps_short);
+  scripted_circle({&blocks, &mumps, &blocks2, &mumps2}, {&blocks, &mumps}, 50,
+                  [&](int i, const std::vector<ControlCommand>& c) {
+                    expect_same_solves(i, blocks, mumps, c[0], c[1]);
+                    expect_same_solves(i, blocks2, mumps2, c[2], c[3]);
+                    if (i >= 40 && i < 42) {
+                      EXPECT_EQ(blocks.diagnostics().status, MpcStatus::IterationCap) << i;
+                    }
+                  });
+  // Each controller on its own: the blocks' factorizations are all on the
+  // block solver, MUMPS' none.
+  auto count = [](MpcController& m) {
+    const Ma27OnMumpsStats a = ma27_on_mumps_stats();
+    Plant car;
+    car.x = 15.4;
+    car.yaw = std::numbers::pi / 2;
+    car.u = 8.0;
+    std::vector<PathPoint> path;
+    std::vector<double> speeds;
+    circle_path(car.x, car.y, path, speeds);
+    m.control(car.estimate(10.0), path, speeds, 0.05);
+    const Ma27OnMumpsStats b = ma27_on_mumps_stats();
+    return std::pair<long, long>{b.factorizations - a.factorizations,
+                                 b.block_factorizations - a.block_factorizations};
+  };
+  const auto [fb, fb_blocks] = count(blocks);
+  EXPECT_GT(fb, 0);
+  EXPECT_EQ(fb_blocks, fb);
+  const auto [fm, fm_blocks] = count(mumps);
+  EXPECT_GT(fm, 0);
+  EXPECT_EQ(fm_blocks, 0);
 }
 
 TEST(IpoptClock, ReplacesIpoptsAndKeepsTheProcessCpuTime) {
