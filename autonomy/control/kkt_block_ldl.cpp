@@ -193,48 +193,67 @@ bool KktBlockLdl::factor_block(Block& B) {
   return true;
 }
 
-// x <- D_b^{-1} x for a factorized block (x in the block's own row order).
-void KktBlockLdl::block_solve(const Block& B, double* x) const {
+// The three steps of a solve with a factorized block, P D P^T = L Dd L^T,
+// on y in factor order: y <- L^-1 y (unit lower; the two columns of a 2x2
+// pivot have no entry between them), y <- Dd^-1 y, y <- L^-T y. `from`:
+// y's entries before it are zero.
+void KktBlockLdl::forward(const Block& B, double* y, int from) {
   const int m = B.m;
   const double* A = B.a.data();
-  auto at = [&](int i, int j) { return A[i * m + j]; };
-  double* y = work2_.data();
-  for (int i = 0; i < m; ++i) y[i] = x[B.perm[i]];
-  // L y' = y (unit lower; a 2x2 pivot's columns k, k+1 have no entry between them).
-  for (int k = 0; k < m; ++k) {
+  // Start at the pivot that holds `from` (the first row of its 2x2, if any).
+  int k = from > 0 && B.two[from - 1] ? from - 1 : from;
+  for (; k < m; ++k) {
     const int w = B.two[k] ? 2 : 1;
     for (int c = k; c < k + w; ++c) {
       const double v = y[c];
       if (v == 0.0) continue;
-      for (int i = k + w; i < m; ++i) y[i] -= at(i, c) * v;
+      for (int i = k + w; i < m; ++i) y[i] -= A[i * m + c] * v;
     }
     k += w - 1;
   }
-  // D
+}
+
+void KktBlockLdl::divide(const Block& B, double* y) {
+  const int m = B.m;
+  const double* A = B.a.data();
   for (int k = 0; k < m; ++k) {
     if (B.two[k]) {
-      const double a = at(k, k), b = at(k + 1, k), c = at(k + 1, k + 1);
+      const double a = A[k * m + k], b = A[(k + 1) * m + k], c = A[(k + 1) * m + k + 1];
       const double det = a * c - b * b;
       const double y1 = y[k], y2 = y[k + 1];
       y[k] = (c * y1 - b * y2) / det;
       y[k + 1] = (a * y2 - b * y1) / det;
       ++k;
     } else {
-      y[k] /= at(k, k);
+      y[k] /= A[k * m + k];
     }
   }
-  // L^T y'' = y'
+}
+
+void KktBlockLdl::backward(const Block& B, double* y) {
+  const int m = B.m;
+  const double* A = B.a.data();
   for (int k = m - 1; k >= 0; --k) {
     const bool second = k > 0 && B.two[k - 1];
     const int first = second ? k - 1 : k;
     const int w = second ? 2 : 1;
     for (int c = first; c < first + w; ++c) {
       double s = y[c];
-      for (int i = first + w; i < m; ++i) s -= at(i, c) * y[i];
+      for (int i = first + w; i < m; ++i) s -= A[i * m + c] * y[i];
       y[c] = s;
     }
     k = first;
   }
+}
+
+// x <- D_b^{-1} x for a factorized block (x in the block's own row order).
+void KktBlockLdl::block_solve(const Block& B, double* x) const {
+  const int m = B.m;
+  double* y = work2_.data();
+  for (int i = 0; i < m; ++i) y[i] = x[B.perm[i]];
+  forward(B, y, 0);
+  divide(B, y);
+  backward(B, y);
   for (int i = 0; i < m; ++i) x[B.perm[i]] = y[i];
 }
 
@@ -255,7 +274,6 @@ KktBlockLdl::Status KktBlockLdl::factorize(const double* values) {
       if (t.q >= 0) b.a[static_cast<std::size_t>(t.q)] += values[e];
     }
   }
-  std::vector<double>& col = work_;
   std::vector<double>& m_rr = m_rr_;
   std::vector<double>& t = t_;
   for (int bi = static_cast<int>(blocks_.size()) - 1; bi >= 0; --bi) {
@@ -263,16 +281,34 @@ KktBlockLdl::Status KktBlockLdl::factorize(const double* values) {
     if (!factor_block(B)) return Status::Singular;
     if (bi == 0 || B.cr.empty()) continue;
     // The previous block minus C^T D^-1 C on the coupled rows/columns:
-    // M = (D^-1) restricted to cr x cr, one solve per coupled row.
+    // M = (D^-1) restricted to cr x cr = W^T Dd^-1 W with W = L^-1 P E_cr,
+    // one forward substitution per coupled row (from its factor position).
     const std::size_t nr = B.cr.size(), nc = B.cc.size();
-    m_rr.assign(nr * nr, 0.0);
+    const auto m = static_cast<std::size_t>(B.m);
+    std::vector<int>& at_factor = inv_perm_;
+    at_factor.resize(m);
+    for (std::size_t i = 0; i < m; ++i)
+      at_factor[static_cast<std::size_t>(B.perm[i])] = static_cast<int>(i);
+    w_.assign(nr * m, 0.0);
+    v_.resize(nr * m);
     for (std::size_t s = 0; s < nr; ++s) {
-      std::fill(col.begin(), col.begin() + B.m, 0.0);
-      col[static_cast<std::size_t>(B.cr[s])] = 1.0;
-      block_solve(B, col.data());
-      for (std::size_t r = 0; r < nr; ++r)
-        m_rr[r * nr + s] = col[static_cast<std::size_t>(B.cr[r])];
+      double* w = w_.data() + s * m;
+      const int pos = at_factor[static_cast<std::size_t>(B.cr[s])];
+      w[pos] = 1.0;
+      forward(B, w, pos);
+      double* v = v_.data() + s * m;
+      std::copy(w, w + m, v);
+      divide(B, v);
     }
+    m_rr.resize(nr * nr);
+    for (std::size_t r = 0; r < nr; ++r)
+      for (std::size_t s = r; s < nr; ++s) {
+        const double* wr = w_.data() + r * m;
+        const double* vs = v_.data() + s * m;
+        double acc = 0.0;
+        for (std::size_t i = 0; i < m; ++i) acc += wr[i] * vs[i];
+        m_rr[r * nr + s] = m_rr[s * nr + r] = acc;
+      }
     Block& P = blocks_[static_cast<std::size_t>(bi - 1)];
     // T = M C (nr x nc), then P[cc, cc] -= C^T T.
     t.assign(nr * nc, 0.0);

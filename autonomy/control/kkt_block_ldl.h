@@ -76,6 +76,9 @@ class KktBlockLdl {
 
   bool factor_block(Block& b);
   void block_solve(const Block& b, double* x) const;  // x local, in place
+  static void forward(const Block& b, double* y, int from);
+  static void divide(const Block& b, double* y);
+  static void backward(const Block& b, double* y);
 
   int n_ = 0, nz_ = 0;
   std::vector<Block> blocks_;
@@ -83,8 +86,9 @@ class KktBlockLdl {
   std::vector<int> block_of_, local_of_;
   int negatives_ = 0;
   bool factored_ = false;
-  std::vector<int> offset_;       // block b's rows at xr_[offset_[b]..)
-  std::vector<double> m_rr_, t_;  // factorize's Schur complement products
+  std::vector<int> offset_;               // block b's rows at xr_[offset_[b]..)
+  std::vector<double> m_rr_, t_, w_, v_;  // factorize's Schur complement products
+  std::vector<int> inv_perm_;
   mutable std::vector<double> work_, work2_, xr_;
 };
 
