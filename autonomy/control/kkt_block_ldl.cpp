@@ -111,7 +111,8 @@ int KktBlockLdl::largest_block() const {
 bool KktBlockLdl::factor_block(Block& B) {
   const int m = B.m;
   double* A = B.a.data();
-  auto at = [&](int i, int j) -> double& { return A[i * m + j]; };  // i >= j: the lower triangle
+  // Column-major: column j's entries contiguous, as the elimination sweeps them.
+  auto at = [&](int i, int j) -> double& { return A[j * m + i]; };  // i >= j: the lower triangle
   auto sym = [&](int i, int j) -> double& { return i >= j ? at(i, j) : at(j, i); };
   for (int i = 0; i < m; ++i) B.perm[i] = i;
   std::fill(B.two.begin(), B.two.end(), 0);
@@ -199,7 +200,7 @@ bool KktBlockLdl::factor_block(Block& B) {
 // y's entries before it are zero.
 void KktBlockLdl::forward(const Block& B, double* y, int from) {
   const int m = B.m;
-  const double* A = B.a.data();
+  const double* L = B.a.data();
   // Start at the pivot that holds `from` (the first row of its 2x2, if any).
   int k = from > 0 && B.two[from - 1] ? from - 1 : from;
   for (; k < m; ++k) {
@@ -207,7 +208,8 @@ void KktBlockLdl::forward(const Block& B, double* y, int from) {
     for (int c = k; c < k + w; ++c) {
       const double v = y[c];
       if (v == 0.0) continue;
-      for (int i = k + w; i < m; ++i) y[i] -= A[i * m + c] * v;
+      const double* lcol = L + c * m;
+      for (int i = k + w; i < m; ++i) y[i] -= lcol[i] * v;
     }
     k += w - 1;
   }
@@ -215,31 +217,32 @@ void KktBlockLdl::forward(const Block& B, double* y, int from) {
 
 void KktBlockLdl::divide(const Block& B, double* y) {
   const int m = B.m;
-  const double* A = B.a.data();
+  const double* L = B.a.data();
   for (int k = 0; k < m; ++k) {
     if (B.two[k]) {
-      const double a = A[k * m + k], b = A[(k + 1) * m + k], c = A[(k + 1) * m + k + 1];
+      const double a = L[k * m + k], b = L[k * m + k + 1], c = L[(k + 1) * m + k + 1];
       const double det = a * c - b * b;
       const double y1 = y[k], y2 = y[k + 1];
       y[k] = (c * y1 - b * y2) / det;
       y[k + 1] = (a * y2 - b * y1) / det;
       ++k;
     } else {
-      y[k] /= A[k * m + k];
+      y[k] /= L[k * m + k];
     }
   }
 }
 
 void KktBlockLdl::backward(const Block& B, double* y) {
   const int m = B.m;
-  const double* A = B.a.data();
+  const double* L = B.a.data();
   for (int k = m - 1; k >= 0; --k) {
     const bool second = k > 0 && B.two[k - 1];
     const int first = second ? k - 1 : k;
     const int w = second ? 2 : 1;
     for (int c = first; c < first + w; ++c) {
+      const double* lcol = L + c * m;
       double s = y[c];
-      for (int i = first + w; i < m; ++i) s -= A[i * m + c] * y[i];
+      for (int i = first + w; i < m; ++i) s -= lcol[i] * y[i];
       y[c] = s;
     }
     k = first;

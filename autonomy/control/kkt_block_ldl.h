@@ -55,9 +55,10 @@ class KktBlockLdl {
   struct Block {
     std::vector<int> rows;  // global rows, ascending
     int m = 0;              // rows.size()
-    // Symmetric values (m x m, row-major, both triangles) before
-    // factorization; then L (unit lower, strictly below the diagonal) and the
-    // pivots' D in the diagonal (and the sub-diagonal of a 2x2 pivot).
+    // Symmetric values (m x m, both triangles) before factorization; then,
+    // column-major (a[j * m + i] for i >= j), L (unit lower, strictly below
+    // the diagonal) and the pivots' D in the diagonal (and the sub-diagonal
+    // of a 2x2 pivot).
     std::vector<double> a;
     std::vector<int> perm;          // factor row i is block row perm[i]
     std::vector<std::uint8_t> two;  // two[i]: rows i, i+1 form a 2x2 pivot (set on i)
