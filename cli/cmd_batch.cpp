@@ -131,6 +131,7 @@ int cmd_batch(int argc, char** argv) {
   pool.jobs = jobs;
   pool.timeout_s = timeout;
   pool.stop = install_sigint();
+  pool.in_process = run_in_forked_child;
   scenarios::batch::BatchProgress progress;
   progress.unit = [](std::size_t done, std::size_t total, const scenarios::batch::RunRecord& r,
                      double wall) {
@@ -160,6 +161,13 @@ int cmd_batch(int argc, char** argv) {
   for (const auto& r : out.records)
     if (r.result != "pass") return 1;
   return 0;
+}
+
+int run_in_forked_child(std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  return cmd_run(static_cast<int>(args.size()), argv.data());
 }
 
 int cmd_merge(int argc, char** argv) {

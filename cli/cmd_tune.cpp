@@ -83,6 +83,7 @@ int cmd_tune(int argc, char** argv) {
               opt.out_dir.c_str());
   std::fflush(stdout);
   opt.stop = install_sigint();
+  opt.in_process = run_in_forked_child;
   scenarios::batch::TuneProgress progress;
   progress.note = [](const std::string& s) { std::fprintf(stderr, "  %s\n", s.c_str()); };
   progress.evaluation = [&spec](const scenarios::batch::Evaluation& e, double best, double wall) {

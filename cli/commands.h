@@ -3,6 +3,8 @@
 #pragma once
 
 #include <atomic>
+#include <string>
+#include <vector>
 
 namespace shark::cli {
 
@@ -18,6 +20,9 @@ int cmd_dataset_camera(int argc, char** argv);
 // cli/cmd_calibrate.cpp: `shark calibrate camera|eval`
 int cmd_calibrate(int argc, char** argv);
 int cmd_batch(int argc, char** argv);  // cli/cmd_batch.cpp
+// cli/cmd_batch.cpp: `shark run` on these arguments, for batch units run in
+// a forked child (scenarios::batch::PoolOptions::in_process).
+int run_in_forked_child(std::vector<std::string>& args);
 int cmd_merge(int argc, char** argv);  // cli/cmd_batch.cpp
 int cmd_tune(int argc, char** argv);   // cli/cmd_tune.cpp
 

@@ -12,6 +12,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -302,18 +303,70 @@ pid_t spawn_unit(const WorkUnit& u, const PoolOptions& o, const std::string& wor
   return pid;
 }
 
+// The unit in a child forked from this process, set up as spawn_unit sets
+// up a worker (own process group, output to run.log, stdin /dev/null, the
+// default signal dispositions), running o.in_process.
+pid_t fork_unit(const WorkUnit& u, const PoolOptions& o) {
+  std::error_code ec;
+  fs::remove_all(u.run_dir, ec);
+  fs::create_directories(u.run_dir, ec);
+  if (ec) throw std::runtime_error(u.run_dir + ": cannot create (" + ec.message() + ")");
+  std::vector<std::string> args = {u.scenario.empty() ? o.scenario_path : u.scenario, "--out",
+                                   u.run_dir, "--no-plots"};
+  for (const auto& s : u.sets) {
+    args.push_back("--set");
+    args.push_back(s);
+  }
+  const std::string log = u.run_dir + "/run.log";
+  // What the parent has buffered must not reach the child's log as well.
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error(std::string("cannot fork a run: ") + std::strerror(errno));
+  if (pid == 0) {
+    setpgid(0, 0);
+    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGTERM, SIG_DFL);
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int in = open("/dev/null", O_RDONLY);
+    if (fd < 0 || in < 0) _exit(127);
+    dup2(fd, STDOUT_FILENO);
+    dup2(fd, STDERR_FILENO);
+    dup2(in, STDIN_FILENO);
+    close(fd);
+    close(in);
+    int rc = 2;
+    try {
+      rc = o.in_process(args);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "shark run: error: %s\n", e.what());
+    } catch (...) {
+      std::fprintf(stderr, "shark run: error: unknown exception\n");
+    }
+    std::fflush(nullptr);
+    // Not exit(): the parent's atexit handlers and static objects are not
+    // the child's to run.
+    _exit(rc);
+  }
+  setpgid(pid, pid);  // as the child does (whichever comes first), before any kill(-pid)
+  return pid;
+}
+
 }  // namespace
 
 bool run_units(const std::vector<WorkUnit>& units, const PoolOptions& o, const UnitDone& done) {
   if (o.jobs < 1) throw std::runtime_error("jobs must be at least 1");
-  const std::string worker = o.worker.empty() ? default_worker() : o.worker;
+  const char* env_worker = std::getenv("SHARK_BATCH_WORKER");
+  const bool forked = o.in_process && o.worker.empty() && !(env_worker && *env_worker);
+  const std::string worker = forked             ? std::string()
+                             : o.worker.empty() ? default_worker()
+                                                : o.worker;
   std::vector<Running> running;
   std::size_t next = 0;
   auto stopped = [&] { return o.stop && o.stop->load(); };
   while (next < units.size() || !running.empty()) {
     while (!stopped() && next < units.size() && static_cast<int>(running.size()) < o.jobs) {
-      running.push_back(
-          {next, spawn_unit(units[next], o, worker), std::chrono::steady_clock::now()});
+      const pid_t pid = forked ? fork_unit(units[next], o) : spawn_unit(units[next], o, worker);
+      running.push_back({next, pid, std::chrono::steady_clock::now()});
       ++next;
     }
     if (stopped()) {

@@ -92,11 +92,22 @@ struct RunRecord {
   bool finished() const { return ran() && laps_required > 0 && laps_done >= laps_required; }
 };
 
+// Runs one unit inside a process forked from the batch (its arguments:
+// SCENARIO --out DIR --no-plots [--set K=V]..., as after `shark run`);
+// returns the exit code. The CLI passes `shark run` itself.
+using InProcessRun = std::function<int(std::vector<std::string>& args)>;
+
 struct PoolOptions {
   std::string scenario_path;  // the scenario file of units that name none
   std::string worker;         // program run as `worker run SCENARIO ...`; "" = this shark binary
-  int jobs = 1;               // processes at once
-  double timeout_s = 600.0;   // wall seconds per unit; then SIGKILL, recorded as timeout
+  // With worker "" and SHARK_BATCH_WORKER unset: each unit runs in a child
+  // forked from this process instead of a new shark process, which skips
+  // loading the program and its ~300 libraries again (~1 s of CPU a run on
+  // the development VM). The child is isolated the same way: own process
+  // group, its output in run.log, the same exit codes, crashes and timeouts.
+  InProcessRun in_process;
+  int jobs = 1;              // processes at once
+  double timeout_s = 600.0;  // wall seconds per unit; then SIGKILL, recorded as timeout
   // Set (e.g. by a SIGINT handler) to stop: running units are killed and not recorded.
   const std::atomic<bool>* stop = nullptr;
 };

@@ -595,6 +595,7 @@ struct Tuner {
     std::vector<std::optional<std::vector<RunRecord>>> out(group.size());
     PoolOptions po;
     po.worker = opt.worker;
+    po.in_process = opt.in_process;
     po.jobs = opt.jobs;
     po.timeout_s = spec.run_timeout_s;
     po.stop = opt.stop;

@@ -107,6 +107,7 @@ struct TuneOptions {
   Shard shard;                              // random and grid only
   const std::atomic<bool>* stop = nullptr;  // Ctrl-C
   std::string worker;                       // "" = this shark binary
+  InProcessRun in_process;                  // PoolOptions::in_process
   bool plots = true;
 };
 

@@ -24,6 +24,16 @@ accel="$src/scenarios/acceleration.yaml"
 batch_args=(batch "$accel" --tracks stock:acceleration --seeds 1-3)
 
 expect 0 "plain batch" -- "$shark" "${batch_args[@]}" --jobs 2 --no-plots --out "$tmp/one"
+# The plain batch forks its runs from itself; SHARK_BATCH_WORKER starts a new
+# shark process per run instead: the same records and the same end states.
+expect 0 "the batch with a shark process per run" -- env SHARK_BATCH_WORKER="$shark" \
+  "$shark" "${batch_args[@]}" --jobs 2 --no-plots --out "$tmp/spawned"
+same "forked runs give the spawned runs' runs.csv" "$tmp/one/runs.csv" "$tmp/spawned/runs.csv"
+hashes() { find "$1" -name report.json | sort | xargs grep -h '"state_hash"'; }
+hashes "$tmp/one" >"$tmp/h_fork"
+hashes "$tmp/spawned" >"$tmp/h_spawn"
+[ -s "$tmp/h_fork" ] || { echo "FAIL: no state hashes in the forked batch's reports"; fails=$((fails + 1)); }
+same "forked runs end in the spawned runs' states" "$tmp/h_fork" "$tmp/h_spawn"
 expect 0 "GNU Parallel recipe, 2 shards on localhost" -- \
   "$src/scripts/cluster/parallel-shards.sh" -n 2 -S 2/: --shark "$shark" --out "$tmp/par" -- \
   "${batch_args[@]}"

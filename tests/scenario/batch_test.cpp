@@ -4,6 +4,8 @@
 // improves on its start, and interrupt + resume giving the same bytes as an
 // uninterrupted tuning. Runs go through the shark binary (SHARK_CLI) as in use.
 #include <gtest/gtest.h>
+#include <unistd.h>
+#include <csignal>
 
 #include <sys/stat.h>
 
@@ -233,6 +235,62 @@ TEST_F(BatchTest, CrashAndTimeoutAreRecordedAndTheBatchGoesOn) {
   spit(hang, "#!/bin/sh\nexec sleep 60\n");
   fs::permissions(hang, fs::perms::owner_all);
   p.worker = hang;
+  p.timeout_s = 0.5;
+  spec.seeds = "1";
+  const auto t = run_batch(spec, path("hang"), p);
+  ASSERT_EQ(t.records.size(), 1u);
+  EXPECT_EQ(t.records[0].result, "timeout");
+}
+
+TEST_F(BatchTest, ForkedRunsAreIsolatedLikeSpawnedOnes) {
+  // Units run in children forked from the batch (PoolOptions::in_process,
+  // what `shark batch` uses): the child's output goes to its run.log, a crash
+  // or an error is that unit's record, a hang is killed at the timeout, and
+  // the batch goes on. (The test binary has no `shark run` of its own, so
+  // the child execs the shark binary after writing to its log; the CLI test
+  // cluster_recipes.sh compares forked and spawned batches of `shark run`.)
+  BatchSpec spec;
+  spec.scenarios = {kAccel};
+  spec.tracks = "stock:acceleration";
+  spec.seeds = "1-4";
+  PoolOptions p = pool();
+  p.worker.clear();
+  p.in_process = [](std::vector<std::string>& args) -> int {
+    std::string all;
+    for (const auto& a : args) all += a + " ";
+    if (all.find("seed=2") != std::string::npos) std::raise(SIGSEGV);
+    if (all.find("seed=3") != std::string::npos) throw std::runtime_error("no such thing");
+    std::printf("in the forked child\n");
+    std::fflush(stdout);
+    std::vector<std::string> full = {SHARK_CLI, "run"};
+    full.insert(full.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& a : full) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(SHARK_CLI, argv.data());
+    return 127;
+  };
+  const auto o = run_batch(spec, path("out"), p);
+  ASSERT_EQ(o.records.size(), 4u);
+  EXPECT_EQ(o.records[0].result, "pass");
+  EXPECT_EQ(o.records[1].result, "crash");
+  EXPECT_NE(o.records[1].reason.find("signal 11"), std::string::npos) << o.records[1].reason;
+  EXPECT_EQ(o.records[2].result, "error");
+  EXPECT_EQ(o.records[3].result, "pass");
+  std::string log1, log3;
+  for (const auto& e : fs::recursive_directory_iterator(path("out"))) {
+    if (e.path().filename() != "run.log") continue;
+    const std::string text = slurp(e.path().string());
+    if (text.find("in the forked child") != std::string::npos) log1 += text;
+    if (text.find("shark run: error: no such thing") != std::string::npos) log3 += text;
+  }
+  EXPECT_FALSE(log1.empty());
+  EXPECT_FALSE(log3.empty());
+
+  p.in_process = [](std::vector<std::string>&) -> int {
+    sleep(60);
+    return 0;
+  };
   p.timeout_s = 0.5;
   spec.seeds = "1";
   const auto t = run_batch(spec, path("hang"), p);
