@@ -67,6 +67,33 @@ class BatchTest : public ::testing::Test {
     fs::permissions(w, fs::perms::owner_all);
     return w;
   }
+  // The records' results in order; a crash is SIGSEGV's.
+  static void expect_results(const std::vector<RunRecord>& records,
+                             const std::vector<std::string>& results) {
+    ASSERT_EQ(records.size(), results.size());
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      EXPECT_EQ(records[i].result, results[i]) << i;
+      if (results[i] == "crash") {
+        EXPECT_NE(records[i].reason.find("signal 11"), std::string::npos) << records[i].reason;
+      }
+    }
+  }
+  // The acceleration scenario on its stock track, these seeds.
+  static BatchSpec accel_runs(const std::string& seeds) {
+    BatchSpec spec;
+    spec.scenarios = {kAccel};
+    spec.tracks = "stock:acceleration";
+    spec.seeds = seeds;
+    return spec;
+  }
+  // A run of a pool whose worker hangs is killed at a 0.5 s timeout and
+  // recorded as such.
+  void expect_timeout(PoolOptions p, const std::string& out) const {
+    p.timeout_s = 0.5;
+    const auto t = run_batch(accel_runs("1"), path(out), p);
+    ASSERT_EQ(t.records.size(), 1u);
+    EXPECT_EQ(t.records[0].result, "timeout");
+  }
   fs::path dir_;
 };
 
@@ -215,18 +242,11 @@ TEST_F(BatchTest, ShardsMergeToTheSummaryOfOneRun) {
 }
 
 TEST_F(BatchTest, CrashAndTimeoutAreRecordedAndTheBatchGoesOn) {
-  BatchSpec spec;
-  spec.scenarios = {kAccel};
-  spec.tracks = "stock:acceleration";
-  spec.seeds = "1-3";
+  BatchSpec spec = accel_runs("1-3");
   PoolOptions p = pool();
   p.worker = crashing_worker();
   const auto o = run_batch(spec, path("out"), p);
-  ASSERT_EQ(o.records.size(), 3u);
-  EXPECT_EQ(o.records[0].result, "pass");
-  EXPECT_EQ(o.records[1].result, "crash");
-  EXPECT_NE(o.records[1].reason.find("signal 11"), std::string::npos) << o.records[1].reason;
-  EXPECT_EQ(o.records[2].result, "pass");
+  expect_results(o.records, {"pass", "crash", "pass"});
   const std::string summary = slurp(path("out") + "/summary.txt");
   EXPECT_NE(summary.find("pass 2"), std::string::npos) << summary;
   EXPECT_NE(summary.find("acceleration seed 2: crash"), std::string::npos) << summary;
@@ -235,11 +255,7 @@ TEST_F(BatchTest, CrashAndTimeoutAreRecordedAndTheBatchGoesOn) {
   spit(hang, "#!/bin/sh\nexec sleep 60\n");
   fs::permissions(hang, fs::perms::owner_all);
   p.worker = hang;
-  p.timeout_s = 0.5;
-  spec.seeds = "1";
-  const auto t = run_batch(spec, path("hang"), p);
-  ASSERT_EQ(t.records.size(), 1u);
-  EXPECT_EQ(t.records[0].result, "timeout");
+  expect_timeout(p, "hang");
 }
 
 TEST_F(BatchTest, ForkedRunsAreIsolatedLikeSpawnedOnes) {
@@ -249,10 +265,7 @@ TEST_F(BatchTest, ForkedRunsAreIsolatedLikeSpawnedOnes) {
   // the batch goes on. (The test binary has no `shark run` of its own, so
   // the child execs the shark binary after writing to its log; the CLI test
   // cluster_recipes.sh compares forked and spawned batches of `shark run`.)
-  BatchSpec spec;
-  spec.scenarios = {kAccel};
-  spec.tracks = "stock:acceleration";
-  spec.seeds = "1-4";
+  const BatchSpec spec = accel_runs("1-4");
   PoolOptions p = pool();
   p.worker.clear();
   p.in_process = [](std::vector<std::string>& args) -> int {
@@ -271,12 +284,7 @@ TEST_F(BatchTest, ForkedRunsAreIsolatedLikeSpawnedOnes) {
     return 127;
   };
   const auto o = run_batch(spec, path("out"), p);
-  ASSERT_EQ(o.records.size(), 4u);
-  EXPECT_EQ(o.records[0].result, "pass");
-  EXPECT_EQ(o.records[1].result, "crash");
-  EXPECT_NE(o.records[1].reason.find("signal 11"), std::string::npos) << o.records[1].reason;
-  EXPECT_EQ(o.records[2].result, "error");
-  EXPECT_EQ(o.records[3].result, "pass");
+  expect_results(o.records, {"pass", "crash", "error", "pass"});
   std::string log1, log3;
   for (const auto& e : fs::recursive_directory_iterator(path("out"))) {
     if (e.path().filename() != "run.log") continue;
@@ -291,11 +299,7 @@ TEST_F(BatchTest, ForkedRunsAreIsolatedLikeSpawnedOnes) {
     sleep(60);
     return 0;
   };
-  p.timeout_s = 0.5;
-  spec.seeds = "1";
-  const auto t = run_batch(spec, path("hang"), p);
-  ASSERT_EQ(t.records.size(), 1u);
-  EXPECT_EQ(t.records[0].result, "timeout");
+  expect_timeout(p, "hang");
 }
 
 // Pure-pursuit speed settings from a deliberately slow start, on two short

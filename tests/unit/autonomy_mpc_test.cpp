@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <memory>
 #include <numbers>
 #include <vector>
 
@@ -830,13 +831,19 @@ void burn_cpu(double seconds) {
 // a reset of all at step 25, at step 40 a push off the line with the
 // iteration cap at 1 for the `capped` ones (one iteration cannot absorb it),
 // lifted at step 42. check(i, commands) after every step.
+// The car on the 15 m circle's tangent at (x, 0), heading north at 8 m/s.
+Plant on_circle(double x) {
+  Plant car;
+  car.x = x;
+  car.yaw = std::numbers::pi / 2;
+  car.u = 8.0;
+  return car;
+}
+
 void scripted_circle(const std::vector<MpcController*>& all,
                      const std::vector<MpcController*>& capped, int steps,
                      const std::function<void(int, const std::vector<ControlCommand>&)>& check) {
-  Plant car;
-  car.x = 15.3;
-  car.yaw = std::numbers::pi / 2;
-  car.u = 8.0;
+  Plant car = on_circle(15.3);
   std::vector<PathPoint> path;
   std::vector<double> speeds;
   std::vector<ControlCommand> cmds(all.size());
@@ -878,6 +885,32 @@ void expect_same_solves(int i, const MpcController& a, const MpcController& b,
   }
 }
 
+// Controllers of two configs, each at its own horizon (a, b) and at 20
+// steps (a2, b2): two KKT patterns interleaved.
+struct HorizonPairs {
+  std::unique_ptr<MpcController> a, b, a2, b2;
+  HorizonPairs(const MpcConfig& ca, const MpcConfig& cb) {
+    MpcConfig sa = ca, sb = cb;
+    sa.problem.horizon_steps = sb.problem.horizon_steps = 20;
+    a = std::make_unique<MpcController>(ca);
+    b = std::make_unique<MpcController>(cb);
+    a2 = std::make_unique<MpcController>(sa);
+    b2 = std::make_unique<MpcController>(sb);
+  }
+  // Through scripted_circle (warm solves, a reset, the long pair capped at
+  // steps 40-41): the same statuses and iterations, plans to rounding.
+  void expect_same_solves_on_circle() {
+    scripted_circle({a.get(), b.get(), a2.get(), b2.get()}, {a.get(), b.get()}, 50,
+                    [&](int i, const std::vector<ControlCommand>& c) {
+                      expect_same_solves(i, *a, *b, c[0], c[1]);
+                      expect_same_solves(i, *a2, *b2, c[2], c[3]);
+                      if (i >= 40 && i < 42) {
+                        EXPECT_EQ(a->diagnostics().status, MpcStatus::IterationCap) << i;
+                      }
+                    });
+  }
+};
+
 TEST(MpcSolverReuse, SameSolutionsAsASolverBuiltPerSolve) {
   // The reused solver (ReOptimizeTNLP) against one built anew for every
   // solve, fed the same states and paths (scripted_circle: warm solves, a
@@ -917,25 +950,16 @@ TEST(MpcCachedAnalysis, SamePlansAsIpoptsMumpsInterfaceWithOneAnalysisPerPattern
   cached_cfg.kkt_blocks = false;  // MUMPS (the blocks: MpcKktBlocks below)
   MpcConfig plain_cfg = cached_cfg;
   plain_cfg.cached_analysis = false;
-  MpcConfig cached_short = cached_cfg, plain_short = plain_cfg;
-  cached_short.problem.horizon_steps = plain_short.problem.horizon_steps = 20;
-  MpcController cached(cached_cfg), plain(plain_cfg), cached2(cached_short), plain2(plain_short);
+  HorizonPairs c(cached_cfg, plain_cfg);
   const Ma27OnMumpsStats before = ma27_on_mumps_stats();
-  scripted_circle({&cached, &plain, &cached2, &plain2}, {&cached, &plain}, 50,
-                  [&](int i, const std::vector<ControlCommand>& c) {
-                    expect_same_solves(i, cached, plain, c[0], c[1]);
-                    expect_same_solves(i, cached2, plain2, c[2], c[3]);
-                    if (i >= 40 && i < 42) {
-                      EXPECT_EQ(cached.diagnostics().status, MpcStatus::IterationCap) << i;
-                    }
-                  });
+  c.expect_same_solves_on_circle();
   const Ma27OnMumpsStats after = ma27_on_mumps_stats();
   // Two patterns: at most two analyses (none if an earlier test of this
   // thread analysed them), a factorization and a back-solve per Newton step
   // at least.
   EXPECT_LE(after.analyses - before.analyses, 2);
-  const long steps = static_cast<long>(cached.diagnostics().total_iterations +
-                                       cached2.diagnostics().total_iterations);
+  const long steps =
+      static_cast<long>(c.a->diagnostics().total_iterations + c.a2->diagnostics().total_iterations);
   EXPECT_GE(after.factorizations - before.factorizations, steps);
   EXPECT_GE(after.solves - before.solves, steps);  // (an inertia correction factorizes again)
 }
@@ -950,25 +974,13 @@ TEST(MpcKktBlocks, SamePlansAsMumpsWithEveryFactorizationOnTheBlocks) {
   blocks_cfg.kkt_blocks = true;
   MpcConfig mumps_cfg = blocks_cfg;
   mumps_cfg.kkt_blocks = false;
-  MpcConfig blocks_short = blocks_cfg, mumps_short = mumps_cfg;
-  blocks_short.problem.horizon_steps = mumps_short.problem.horizon_steps = 20;
-  MpcController blocks(blocks_cfg), mumps(mumps_cfg), blocks2(blocks_short), mumps2(mumps_short);
-  scripted_circle({&blocks, &mumps, &blocks2, &mumps2}, {&blocks, &mumps}, 50,
-                  [&](int i, const std::vector<ControlCommand>& c) {
-                    expect_same_solves(i, blocks, mumps, c[0], c[1]);
-                    expect_same_solves(i, blocks2, mumps2, c[2], c[3]);
-                    if (i >= 40 && i < 42) {
-                      EXPECT_EQ(blocks.diagnostics().status, MpcStatus::IterationCap) << i;
-                    }
-                  });
+  HorizonPairs c(blocks_cfg, mumps_cfg);
+  c.expect_same_solves_on_circle();
   // Each controller on its own: the blocks' factorizations are all on the
   // block solver, MUMPS' none.
   auto count = [](MpcController& m) {
     const Ma27OnMumpsStats a = ma27_on_mumps_stats();
-    Plant car;
-    car.x = 15.4;
-    car.yaw = std::numbers::pi / 2;
-    car.u = 8.0;
+    const Plant car = on_circle(15.4);
     std::vector<PathPoint> path;
     std::vector<double> speeds;
     circle_path(car.x, car.y, path, speeds);
@@ -977,10 +989,10 @@ TEST(MpcKktBlocks, SamePlansAsMumpsWithEveryFactorizationOnTheBlocks) {
     return std::pair<long, long>{b.factorizations - a.factorizations,
                                  b.block_factorizations - a.block_factorizations};
   };
-  const auto [fb, fb_blocks] = count(blocks);
+  const auto [fb, fb_blocks] = count(*c.a);
   EXPECT_GT(fb, 0);
   EXPECT_EQ(fb_blocks, fb);
-  const auto [fm, fm_blocks] = count(mumps);
+  const auto [fm, fm_blocks] = count(*c.b);
   EXPECT_GT(fm, 0);
   EXPECT_EQ(fm_blocks, 0);
 }
