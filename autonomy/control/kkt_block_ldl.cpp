@@ -83,8 +83,6 @@ bool KktBlockLdl::analyse(int n, int nz, const int* irn, const int* jcn,
     }
   }
   blocks_ = std::move(blocks);
-  block_of_ = block_of_row;
-  local_of_ = std::move(local);
   n_ = n;
   nz_ = nz;
   int mmax = 0;
@@ -97,12 +95,6 @@ bool KktBlockLdl::analyse(int n, int nz, const int* irn, const int* jcn,
   work_.assign(static_cast<std::size_t>(mmax), 0.0);
   work2_.assign(static_cast<std::size_t>(mmax), 0.0);
   return true;
-}
-
-int KktBlockLdl::largest_block() const {
-  int m = 0;
-  for (const Block& b : blocks_) m = std::max(m, b.m);
-  return m;
 }
 
 // Bunch-Kaufman on the block's values in place (the lower triangle is read

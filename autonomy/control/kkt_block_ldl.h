@@ -48,7 +48,6 @@ class KktBlockLdl {
 
   int size() const { return n_; }
   int blocks() const { return static_cast<int>(blocks_.size()); }
-  int largest_block() const;
 
  private:
   // One dense block and its factors.
@@ -84,7 +83,6 @@ class KktBlockLdl {
   int n_ = 0, nz_ = 0;
   std::vector<Block> blocks_;
   std::vector<Target> targets_;
-  std::vector<int> block_of_, local_of_;
   int negatives_ = 0;
   bool factored_ = false;
   std::vector<int> offset_;               // block b's rows at xr_[offset_[b]..)
