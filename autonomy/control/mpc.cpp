@@ -40,8 +40,9 @@ void kkt_node_blocks(const MpcTranscription& nlp, const std::vector<double>& x_l
   out.clear();
   for (int v = 0; v < nlp.num_variables(); ++v)
     if (x_l[v] != x_u[v]) out.push_back(v / kNode);
+  const int ineq_per_node = (nlp.num_constraints() - N * kNs) / N;  // nodes 1..N
   auto node_of_constraint = [&](int j) {
-    return j < N * kNs ? j / kNs + 1 : (j - N * kNs) / 4 + 1;
+    return j < N * kNs ? j / kNs + 1 : (j - N * kNs) / ineq_per_node + 1;
   };
   std::vector<int> eq, ineq;
   for (int j = 0; j < nlp.num_constraints(); ++j)
@@ -694,12 +695,6 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
   Ipopt::OptionsList& o = *solver_->app->Options();
   const bool warm = cfg_.warm_start && have_prev_ && !cold_next_;
   o.SetStringValue("warm_start_init_point", warm ? "yes" : "no");
-  // ReOptimizeTNLP keeps Ipopt's algorithm objects (Ipopt's own MUMPS
-  // interface still redoes MUMPS' analysis on every solve; with
-  // cached_analysis ma27_on_mumps.cpp keeps it). The iterate initializer is chosen when the
-  // algorithm is built, so a change between cold and warm start builds anew (OptimizeTNLP), as does
-  // the solve after a failed one. Ipopt 3.11 counts max_cpu_time from the build
-  // (IpoptData::Initialize), so the cap is moved on by the CPU time spent since then.
   if (cfg_.kkt_blocks && cfg_.cached_analysis) {
     Solver& sv = *solver_;
     sv.x_l.resize(w_.size());
@@ -714,6 +709,12 @@ ControlCommand MpcController::control(const VehicleStateEstimate& state,
   struct ClearHint {
     ~ClearHint() { set_kkt_blocks(nullptr); }
   } clear_hint;
+  // ReOptimizeTNLP keeps Ipopt's algorithm objects (Ipopt's own MUMPS
+  // interface still redoes MUMPS' analysis on every solve; with
+  // cached_analysis ma27_on_mumps.cpp keeps it). The iterate initializer is chosen when the
+  // algorithm is built, so a change between cold and warm start builds anew (OptimizeTNLP), as does
+  // the solve after a failed one. Ipopt 3.11 counts max_cpu_time from the build
+  // (IpoptData::Initialize), so the cap is moved on by the CPU time spent since then.
   Ipopt::ApplicationReturnStatus rs;
   if (cfg_.reuse_solver && solver_->reusable && solver_->built_warm == warm) {
     o.SetNumericValue("max_cpu_time",
