@@ -267,18 +267,25 @@ struct Running {
   std::chrono::steady_clock::time_point start;
 };
 
-pid_t spawn_unit(const WorkUnit& u, const PoolOptions& o, const std::string& worker) {
+// A fresh run folder for the unit, and its `shark run` arguments (after the
+// verb): SCENARIO --out DIR --no-plots [--set K=V]...
+std::vector<std::string> prepare_unit(const WorkUnit& u, const PoolOptions& o) {
   std::error_code ec;
   fs::remove_all(u.run_dir, ec);
   fs::create_directories(u.run_dir, ec);
   if (ec) throw std::runtime_error(u.run_dir + ": cannot create (" + ec.message() + ")");
-  std::vector<std::string> args = {
-      worker,  "run",     u.scenario.empty() ? o.scenario_path : u.scenario,
-      "--out", u.run_dir, "--no-plots"};
+  std::vector<std::string> args = {u.scenario.empty() ? o.scenario_path : u.scenario, "--out",
+                                   u.run_dir, "--no-plots"};
   for (const auto& s : u.sets) {
     args.push_back("--set");
     args.push_back(s);
   }
+  return args;
+}
+
+pid_t spawn_unit(const WorkUnit& u, const PoolOptions& o, const std::string& worker) {
+  std::vector<std::string> args = {worker, "run"};
+  for (auto& a : prepare_unit(u, o)) args.push_back(std::move(a));
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -307,16 +314,7 @@ pid_t spawn_unit(const WorkUnit& u, const PoolOptions& o, const std::string& wor
 // up a worker (own process group, output to run.log, stdin /dev/null, the
 // default signal dispositions), running o.in_process.
 pid_t fork_unit(const WorkUnit& u, const PoolOptions& o) {
-  std::error_code ec;
-  fs::remove_all(u.run_dir, ec);
-  fs::create_directories(u.run_dir, ec);
-  if (ec) throw std::runtime_error(u.run_dir + ": cannot create (" + ec.message() + ")");
-  std::vector<std::string> args = {u.scenario.empty() ? o.scenario_path : u.scenario, "--out",
-                                   u.run_dir, "--no-plots"};
-  for (const auto& s : u.sets) {
-    args.push_back("--set");
-    args.push_back(s);
-  }
+  std::vector<std::string> args = prepare_unit(u, o);
   const std::string log = u.run_dir + "/run.log";
   // What the parent has buffered must not reach the child's log as well.
   std::fflush(nullptr);
