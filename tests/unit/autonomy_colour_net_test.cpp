@@ -273,3 +273,40 @@ TEST(ColourTrain, SameSeedSameRun) {
 
 }  // namespace
 }  // namespace shark::autonomy
+
+namespace shark::autonomy {
+namespace {
+
+TEST(ColourNetInference, DirectPassIsLibtorchsToFloatRounding) {
+  // The shipped weights, on random corridor-like layouts of 1..15 cones:
+  // the Eigen forward pass against the module's own, probability by
+  // probability, and the same side wherever the two sides are not within
+  // rounding of each other.
+  const ColourNet net(SHARK_TEST_DATA "/../../autonomy/models/colour_fsac.pt");
+  Rng rng(11);
+  double worst = 0.0;
+  int slots = 0, decided = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const int n = 1 + static_cast<int>(rng.uniform() * 15.0) % 15;
+    std::vector<std::array<float, 2>> cones;
+    for (int k = 0; k < n; ++k)
+      cones.push_back({static_cast<float>(rng.uniform(0.5, 20.0)),
+                       static_cast<float>((k % 2 ? -1.0 : 1.0) * rng.uniform(0.5, 3.0))});
+    const auto a = net.classify(cones, ColourNet::Inference::Direct);
+    const auto b = net.classify(cones, ColourNet::Inference::Libtorch);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      for (int c = 0; c < 3; ++c) worst = std::max(worst, double(std::abs(a[k][c] - b[k][c])));
+      if (std::abs(b[k][1] - b[k][2]) > 1e-4f) {
+        EXPECT_EQ(a[k][1] > a[k][2], b[k][1] > b[k][2]) << trial << " " << k;
+        ++decided;
+      }
+      ++slots;
+    }
+  }
+  EXPECT_LT(worst, 1e-5) << "largest probability difference";
+  EXPECT_GT(decided, slots / 2);
+}
+
+}  // namespace
+}  // namespace shark::autonomy

@@ -4,6 +4,8 @@
 
 #include <torch/torch.h>
 
+#include <Eigen/Core>
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -305,8 +307,71 @@ void softmax_rows(const float* z, int n, std::vector<std::array<float, 3>>& out)
 
 }  // namespace
 
+// The network's forward pass on its weights copied out of the module, with
+// Eigen instead of libtorch: each convolution as one product of its weights
+// (Cout x 3 Cin) with the input's three shifted copies (3 Cin x 15, zero
+// padded), then the fully connected layer. For one sample at a time it
+// skips libtorch's per-operator dispatch and Debian's reference sgemm
+// (~0.4 ms a scan); the scores are libtorch's to float rounding (tested).
+struct DirectColourNet {
+  using Mat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  struct Conv {
+    Mat w;  // Cout x (3 Cin): column k * Cin + ci is tap k of input channel ci
+    Eigen::VectorXf b;
+  };
+  Conv conv[4];
+  Mat fc_w;  // 45 x 960, torch's flatten order (channel-major)
+  Eigen::VectorXf fc_b;
+  mutable Mat x, cols;  // activations (C x 15) and the shifted copies
+
+  explicit DirectColourNet(ColourModule& m) {
+    torch::nn::Conv1d* c[4] = {&m->c1, &m->c2, &m->c3, &m->c4};
+    for (int l = 0; l < 4; ++l) {
+      const torch::Tensor w = (*c[l])->weight.detach().contiguous();  // [Cout, Cin, 3]
+      const auto cout = w.size(0), cin = w.size(1), taps = w.size(2);
+      const float* wp = w.data_ptr<float>();
+      conv[l].w.resize(cout, taps * cin);
+      for (std::int64_t o = 0; o < cout; ++o)
+        for (std::int64_t i = 0; i < cin; ++i)
+          for (std::int64_t k = 0; k < taps; ++k)
+            conv[l].w(o, k * cin + i) = wp[(o * cin + i) * taps + k];
+      const torch::Tensor b = (*c[l])->bias.detach().contiguous();
+      conv[l].b = Eigen::Map<const Eigen::VectorXf>(b.data_ptr<float>(), b.numel());
+    }
+    const torch::Tensor fw = m->fc->weight.detach().contiguous();
+    fc_w = Eigen::Map<const Mat>(fw.data_ptr<float>(), fw.size(0), fw.size(1));
+    const torch::Tensor fb = m->fc->bias.detach().contiguous();
+    fc_b = Eigen::Map<const Eigen::VectorXf>(fb.data_ptr<float>(), fb.numel());
+  }
+
+  // in: channel 0 the 15 x, channel 1 the 15 y [m]; scores: 15 x 3.
+  void forward(const std::array<float, 2 * kColourSlots>& in, float* scores) const {
+    constexpr int T = kColourSlots;
+    x.resize(2, T);
+    for (int c = 0; c < 2; ++c)
+      for (int t = 0; t < T; ++t) x(c, t) = in[static_cast<std::size_t>(c * T + t)] * kInputScale;
+    for (const Conv& l : conv) {
+      const auto cin = x.rows();
+      cols.setZero(3 * cin, T);
+      // Tap k reads input position t + k - 1 (padding 1).
+      for (int k = 0; k < 3; ++k)
+        for (int t = 0; t < T; ++t) {
+          const int src = t + k - 1;
+          if (src >= 0 && src < T) cols.block(k * cin, t, cin, 1) = x.col(src);
+        }
+      Mat y = l.w * cols;
+      y.colwise() += l.b;
+      x = y.cwiseMax(0.0f);
+    }
+    // flatten(1) of [1, 64, 15]: channel-major, as x is row-major.
+    const Eigen::Map<const Eigen::VectorXf> flat(x.data(), x.size());
+    Eigen::Map<Eigen::VectorXf>(scores, fc_b.size()) = fc_w * flat + fc_b;
+  }
+};
+
 struct ColourNet::Impl {
   ColourModule net;
+  std::unique_ptr<DirectColourNet> direct;
 };
 
 ColourNet::ColourNet(const std::string& path) : impl_(std::make_unique<Impl>()) {
@@ -328,12 +393,13 @@ ColourNet::ColourNet(const std::string& path) : impl_(std::make_unique<Impl>()) 
   // One intra-op thread: fastest for this small net here, and the run stays
   // deterministic whatever the machine's core count.
   torch::set_num_threads(1);
+  impl_->direct = std::make_unique<DirectColourNet>(impl_->net);
 }
 
 ColourNet::~ColourNet() = default;
 
 std::vector<std::array<float, 3>> ColourNet::classify(
-    const std::vector<std::array<float, 2>>& cones) const {
+    const std::vector<std::array<float, 2>>& cones, Inference how) const {
   const int n = static_cast<int>(std::min<std::size_t>(cones.size(), kColourSlots));
   std::vector<std::array<float, 3>> out(static_cast<std::size_t>(n));
   if (n == 0) return out;
@@ -342,6 +408,12 @@ std::vector<std::array<float, 3>> ColourNet::classify(
   for (int k = 0; k < n; ++k) {
     in[k] = cones[k][0];
     in[kColourSlots + k] = cones[k][1];
+  }
+  if (how == Inference::Direct) {
+    std::array<float, 3 * kColourSlots> scores{};
+    impl_->direct->forward(in, scores.data());
+    softmax_rows(scores.data(), n, out);
+    return out;
   }
   const c10::InferenceMode inference;
   const torch::Tensor x = torch::from_blob(in.data(), {1, 2, kColourSlots}, torch::kFloat32);

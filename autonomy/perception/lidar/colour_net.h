@@ -70,9 +70,14 @@ class ColourNet {
   // Per slot probabilities (padding, left, right) for cones (x, y) in the
   // body frame, nearest first: one entry per cone used, i.e. the first
   // min(cones.size(), 15); the input is zero-padded to 15 slots as in training.
-  // libtorch inference (no autograd), one intra-op thread (set process-wide
-  // when the model loads). Never throws for finite input.
-  std::vector<std::array<float, 3>> classify(const std::vector<std::array<float, 2>>& cones) const;
+  // Direct: the forward pass on the module's weights with Eigen (the
+  // default: one sample at a time without libtorch's per-operator cost);
+  // Libtorch: the module itself (no autograd, one intra-op thread, set
+  // process-wide when the model loads). The two agree to float rounding.
+  // Never throws for finite input.
+  enum class Inference { Direct, Libtorch };
+  std::vector<std::array<float, 3>> classify(const std::vector<std::array<float, 2>>& cones,
+                                             Inference how = Inference::Direct) const;
 
  private:
   struct Impl;
