@@ -103,7 +103,13 @@ target_compile_definitions(shark_scenarios PUBLIC
 
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(shark ${cli_srcs})
-target_link_libraries(shark PRIVATE shark::scenarios)
+# gperftools' tcmalloc as the shark binary's malloc (Debian's
+# libtcmalloc-minimal4, linked by its file name: the -dev package would pull
+# libunwind-dev): Ipopt's vectors, PCL's clouds and the per-frame buffers
+# allocate and free all the time; the default scenario ran 2-5 % faster on
+# the development VM (README). Results do not depend on the allocator.
+find_library(TCMALLOC_MINIMAL NAMES libtcmalloc_minimal.so.4 tcmalloc_minimal REQUIRED)
+target_link_libraries(shark PRIVATE shark::scenarios ${TCMALLOC_MINIMAL})
 
 include(CTest)
 if(BUILD_TESTING)

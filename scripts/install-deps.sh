@@ -6,11 +6,14 @@ set -euo pipefail
 
 # ocl-icd-opencl-dev: Debian's dnnl-config.cmake (its GPU runtime is OpenCL)
 # requires find_package(OpenCL) even for CPU-only use.
+# libtcmalloc-minimal4: the shark binary's allocator (CMakeLists.txt); the
+# runtime library alone, as libgoogle-perftools-dev would pull libunwind-dev.
 PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config clang-format
   libbox2d-dev libeigen3-dev libyaml-cpp-dev
   libpcl-dev libopencv-dev coinor-libipopt-dev libmumps-seq-dev libosmesa6-dev
   libtorch-dev libdnnl-dev ocl-icd-opencl-dev libgeographiclib-dev libnlopt-cxx-dev nlohmann-json3-dev libpng-dev
+  libtcmalloc-minimal4
   libgtest-dev libgmock-dev libbenchmark-dev parallel
   python3 python3-matplotlib python3-numpy
 )
