@@ -74,7 +74,8 @@ class ColourNet {
   // default: one sample at a time without libtorch's per-operator cost);
   // Libtorch: the module itself (no autograd, one intra-op thread, set
   // process-wide when the model loads). The two agree to float rounding.
-  // Never throws for finite input.
+  // Never throws for finite input. The direct pass keeps its activations in
+  // the object: one object serves one thread at a time.
   enum class Inference { Direct, Libtorch };
   std::vector<std::array<float, 3>> classify(const std::vector<std::array<float, 2>>& cones,
                                              Inference how = Inference::Direct) const;
