@@ -1,11 +1,12 @@
 #include "autonomy/control/ipopt_clock.h"
 
-#include <dlfcn.h>
 #include <sys/resource.h>
 #include <coin/IpUtils.hpp>
 
 #include <algorithm>
 #include <ctime>
+
+#include "common/interposition.h"
 
 namespace {
 
@@ -65,10 +66,7 @@ Number SysTime() {
 namespace shark::autonomy {
 
 bool ipopt_clock_interposed() {
-  // What the name resolves to for the whole process (RTLD_DEFAULT searches
-  // the executable first, as the dynamic linker does for libipopt's PLT).
-  void* const bound = dlsym(RTLD_DEFAULT, "_ZN5Ipopt7CpuTimeEv");
-  return bound == reinterpret_cast<void*>(&Ipopt::CpuTime);
+  return bound_in_object_of("_ZN5Ipopt7CpuTimeEv", reinterpret_cast<const void*>(&Ipopt::CpuTime));
 }
 
 }  // namespace shark::autonomy
