@@ -322,7 +322,7 @@ struct DirectColourNet {
   Conv conv[4];
   Mat fc_w;  // 45 x 960, torch's flatten order (channel-major)
   Eigen::VectorXf fc_b;
-  mutable Mat x, cols;  // activations (C x 15) and the shifted copies
+  mutable Mat x, cols, y;  // activations (C x 15), the shifted copies, a layer's product
 
   explicit DirectColourNet(ColourModule& m) {
     torch::nn::Conv1d* c[4] = {&m->c1, &m->c2, &m->c3, &m->c4};
@@ -359,7 +359,7 @@ struct DirectColourNet {
           const int src = t + k - 1;
           if (src >= 0 && src < T) cols.block(k * cin, t, cin, 1) = x.col(src);
         }
-      Mat y = l.w * cols;
+      y.noalias() = l.w * cols;
       y.colwise() += l.b;
       x = y.cwiseMax(0.0f);
     }
