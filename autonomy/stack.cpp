@@ -96,7 +96,11 @@ std::unique_ptr<CameraConePerception> make_camera_perception(
     throw std::runtime_error(
         "camera perception: no detector model given (autonomy.perception.camera.detector_model)");
   GroundHomography h = GroundHomography::load(c.calibration);
-  if (!detector) detector = std::make_unique<YoloConeDetector>(c.detector_model);
+  if (!detector) {
+    YoloDetectorConfig dc;
+    dc.precision = c.detector_precision;
+    detector = std::make_unique<YoloConeDetector>(c.detector_model, dc);
+  }
   try {
     return std::make_unique<CameraConePerception>(c, std::move(h), std::move(detector));
   } catch (const std::invalid_argument& e) {
@@ -499,6 +503,9 @@ const ConeMapper* Stack::mapper() const { return impl_->mapper.get(); }
 const std::vector<ImageDetection>& Stack::camera_detections() const {
   static const std::vector<ImageDetection> none;
   return impl_->camera_perception ? impl_->camera_perception->last_detections() : none;
+}
+const char* Stack::camera_detector_precision() const {
+  return impl_->camera_perception ? impl_->camera_perception->detector().precision() : "";
 }
 const std::vector<MpcPlanPoint>& Stack::mpc_plan() const {
   static const std::vector<MpcPlanPoint> none;

@@ -167,6 +167,9 @@ class Stack {
   // The camera detector's boxes of the last frame (before the score and range
   // cuts; empty without camera perception), for videos.
   const std::vector<ImageDetection>& camera_detections() const;
+  // The camera detector's arithmetic (ConeDetector::precision; "" without
+  // camera perception).
+  const char* camera_detector_precision() const;
   // The MPC's plan in use (its predicted trajectory; empty without the MPC
   // or before its first solve), for videos and plots.
   const std::vector<MpcPlanPoint>& mpc_plan() const;

@@ -6,7 +6,8 @@
 // BM_DetectorFrameRoi: detect_rows() on the rows below the horizon as the
 // stack runs it (CameraPerceptionConfig::detector_roi with the shipped
 // calibration), /1 with the far band pass (YoloDetectorConfig::far_band_rows
-// 40), /0 without (the default). The model: $SHARK_DETECTOR_MODEL, else
+// 40), /0 without (the default); the second argument: the network's
+// arithmetic (0 auto, 1 f32, 2 bf16; DetectorPrecision). The model: $SHARK_DETECTOR_MODEL, else
 // autonomy/models/cone_detector.pt.
 #include <benchmark/benchmark.h>
 
@@ -57,6 +58,7 @@ void BM_DetectorFrameRoi(benchmark::State& state) {
   const shark::autonomy::CameraImage img = frame();
   shark::autonomy::YoloDetectorConfig cfg;
   cfg.far_band_rows = state.range(0) == 1 ? 40 : 0;
+  cfg.precision = static_cast<shark::autonomy::DetectorPrecision>(state.range(1));
   shark::autonomy::YoloConeDetector det(model_path(), cfg);
   const shark::autonomy::GroundHomography h = shark::autonomy::GroundHomography::load(
       SHARK_SOURCE_DIR "/autonomy/models/camera_default_calibration.yaml");
@@ -69,6 +71,7 @@ void BM_DetectorFrameRoi(benchmark::State& state) {
     benchmark::DoNotOptimize(d.data());
   }
   state.counters["boxes"] = static_cast<double>(boxes);
+  state.counters["bf16"] = std::string(det.precision()) == "bf16";
   state.counters["first_row"] = det.window_first_row(img.height, first_row);
   state.counters["band_rows"] = det.band_rows(img.width, img.height, first_row).second -
                                 det.band_rows(img.width, img.height, first_row).first;
@@ -86,6 +89,12 @@ void BM_DetectorForwardOnly(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_DetectorFrame)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_DetectorFrameRoi)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_DetectorFrameRoi)
+    ->Args({1, 0})
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({0, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 BENCHMARK(BM_DetectorForwardOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_MAIN();

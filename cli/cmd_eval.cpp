@@ -71,6 +71,8 @@ const char* kDetectorHelp =
     "  --band-blur S         Gaussian blur of the band, sigma in frame px (0: none)\n"
     "  --band-score-scale F  the band's scores times F (0 < F <= 1)\n"
     "  --band-union          every box of both passes, NMS alone merges them\n"
+    "  --precision P         the network's arithmetic: auto (default: bf16 where the CPU\n"
+    "                        has AVX-512 BF16, else f32) | f32 | bf16\n"
     "  --strict              a detection on a cone too small to label (< 12 visible px)\n"
     "                        is a false positive (default: left out, as VOC's difficult\n"
     "                        objects; the strict mAP is printed either way)\n"
@@ -314,6 +316,15 @@ int eval_detector(int argc, char** argv) {
       dc.far_band_blur_sigma_px = to_double(k, v);
       if (!(dc.far_band_blur_sigma_px >= 0.0 && dc.far_band_blur_sigma_px <= 10.0))
         throw std::runtime_error("--band-blur must be in [0, 10], got " + v);
+    } else if (k == "--precision") {
+      if (v == "auto")
+        dc.precision = autonomy::DetectorPrecision::Auto;
+      else if (v == "f32")
+        dc.precision = autonomy::DetectorPrecision::F32;
+      else if (v == "bf16")
+        dc.precision = autonomy::DetectorPrecision::Bf16;
+      else
+        throw std::runtime_error("--precision must be auto, f32 or bf16, got '" + v + "'");
     } else if (k == "--scheme") {
       if (v == "fsac")
         cfg.frames.scheme = tracks::ColorScheme::FSAC;
@@ -353,6 +364,7 @@ int eval_detector(int argc, char** argv) {
         dc.far_band_union ? "union of both passes" : "far contacts from the band");
   else
     std::printf("far band: off\n");
+  std::printf("arithmetic: %s\n", det.precision());
   static const char* kNames[] = {"blue", "yellow", "red", "orange", "big_orange"};
   for (int k = 0; k < autonomy::kConeClasses; ++k)
     if (r.truth_per_class[static_cast<std::size_t>(k)] > 0)

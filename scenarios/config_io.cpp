@@ -1245,6 +1245,13 @@ const Names<autonomy::ConeColourScheme>& colour_scheme_names() {
   return n;
 }
 
+const Names<autonomy::DetectorPrecision>& detector_precision_names() {
+  static const Names<autonomy::DetectorPrecision> n = {{"auto", autonomy::DetectorPrecision::Auto},
+                                                       {"f32", autonomy::DetectorPrecision::F32},
+                                                       {"bf16", autonomy::DetectorPrecision::Bf16}};
+  return n;
+}
+
 const Table<autonomy::CameraPerceptionConfig>& camera_perception_table() {
   using C = autonomy::CameraPerceptionConfig;
   static const Table<C> t = {
@@ -1252,6 +1259,8 @@ const Table<autonomy::CameraPerceptionConfig>& camera_perception_table() {
            "ground homography file; \"\" = autonomy/models/camera_default_calibration.yaml"),
       path("detector_model", &C::detector_model,
            "cone detector weights; \"\" = autonomy/models/cone_detector.pt"),
+      enumeration("detector_precision", &C::detector_precision, detector_precision_names(),
+                  "auto (bf16 where the CPU has AVX-512 BF16) | f32 | bf16"),
       enumeration("scheme", &C::scheme, colour_scheme_names(),
                   "class -> side: fsac (left red, right blue) | fsg (left blue, right yellow)"),
       real("min_score", &C::min_score, 0.0, 1.0, "", "detections below are dropped"),

@@ -26,7 +26,8 @@ struct PerceptionSummary {
   std::size_t colour_correct = 0;
   std::size_t coloured_10m = 0;  // ... within 10 m of the car
   std::size_t colour_correct_10m = 0;
-  double position_rmse_m = 0.0;  // matched detections
+  double position_rmse_m = 0.0;    // matched detections
+  std::string detector_precision;  // the camera detector's arithmetic ("" without one)
   double colour_accuracy() const {
     return coloured ? static_cast<double>(colour_correct) / coloured : 0.0;
   }

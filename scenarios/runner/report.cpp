@@ -177,7 +177,10 @@ std::string report_json(const RunOutcome& o) {
     << ",\n                 \"coloured\": " << P.coloured
     << ", \"colour_accuracy\": " << fixed(P.colour_accuracy())
     << ", \"coloured_within_10m\": " << P.coloured_10m
-    << ", \"colour_accuracy_within_10m\": " << fixed(P.colour_accuracy_10m()) << "},\n";
+    << ", \"colour_accuracy_within_10m\": " << fixed(P.colour_accuracy_10m());
+  if (!P.detector_precision.empty())
+    j << ", \"detector_precision\": " << quote(P.detector_precision);
+  j << "},\n";
   if (o.map.enabled) {
     const auto& M = o.map;
     j << "  \"map\": {\"frames\": " << M.frames << ", \"cones\": " << M.cones.size()

@@ -528,6 +528,7 @@ RunOutcome simulate(const Scenario& sc, const tracks::Track& track, const Progre
       lidar_cones && camera_cones
           ? "lidar_camera"
           : (lidar_cones ? "lidar" : (camera_cones ? "camera" : "ground_truth")));
+  out.perception.detector_precision = stack.camera_detector_precision();
   if (const autonomy::ConeMapper* mp = stack.mapper()) {
     out.map.enabled = true;
     out.map.cones = mp->grid().cones();

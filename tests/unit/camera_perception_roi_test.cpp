@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "autonomy/perception/vision/camera_cone_perception.h"
+#include "autonomy/perception/vision/dnnl_yolo.h"
 #include "autonomy/perception/vision/yolo_decode.h"
 #include "autonomy/perception/vision/yolo_detector.h"
 #include "render/labels.h"
@@ -260,6 +261,7 @@ std::pair<std::vector<float>, std::vector<float>> raw_outputs(a::YoloConeDetecto
 // same raw outputs up to float rounding and the same boxes.
 TEST(DetectorFused, SameOutputsAsTheTrainedModules) {
   a::YoloDetectorConfig cfg;
+  cfg.precision = a::DetectorPrecision::F32;
   a::YoloConeDetector fused(kModel, cfg);
   cfg.fused_inference = false;
   a::YoloConeDetector plain(kModel, cfg);
@@ -302,6 +304,7 @@ bool same_detections(const std::vector<a::ImageDetection>& x,
 // far band (the three input sizes the stack and the evaluation use).
 TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
   a::YoloDetectorConfig cfg;
+  cfg.precision = a::DetectorPrecision::F32;
   a::YoloConeDetector direct(kModel, cfg);
   cfg.onednn_direct = false;
   a::YoloConeDetector torch_path(kModel, cfg);
@@ -317,7 +320,8 @@ TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
   const int row = 200;  // a little above the horizon of this frame
   EXPECT_TRUE(same_detections(direct.detect_rows(frame().image, row),
                               torch_path.detect_rows(frame().image, row)));
-  a::YoloDetectorConfig band = a::YoloDetectorConfig{};
+  a::YoloDetectorConfig band = cfg;
+  band.onednn_direct = true;
   band.far_band_rows = 40;
   a::YoloConeDetector band_direct(kModel, band);
   band.onednn_direct = false;
@@ -327,6 +331,53 @@ TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
   EXPECT_TRUE(same_detections(bd, band_torch.detect_rows(frame().image, row)));
   // A second frame size through the same detector (a new plan) and back.
   EXPECT_TRUE(same_detections(direct.detect(frame().image), whole));
+}
+
+// The network in bfloat16 (DetectorPrecision::Bf16) against the same
+// network in float: raw outputs within bf16's rounding, the same boxes of the
+// same classes within a pixel and a few hundredths of score, on the whole
+// frame and below the horizon. Auto picks bf16 exactly where the CPU has it.
+TEST(DetectorBf16, CloseToFloat) {
+  a::YoloDetectorConfig cfg;
+  cfg.precision = a::DetectorPrecision::Auto;
+  const std::string picked = a::YoloConeDetector(kModel, cfg).precision();
+  EXPECT_EQ(picked, a::DnnlYoloNet::cpu_has_bf16() ? "bf16" : "f32");
+  if (!a::DnnlYoloNet::cpu_has_bf16()) GTEST_SKIP() << "this CPU has no AVX-512 BF16";
+  cfg.precision = a::DetectorPrecision::F32;
+  a::YoloConeDetector f32(kModel, cfg);
+  cfg.precision = a::DetectorPrecision::Bf16;
+  a::YoloConeDetector bf16(kModel, cfg);
+  EXPECT_STREQ(f32.precision(), "f32");
+  EXPECT_STREQ(bf16.precision(), "bf16");
+  const auto [rb, rf] = raw_outputs(bf16, f32);
+  ASSERT_EQ(rb.size(), rf.size());
+  ASSERT_GT(rb.size(), 1000u);
+  double worst = 0.0, sum = 0.0;
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < rb.size(); ++i) {
+    const double e = std::abs(static_cast<double>(rb[i]) - rf[i]);
+    worst = std::max(worst, e / (1.0 + std::abs(static_cast<double>(rf[i]))));
+    sum += e;
+    differ += rb[i] != rf[i];
+  }
+  EXPECT_GT(differ, rb.size() / 2) << "bf16 must not be the float path";
+  EXPECT_LT(worst, 0.12);
+  EXPECT_LT(sum / static_cast<double>(rb.size()), 0.015);
+  const int row = 200;
+  for (const bool roi : {false, true}) {
+    const std::vector<a::ImageDetection> db =
+        roi ? bf16.detect_rows(frame().image, row) : bf16.detect(frame().image);
+    const std::vector<a::ImageDetection> df =
+        roi ? f32.detect_rows(frame().image, row) : f32.detect(frame().image);
+    ASSERT_GE(df.size(), 10u);
+    ASSERT_EQ(db.size(), df.size()) << (roi ? "below the horizon" : "whole frame");
+    for (const a::ImageDetection& d : df) {
+      const a::ImageDetection* m = best_match(d, db);
+      ASSERT_NE(m, nullptr) << "box at (" << d.left_px << ", " << d.top_px << ") lost";
+      EXPECT_LE(max_edge_diff(d, *m), 1.0) << "box at (" << d.left_px << ", " << d.top_px << ")";
+      EXPECT_NEAR(d.score, m->score, 0.03);
+    }
+  }
 }
 
 }  // namespace

@@ -30,6 +30,7 @@
 #include "autonomy/io.h"
 #include "autonomy/perception/vision/cone_detector.h"
 #include "autonomy/perception/vision/ground_homography.h"
+#include "autonomy/perception/vision/yolo_detector.h"
 
 namespace shark::autonomy {
 
@@ -41,6 +42,9 @@ struct CameraPerceptionConfig {
   std::string calibration;
   // Detector weights; "" = the shipped autonomy/models/cone_detector.pt.
   std::string detector_model;
+  // The YOLO detector's arithmetic (yolo_detector.h): auto = bf16 on CPUs
+  // with AVX-512 BF16, else f32.
+  DetectorPrecision detector_precision = DetectorPrecision::Auto;
   ConeColourScheme scheme = ConeColourScheme::Fsac;  // class -> left/right
   double min_score = 0.5;                            // detections below are dropped (0..1)
   double max_range_m = 20.0;                         // [m] from the camera, on the ground
@@ -102,6 +106,7 @@ class CameraConePerception {
   // The first row given to the detector (0: the whole frame).
   int roi_first_row() const { return roi_first_row_; }
   const GroundHomography& homography() const { return homography_; }
+  const ConeDetector& detector() const { return *detector_; }
 
  private:
   CameraPerceptionConfig cfg_;

@@ -40,6 +40,8 @@ class ConeDetector {
     (void)first_row;
     return detect(image);
   }
+  // The arithmetic its network runs in ("f32", "bf16"), "" if it has none.
+  virtual const char* precision() const { return ""; }
 };
 
 }  // namespace shark::autonomy

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <oneapi/dnnl/dnnl.hpp>
 #include <stdexcept>
 #include <string>
@@ -15,6 +17,16 @@ namespace {
 using dnnl::memory;
 using Tag = memory::format_tag;
 constexpr memory::data_type kF32 = memory::data_type::f32;
+constexpr memory::data_type kBf16 = memory::data_type::bf16;
+
+// float -> bfloat16, rounded to nearest even (what oneDNN's reorder does).
+std::uint16_t to_bf16(float f) {
+  std::uint32_t u;
+  std::memcpy(&u, &f, sizeof u);
+  if ((u & 0x7fffffffu) > 0x7f800000u) return static_cast<std::uint16_t>((u >> 16) | 0x40u);
+  u += 0x7fffu + ((u >> 16) & 1u);
+  return static_cast<std::uint16_t>(u >> 16);
+}
 
 enum Layer { B1, B2, B3, B4, B5, B6, B7, Lat, Fuse, Head8, Head16 };
 
@@ -40,9 +52,11 @@ struct DnnlYoloNet::Impl {
   // An activation, channels-last ([h, w, c] dense).
   struct Act {
     int c = 0, h = 0, w = 0;
-    std::vector<float> v;
+    std::vector<float> v;          // f32 activations
+    std::vector<std::uint16_t> b;  // bf16 activations
     memory mem;
   };
+  bool bf16 = false;
   struct Conv {
     dnnl::convolution_forward prim;
     memory weights, bias, scratch;
@@ -59,12 +73,18 @@ struct DnnlYoloNet::Impl {
   };
   std::vector<std::unique_ptr<Plan>> plans;  // a few sizes (window, band)
 
-  void make_act(Act& a, int c, int h, int w) {
+  void make_act(Act& a, int c, int h, int w, bool f32 = false) {
     a.c = c;
     a.h = h;
     a.w = w;
-    a.v.assign(static_cast<std::size_t>(c) * h * w, 0.0f);
-    a.mem = memory(memory::desc({1, c, h, w}, kF32, Tag::acdb), eng, a.v.data());
+    const auto n = static_cast<std::size_t>(c) * h * w;
+    if (bf16 && !f32) {
+      a.b.assign(n, 0);
+      a.mem = memory(memory::desc({1, c, h, w}, kBf16, Tag::acdb), eng, a.b.data());
+    } else {
+      a.v.assign(n, 0.0f);
+      a.mem = memory(memory::desc({1, c, h, w}, kF32, Tag::acdb), eng, a.v.data());
+    }
   }
 
   // The convolution as libtorch's mkldnn_convolution sets it up (forward
@@ -74,7 +94,8 @@ struct DnnlYoloNet::Impl {
     const DnnlConv& c = layers[static_cast<std::size_t>(layer)];
     Act& s = p.act[static_cast<std::size_t>(src)];
     Act& d = p.act[static_cast<std::size_t>(dst)];
-    const memory::desc wd({c.out_channels, c.in_channels, c.kernel, c.kernel}, kF32, Tag::any);
+    const memory::desc wd({c.out_channels, c.in_channels, c.kernel, c.kernel}, bf16 ? kBf16 : kF32,
+                          Tag::any);
     const memory::desc bd({c.out_channels}, kF32, Tag::a);
     const dnnl::convolution_forward::desc desc(
         dnnl::prop_kind::forward_training, dnnl::algorithm::convolution_direct, s.mem.get_desc(),
@@ -86,7 +107,15 @@ struct DnnlYoloNet::Impl {
       po.append_eltwise(1.0f, dnnl::algorithm::eltwise_relu, 0.1f, 0.0f);
       attr.set_post_ops(po);
     }
-    const dnnl::convolution_forward::primitive_desc pd(desc, attr, eng);
+    dnnl::convolution_forward::primitive_desc pd;
+    try {
+      pd = dnnl::convolution_forward::primitive_desc(desc, attr, eng);
+    } catch (const dnnl::error& e) {
+      throw std::runtime_error(std::string("camera detector: oneDNN has no ") +
+                               (bf16 ? "bf16" : "f32") + " convolution for layer " +
+                               std::to_string(layer) + " on this CPU (" + e.what() +
+                               "); set the detector's precision to f32");
+    }
     Conv& k = p.conv[static_cast<std::size_t>(layer)];
     k.prim = dnnl::convolution_forward(pd);
     memory user_w(
@@ -124,9 +153,9 @@ struct DnnlYoloNet::Impl {
              out_size(p3.w, lay(Fuse)));
     const Act& f3 = p->act[10];
     make_act(p->act[11], lay(Head8).out_channels, out_size(f3.h, lay(Head8)),
-             out_size(f3.w, lay(Head8)));
+             out_size(f3.w, lay(Head8)), true);
     make_act(p->act[12], lay(Head16).out_channels, out_size(p4.h, lay(Head16)),
-             out_size(p4.w, lay(Head16)));
+             out_size(p4.w, lay(Head16)), true);
     for (int l = B1; l <= B7; ++l) make_conv(*p, l, l, l + 1);
     make_conv(*p, Lat, 7, 8);
     make_conv(*p, Fuse, 9, 10);
@@ -147,15 +176,17 @@ struct DnnlYoloNet::Impl {
   }
 
   // cat([nearest up-sampling of lat to p3's size, p3]) along channels.
-  static void up_and_cat(const Act& lat, const Act& p3, Act& cat) {
+  template <typename T>
+  static void up_and_cat(const std::vector<T>& lat_v, const Act& lat, const std::vector<T>& p3_v,
+                         const Act& p3, std::vector<T>& cat_v, const Act& cat) {
     const std::size_t lc = static_cast<std::size_t>(lat.c), pc = static_cast<std::size_t>(p3.c);
     for (int y = 0; y < cat.h; ++y) {
       const int sy = nearest_index(y, lat.h, cat.h);
       for (int x = 0; x < cat.w; ++x) {
         const int sx = nearest_index(x, lat.w, cat.w);
-        float* o = cat.v.data() + (static_cast<std::size_t>(y) * cat.w + x) * (lc + pc);
-        const float* a = lat.v.data() + (static_cast<std::size_t>(sy) * lat.w + sx) * lc;
-        const float* b = p3.v.data() + (static_cast<std::size_t>(y) * p3.w + x) * pc;
+        T* o = cat_v.data() + (static_cast<std::size_t>(y) * cat.w + x) * (lc + pc);
+        const T* a = lat_v.data() + (static_cast<std::size_t>(sy) * lat.w + sx) * lc;
+        const T* b = p3_v.data() + (static_cast<std::size_t>(y) * p3.w + x) * pc;
         std::copy(a, a + lc, o);
         std::copy(b, b + pc, o + lc);
       }
@@ -175,8 +206,10 @@ struct DnnlYoloNet::Impl {
   }
 };
 
-DnnlYoloNet::DnnlYoloNet(std::array<DnnlConv, kLayers> layers, int anchors, int depth)
+DnnlYoloNet::DnnlYoloNet(std::array<DnnlConv, kLayers> layers, int anchors, int depth,
+                         Precision precision)
     : impl_(std::make_unique<Impl>()) {
+  impl_->bf16 = precision == Precision::Bf16;
   for (std::size_t i = 0; i < layers.size(); ++i) {
     const DnnlConv& c = layers[i];
     const auto kk = static_cast<std::size_t>(c.kernel) * static_cast<std::size_t>(c.kernel);
@@ -194,6 +227,13 @@ DnnlYoloNet::DnnlYoloNet(std::array<DnnlConv, kLayers> layers, int anchors, int 
 }
 
 DnnlYoloNet::~DnnlYoloNet() = default;
+
+bool DnnlYoloNet::cpu_has_bf16() {
+  // oneDNN's ISA values are bit sets: each includes the bits of the ones below.
+  const auto isa = static_cast<unsigned>(dnnl::get_effective_cpu_isa());
+  const auto want = static_cast<unsigned>(dnnl::cpu_isa::avx512_core_bf16);
+  return (isa & want) == want;
+}
 DnnlYoloNet::DnnlYoloNet(DnnlYoloNet&&) noexcept = default;
 DnnlYoloNet& DnnlYoloNet::operator=(DnnlYoloNet&&) noexcept = default;
 
@@ -204,13 +244,23 @@ std::array<DnnlYoloNet::Head, 2> DnnlYoloNet::forward(const unsigned char* rgb, 
   Impl& m = *impl_;
   Impl::Plan& p = m.plan(h, w);
   // As to_float(): u8 -> float, divided by 255 (IEEE division, as torch's div).
-  float* x = p.act[0].v.data();
   const std::size_t n = static_cast<std::size_t>(h) * w * 3;
-  for (std::size_t i = 0; i < n; ++i) x[i] = static_cast<float>(rgb[i]) / 255.0f;
+  if (m.bf16) {
+    std::uint16_t lut[256];
+    for (int i = 0; i < 256; ++i) lut[i] = to_bf16(static_cast<float>(i) / 255.0f);
+    std::uint16_t* x = p.act[0].b.data();
+    for (std::size_t i = 0; i < n; ++i) x[i] = lut[rgb[i]];
+  } else {
+    float* x = p.act[0].v.data();
+    for (std::size_t i = 0; i < n; ++i) x[i] = static_cast<float>(rgb[i]) / 255.0f;
+  }
   for (int l = B1; l <= B7; ++l) m.run(p, l);
   m.run(p, Lat);
   m.strm.wait();
-  Impl::up_and_cat(p.act[8], p.act[5], p.act[9]);
+  if (m.bf16)
+    Impl::up_and_cat(p.act[8].b, p.act[8], p.act[5].b, p.act[5], p.act[9].b, p.act[9]);
+  else
+    Impl::up_and_cat(p.act[8].v, p.act[8], p.act[5].v, p.act[5], p.act[9].v, p.act[9]);
   m.run(p, Fuse);
   m.run(p, Head8);
   m.run(p, Head16);

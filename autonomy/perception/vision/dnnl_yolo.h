@@ -8,7 +8,9 @@
 // as separate tensor ops. The same kernels, the same numbers: the leaky ReLU
 // max(x, 0.1 x) of the post-op is the one torch applies to the same float
 // (DetectorDnnl test: the raw outputs are bit for bit those of the libtorch
-// path). No torch here: the TU compiles in seconds.
+// path). Optionally in bfloat16 (Precision::Bf16: activations and weights
+// rounded to bf16; sums, bias and heads in float), which CPUs with AVX-512
+// BF16 run ~1.8x as fast. No torch here: the TU compiles in seconds.
 #pragma once
 
 #include <array>
@@ -30,7 +32,14 @@ struct DnnlConv {
 class DnnlYoloNet {
  public:
   static constexpr int kLayers = 11;
-  DnnlYoloNet(std::array<DnnlConv, kLayers> layers, int anchors, int depth);
+  // Bf16: activations and weights in bfloat16, bias, accumulation and the
+  // heads in float (yolo_detector.h, DetectorPrecision).
+  enum class Precision { F32, Bf16 };
+  // Throws std::runtime_error if oneDNN cannot run the precision here.
+  DnnlYoloNet(std::array<DnnlConv, kLayers> layers, int anchors, int depth,
+              Precision precision = Precision::F32);
+  // Whether this CPU has AVX-512 BF16 (oneDNN's avx512_core_bf16 or better).
+  static bool cpu_has_bf16();
   ~DnnlYoloNet();
   DnnlYoloNet(DnnlYoloNet&&) noexcept;
   DnnlYoloNet& operator=(DnnlYoloNet&&) noexcept;

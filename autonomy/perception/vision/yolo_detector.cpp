@@ -289,6 +289,7 @@ struct YoloConeDetector::Impl {
   YoloNet net{nullptr};
   FusedNet fused;                       // cfg.fused_inference through libtorch
   std::unique_ptr<DnnlYoloNet> direct;  // cfg.fused_inference on oneDNN (onednn_direct)
+  bool bf16 = false;                    // direct runs in bfloat16
   std::vector<std::uint8_t> resized;
   std::vector<std::uint8_t> band_px;  // the far band's rows, blurred
 
@@ -455,9 +456,14 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
   if (cfg.fused_inference) {
     // One copy of the folded weights: oneDNN's, or libtorch's.
     FusedNet folded(impl_->net);
-    if (cfg.onednn_direct)
-      impl_->direct = std::make_unique<DnnlYoloNet>(folded.layers(), kYoloAnchorsPerHead, kDepth);
-    else
+    if (cfg.onednn_direct) {
+      const bool bf16 = cfg.precision == DetectorPrecision::Bf16 ||
+                        (cfg.precision == DetectorPrecision::Auto && DnnlYoloNet::cpu_has_bf16());
+      impl_->bf16 = bf16;
+      impl_->direct = std::make_unique<DnnlYoloNet>(
+          folded.layers(), kYoloAnchorsPerHead, kDepth,
+          bf16 ? DnnlYoloNet::Precision::Bf16 : DnnlYoloNet::Precision::F32);
+    } else
       impl_->fused = std::move(folded);
   }
   // One intra-op thread: the detector's budget is one core, and results do
@@ -469,6 +475,8 @@ YoloConeDetector::~YoloConeDetector() = default;
 
 const YoloArch& YoloConeDetector::arch() const { return impl_->arch; }
 const YoloDetectorConfig& YoloConeDetector::config() const { return impl_->cfg; }
+
+const char* YoloConeDetector::precision() const { return impl_->bf16 ? "bf16" : "f32"; }
 
 std::vector<ImageDetection> YoloConeDetector::detect(const CameraImage& image) {
   return impl_->detect(image, Impl::Window{});

@@ -43,6 +43,17 @@
 
 namespace shark::autonomy {
 
+// The arithmetic of the detector's oneDNN path. Bf16: activations and
+// weights rounded to bfloat16 (8 significant bits), products summed in float,
+// bias, leaky ReLU and the heads' outputs in float; on a CPU with AVX-512 BF16
+// (vdpbf16ps: two products per float lane) the convolutions take ~55 % of the
+// f32 time. Measured on held-out frames (shark eval detector --precision):
+// mAP@0.5 0.7519 against 0.7521 (10 tracks), 0.7381 against 0.7387 (30
+// tracks), the same recall to 0.2 % in every range bin (docs/camera.md).
+// Auto: Bf16 where the CPU has those instructions, else F32 (oneDNN would
+// emulate them, slower than f32).
+enum class DetectorPrecision { Auto, F32, Bf16 };
+
 struct YoloDetectorConfig {
   double score_threshold = 0.3;  // objectness x class probability
   double nms_iou = 0.45;         // boxes of one class overlapping more than this are merged
@@ -56,6 +67,8 @@ struct YoloDetectorConfig {
   // kept channels-last): the same numbers as through libtorch's
   // mkldnn_convolution, bit for bit, at less CPU. false: through libtorch.
   bool onednn_direct = true;
+  // ... in this arithmetic (DetectorPrecision); the libtorch paths are f32.
+  DetectorPrecision precision = DetectorPrecision::Auto;
   // detect_rows(): network input rows the network also sees above the first
   // row, so that boxes there come out as on the whole frame. Zero padding at
   // the cut changes every output whose receptive field reaches it: up to 55
@@ -156,6 +169,8 @@ class YoloConeDetector final : public ConeDetector {
 
   const YoloArch& arch() const;
   const YoloDetectorConfig& config() const;
+  // The arithmetic the network runs in (Auto resolved): "f32" or "bf16".
+  const char* precision() const override;
   // The heads' raw outputs for `image`, head 0 then head 1, each laid out as
   // yolo_decode.h describes (for tests: a saved and reloaded model gives the
   // same numbers).
