@@ -25,6 +25,11 @@ struct ConeObservation {
   // Colour probabilities from a classifier (0 when not classified).
   double p_left = 0.0;
   double p_right = 0.0;
+  // Whether the detector could tell a big cone from a small one here, so that
+  // a cone it does not report BigOrange is small (the LiDAR: only within
+  // LidarConeDetectorConfig::big_cone_max_range_m; farther its rings may
+  // pass over a big cone's top).
+  bool size_known = true;
 };
 
 struct ConeObservations {

@@ -108,15 +108,19 @@ void ConeGridMap::integrate(const std::vector<ConeObservation>& world, const Map
       case ObservedColor::BigOrange:
         f.colour[3] = 1.0f;
         break;
-      default:
+      default: {
+        // Layout evidence from where the size could not be told says
+        // nothing about orange against not (ConeGridMap::make_cone).
+        const int o = view.side_from_layout && !c.size_known ? 4 : 0;
         if (c.p_left > 0.0 || c.p_right > 0.0) {
-          f.colour[0] = static_cast<float>(c.p_left);
-          f.colour[1] = static_cast<float>(c.p_right);
+          f.colour[o] = static_cast<float>(c.p_left);
+          f.colour[o + 1] = static_cast<float>(c.p_right);
         } else if (c.color == ObservedColor::Left) {
-          f.colour[0] = 1.0f;
+          f.colour[o] = 1.0f;
         } else if (c.color == ObservedColor::Right) {
-          f.colour[1] = 1.0f;
+          f.colour[o + 1] = 1.0f;
         }
+      }
     }
     footprints_.push_back(f);
   }
@@ -194,13 +198,22 @@ MappedCone ConeGridMap::make_cone(const std::vector<Key>& cells) const {
   m.peak_log_odds = peak;
   m.cells = static_cast<int>(cells.size());
   m.mass = sw;
-  const double lr = col[0] + col[1];
+  // Orange against a boundary colour by the evidence that can tell them
+  // apart: the camera's classes, the LiDAR's height test and its colour CNN
+  // where the height test would have found a big cone. Farther, a big cone
+  // looks small to the LiDAR and its CNN votes only for the side: at a start
+  // gate ~20 m of such votes came in per lap (a big orange cone of
+  // autocross_c, 10 laps: 797.7 big orange, 782.5 + 157.3 from the CNN beyond
+  // 10 m, 0.7 from the camera), and outvoted the height test. The side
+  // itself comes from all the evidence.
+  const double left = col[0] + col[4], right = col[1] + col[5];
+  const double lr = left + right;
   const double orange = col[2] + col[3];
-  if (orange > lr) {
+  if (orange > col[0] + col[1]) {
     m.color = col[3] >= col[2] ? ObservedColor::BigOrange : ObservedColor::SmallOrange;
   } else if (lr > 0.0) {
-    m.p_left = col[0] / lr;
-    m.p_right = col[1] / lr;
+    m.p_left = left / lr;
+    m.p_right = right / lr;
     m.color = m.p_left >= m.p_right ? ObservedColor::Left : ObservedColor::Right;
   }
   return m;
@@ -354,10 +367,11 @@ ConeGridMap::Raster ConeGridMap::raster() const {
         const auto& c = t.colour[src];
         if (t.s[src] >= cfg_.occupied_log_odds) {
           const float orange = c[2] + c[3];
+          const float left = c[0] + c[4], right = c[1] + c[5];
           if (orange > c[0] + c[1])
             r.color_class[dst] = c[3] >= c[2] ? 4 : 3;
-          else if (c[0] + c[1] > 0.0f)
-            r.color_class[dst] = c[0] >= c[1] ? 1 : 2;
+          else if (left + right > 0.0f)
+            r.color_class[dst] = left >= right ? 1 : 2;
         }
       }
   }

@@ -31,12 +31,17 @@
 //   change its mind.
 // - Colour: each cell sums, weighted by its footprint, the evidence of the
 //   detection's class: p_left, p_right from the colour CNN or the detector's
-//   class probabilities, and orange / big orange as certain classes.
+//   class probabilities, and orange / big orange as certain classes. The
+//   CNN's votes from where the LiDAR cannot tell a big cone from a small one
+//   (ConeObservation::size_known false) are kept apart: they tell the side,
+//   not orange from not.
 // - Blobs: 8-connected cells with S >= occupied_log_odds whose S sum to at
 //   least min_blob_log_odds (so a cone is the evidence of a few detections,
 //   wherever it sits on the cells); position = the cells' centroid weighted
 //   by S, covariance from the weighted spread plus the cell's own
-//   (cell^2 / 12); colour = argmax of the summed belief. A blob wider than
+//   (cell^2 / 12); colour: orange (small or big, the larger) when the orange
+//   evidence outweighs the boundary classes' that could tell them apart,
+//   else the side with the more summed evidence, the CNN's from afar included. A blob wider than
 //   split_extent_m is split in two by 2-means when the halves stand
 //   min_cone_separation_m apart with a valley (S below 0.8 of the lower peak)
 //   between them and the lower peak at least half the higher (a weaker half
@@ -96,6 +101,9 @@ struct MapView {
   double min_range_m = 1.0;
   double max_range_m = 12.0;     // only cells the detector reliably sees there
   double half_fov_rad = 3.1416;  // pi: all around (LiDAR)
+  // The detections' p_left / p_right tell the side of the track from the
+  // layout (the LiDAR's colour CNN), not the cone's colour (ConeGridMap).
+  bool side_from_layout = false;
 };
 
 class ConeGridMap {
@@ -127,7 +135,9 @@ class ConeGridMap {
   Raster raster() const;
 
  private:
-  static constexpr int kClasses = 4;  // left, right, small orange, big orange
+  // left, right, small orange, big orange (what the camera's classes and the
+  // LiDAR's height test say), then left, right by the colour CNN (layout).
+  static constexpr int kClasses = 6;
   struct Tile {
     std::vector<float> s;                             // log-odds per cell
     std::vector<std::array<float, kClasses>> colour;  // colour evidence per cell

@@ -42,6 +42,7 @@ void ConeMapper::add(const ConeObservations& frame, const VehicleStateEstimate& 
     v.min_range_m = cfg_.lidar_min_range_m;
     v.max_range_m = cfg_.lidar_max_range_m;
     v.half_fov_rad = 3.14159265358979323846;
+    v.side_from_layout = true;
   } else if (sensor == MapSensor::GroundTruth) {
     v.min_range_m = cfg_.truth_min_range_m;
     v.max_range_m = cfg_.truth_max_range_m;

@@ -108,6 +108,58 @@ TEST(ConeGridMap, ColourBeliefFusesTheClassifiersAndOrangeWins) {
   EXPECT_EQ(cones[1].color, ObservedColor::BigOrange);
 }
 
+// The LiDAR's colour CNN tells the side of the track from the layout. Where
+// the LiDAR cannot tell a big cone from a small one (size_known false), its
+// votes say nothing about orange: a start gate's big orange cone seen far
+// more often from afar (CNN: left) than near (height test: big orange) stays
+// big orange, on the left. Near, where the height test would have fired, the
+// CNN's votes do count against orange: a small cone with one stray big-orange
+// reading stays a boundary cone. From the camera every class counts.
+TEST(ConeGridMap, FarLayoutVotesTellTheSideNotOrange) {
+  auto lidar = [](ConeObservation o, bool size_known) {
+    o.size_known = size_known;
+    return o;
+  };
+  MapView lidar_view = nowhere();
+  lidar_view.side_from_layout = true;
+  ConeGridMap map;
+  for (int i = 0; i < 12; ++i)  // from afar
+    map.integrate({lidar(det(4.0, 0.0, ObservedColor::Left, 0.95, 0.05), false),
+                   lidar(det(1.0, 2.0, ObservedColor::Left, 0.9, 0.1), false)},
+                  lidar_view);
+  for (int i = 0; i < 8; ++i)  // near
+    map.integrate({lidar(det(4.0, 0.0, ObservedColor::BigOrange), true),
+                   lidar(det(1.0, 2.0, ObservedColor::Left, 0.9, 0.1), true)},
+                  lidar_view);
+  map.integrate({lidar(det(1.0, 2.0, ObservedColor::BigOrange), true)}, lidar_view);
+  auto cones = map.cones();
+  ASSERT_EQ(cones.size(), 2u);
+  EXPECT_EQ(cones[0].color, ObservedColor::Left);
+  EXPECT_NEAR(cones[0].p_left, 0.9, 1e-3);
+  EXPECT_EQ(cones[1].color, ObservedColor::BigOrange);
+
+  // The same far votes counted as colour (the camera's view, or a detector
+  // that knows the size) outvote the height test: big orange is lost.
+  ConeGridMap plain;
+  for (int i = 0; i < 12; ++i)
+    plain.integrate({lidar(det(4.0, 0.0, ObservedColor::Left, 0.95, 0.05), true)}, lidar_view);
+  for (int i = 0; i < 8; ++i)
+    plain.integrate({lidar(det(4.0, 0.0, ObservedColor::BigOrange), true)}, lidar_view);
+  cones = plain.cones();
+  ASSERT_EQ(cones.size(), 1u);
+  EXPECT_EQ(cones[0].color, ObservedColor::Left);
+
+  // Camera frames (side_from_layout false) ignore size_known.
+  ConeGridMap camera;
+  for (int i = 0; i < 12; ++i)
+    camera.integrate({lidar(det(4.0, 0.0, ObservedColor::Left, 0.95, 0.05), false)}, nowhere());
+  for (int i = 0; i < 8; ++i)
+    camera.integrate({det(4.0, 0.0, ObservedColor::BigOrange)}, nowhere());
+  cones = camera.cones();
+  ASSERT_EQ(cones.size(), 1u);
+  EXPECT_EQ(cones[0].color, ObservedColor::Left);
+}
+
 TEST(ConeGridMap, AGhostInViewFadesAConeOutOfViewStays) {
   ConeGridMap map;
   for (int i = 0; i < 3; ++i) map.integrate({det(5.0, 0.0), det(-5.0, 0.0)}, nowhere());

@@ -73,6 +73,16 @@ SceneResult run(const sim::SceneConfig& scene, std::uint64_t seed, double advanc
     else
       std::printf("not required: no ring on the cone at (%.2f, %.2f)\n", bx, by);
   }
+  // Big or small is told only within big_cone_max_range_m (size_known).
+  int near_known = 0, far_unknown = 0;
+  for (const auto& o : obs.cones) {
+    const bool within = std::hypot(o.x_m, o.y_m) <= dcfg.big_cone_max_range_m;
+    EXPECT_EQ(o.size_known, within) << "at (" << o.x_m << ", " << o.y_m << ")";
+    near_known += within && o.size_known;
+    far_unknown += !within && !o.size_known;
+  }
+  EXPECT_GT(near_known, 0);
+  EXPECT_GT(far_unknown, 0);
   SceneResult r;
   r.truth = static_cast<int>(truth.size());
   for (auto [x, y] : truth) {

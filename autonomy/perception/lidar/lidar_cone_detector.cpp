@@ -489,6 +489,7 @@ struct LidarConeDetector::Impl {
       o.color = top >= cfg.big_cone_min_top_m && range <= cfg.big_cone_max_range_m
                     ? ObservedColor::BigOrange
                     : ObservedColor::Unknown;
+      o.size_known = range <= cfg.big_cone_max_range_m;
       o.confidence = 1.0 - std::exp(-n / 4.0);
       const double sd = cfg.base_std_m + cfg.std_per_m * range;
       o.var_x_m2 = o.var_y_m2 = sd * sd;
