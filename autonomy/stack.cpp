@@ -108,6 +108,13 @@ std::unique_ptr<CameraConePerception> make_camera_perception(
   }
 }
 
+// The planner plans on the map's fused cones when the map is on.
+PlannerConfig planner_config(const StackConfig& c) {
+  PlannerConfig p = c.planner;
+  p.fused_input = p.fused_input || c.mapping.enabled;
+  return p;
+}
+
 // Pure pursuit's feed-forward mode uses the stack's one model of the car.
 PurePursuitConfig with_model(PurePursuitConfig c, const MpcVehicleModel& m) {
   c.model = m;
@@ -153,7 +160,7 @@ struct Stack::Impl {
   Impl(const StackConfig& c, std::vector<PathPoint> route,
        std::unique_ptr<ConeDetector> camera_detector)
       : cfg(c),
-        planner(c.planner),
+        planner(planner_config(c)),
         pp(with_model(c.pure_pursuit, c.mpc.problem.model)),
         as(c.mission),
         loc(c.localization) {

@@ -48,7 +48,9 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
       m.x_m = wx, m.y_m = wy, m.stamp_s = now;
       ++m.hits;
       if (boundary(o.color)) m.side_votes += vote;
-      if (is_orange(o.color)) {
+      if (cfg_.fused_input) {
+        m.color = o.color;
+      } else if (is_orange(o.color)) {
         m.color = o.color;  // orange is told by size, surer than a side guess
       } else if (boundary(m.color) && m.color != o.color) {
         // The classifier changed its mind: the side with more evidence wins.

@@ -52,6 +52,14 @@ struct PlannerConfig {
   // Frames that must see a cone before the path uses it: 1 takes it at once;
   // 2 keeps out single-frame ghosts (raw camera detections without the map).
   int min_sightings = 1;
+  // The frames are already fused (the cone map's cones, each with the colour
+  // of all its evidence so far): a re-seen cone takes the frame's colour.
+  // Summing the map's colours again frame by frame weighed a cone's first,
+  // farthest looks as much as its latest (generated track 13: a left cone
+  // the map first saw as right stayed right in the planner for seconds after
+  // the map had it left at p_left 0.7-0.8, and hooked the path's end). The
+  // stack sets it when the map is on.
+  bool fused_input = false;
 };
 
 class LocalPlanner {

@@ -266,6 +266,40 @@ TEST(LocalPlanner, SightingsKeepASingleFrameGhostOut) {
   }
 }
 
+// One boundary in view, its cones first classified right (four frames),
+// then left: on raw detections the planner keeps the side with more summed
+// evidence (still right: the path runs beside them on the far side); on the
+// map's fused cones (fused_input, each frame's colour already the sum of all
+// the evidence) it takes the latest colour and the path moves inside.
+TEST(LocalPlanner, FusedInputTakesTheLatestColour) {
+  const auto left_only = corridor(2.0, true, false);
+  auto frame = [&](ObservedColor c) {
+    std::vector<WorldCone> k = left_only;
+    for (auto& w : k) w.color = c;
+    return k;
+  };
+  auto mean_y = [](const std::vector<PathPoint>& path) {
+    double sum = 0.0;
+    for (const auto& p : path) sum += p.y_m;
+    return path.empty() ? 0.0 : sum / static_cast<double>(path.size());
+  };
+  for (const bool fused : {false, true}) {
+    PlannerConfig cfg;
+    cfg.fused_input = fused;
+    LocalPlanner planner(cfg);
+    for (int i = 0; i < 4; ++i)
+      ASSERT_TRUE(planner.update(pose(0.0, 2.0, 0.0),
+                                 observe(frame(ObservedColor::Right), 0.0, 2.0, 0.0, 0.1 * i)));
+    EXPECT_GT(mean_y(planner.path()), 3.0) << "classified right: the path left of the cones";
+    ASSERT_TRUE(planner.update(pose(0.0, 2.0, 0.0),
+                               observe(frame(ObservedColor::Left), 0.0, 2.0, 0.0, 0.4)));
+    if (fused)
+      EXPECT_LT(mean_y(planner.path()), 1.0) << "fused: the latest colour, left";
+    else
+      EXPECT_GT(mean_y(planner.path()), 3.0) << "raw: the summed evidence, still right";
+  }
+}
+
 // The first pair in view 7 m ahead (a camera misses the cones beside the
 // car): no path within the default 6 m first step, a path from the car
 // through that pair with max_first_step_m 8.
