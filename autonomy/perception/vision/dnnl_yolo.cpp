@@ -224,6 +224,12 @@ DnnlYoloNet::DnnlYoloNet(std::array<DnnlConv, kLayers> layers, int anchors, int 
   impl_->layers = std::move(layers);
   impl_->anchors = anchors;
   impl_->depth = depth;
+  // bf16 on a CPU oneDNN cannot run it on: say so now, not at the first
+  // frame (the camera pipeline turns a detector's throw into empty frames).
+  if (impl_->bf16) {
+    impl_->plan(32, 32);
+    impl_->plans.clear();
+  }
 }
 
 DnnlYoloNet::~DnnlYoloNet() = default;
