@@ -171,6 +171,26 @@ void ConeGridMap::integrate(const std::vector<ConeObservation>& world, const Map
   }
 }
 
+ObservedColor ConeGridMap::colour_of(const std::array<double, kClasses>& col, double* p_left,
+                                     double* p_right) {
+  // Orange against a boundary colour by the evidence that can tell them
+  // apart: the camera's classes, the LiDAR's height test and its colour CNN
+  // where the height test would have found a big cone. Farther, a big cone
+  // looks small to the LiDAR and its CNN votes only for the side: at a start
+  // gate ~20 m of such votes came in per lap (a big orange cone of
+  // autocross_c, 10 laps: 797.7 big orange, 782.5 + 157.3 from the CNN beyond
+  // 10 m, 0.7 from the camera), and outvoted the height test. The side
+  // itself comes from all the evidence.
+  const double left = col[0] + col[4], right = col[1] + col[5];
+  const double lr = left + right;
+  if (col[2] + col[3] > col[0] + col[1])
+    return col[3] >= col[2] ? ObservedColor::BigOrange : ObservedColor::SmallOrange;
+  if (!(lr > 0.0)) return ObservedColor::Unknown;
+  if (p_left) *p_left = left / lr;
+  if (p_right) *p_right = right / lr;
+  return left >= right ? ObservedColor::Left : ObservedColor::Right;
+}
+
 MappedCone ConeGridMap::make_cone(const std::vector<Key>& cells) const {
   double sw = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0, peak = 0.0;
   std::array<double, kClasses> col{};
@@ -198,24 +218,7 @@ MappedCone ConeGridMap::make_cone(const std::vector<Key>& cells) const {
   m.peak_log_odds = peak;
   m.cells = static_cast<int>(cells.size());
   m.mass = sw;
-  // Orange against a boundary colour by the evidence that can tell them
-  // apart: the camera's classes, the LiDAR's height test and its colour CNN
-  // where the height test would have found a big cone. Farther, a big cone
-  // looks small to the LiDAR and its CNN votes only for the side: at a start
-  // gate ~20 m of such votes came in per lap (a big orange cone of
-  // autocross_c, 10 laps: 797.7 big orange, 782.5 + 157.3 from the CNN beyond
-  // 10 m, 0.7 from the camera), and outvoted the height test. The side
-  // itself comes from all the evidence.
-  const double left = col[0] + col[4], right = col[1] + col[5];
-  const double lr = left + right;
-  const double orange = col[2] + col[3];
-  if (orange > col[0] + col[1]) {
-    m.color = col[3] >= col[2] ? ObservedColor::BigOrange : ObservedColor::SmallOrange;
-  } else if (lr > 0.0) {
-    m.p_left = left / lr;
-    m.p_right = right / lr;
-    m.color = m.p_left >= m.p_right ? ObservedColor::Left : ObservedColor::Right;
-  }
+  m.color = colour_of(col, &m.p_left, &m.p_right);
   return m;
 }
 
@@ -364,14 +367,25 @@ ConeGridMap::Raster ConeGridMap::raster() const {
         const std::size_t row = static_cast<std::size_t>(r.height - 1 - (by + j));
         const std::size_t dst = row * r.width + (bx + i);
         r.log_odds[dst] = t.s[src];
-        const auto& c = t.colour[src];
         if (t.s[src] >= cfg_.occupied_log_odds) {
-          const float orange = c[2] + c[3];
-          const float left = c[0] + c[4], right = c[1] + c[5];
-          if (orange > c[0] + c[1])
-            r.color_class[dst] = c[3] >= c[2] ? 4 : 3;
-          else if (left + right > 0.0f)
-            r.color_class[dst] = left >= right ? 1 : 2;
+          std::array<double, kClasses> c{};
+          std::copy(t.colour[src].begin(), t.colour[src].end(), c.begin());
+          switch (colour_of(c)) {
+            case ObservedColor::Left:
+              r.color_class[dst] = 1;
+              break;
+            case ObservedColor::Right:
+              r.color_class[dst] = 2;
+              break;
+            case ObservedColor::SmallOrange:
+              r.color_class[dst] = 3;
+              break;
+            case ObservedColor::BigOrange:
+              r.color_class[dst] = 4;
+              break;
+            default:
+              break;
+          }
         }
       }
   }

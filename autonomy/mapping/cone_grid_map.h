@@ -149,6 +149,10 @@ class ConeGridMap {
   Tile& tile(std::int32_t tx, std::int32_t ty);
   const Tile* find_tile(std::int32_t tx, std::int32_t ty) const;
   MappedCone make_cone(const std::vector<Key>& cells) const;
+  // The colour of summed evidence (a blob's or a cell's), and the boundary
+  // classes' normalised belief when it is Left or Right.
+  static ObservedColor colour_of(const std::array<double, kClasses>& col, double* p_left = nullptr,
+                                 double* p_right = nullptr);
   std::int32_t cell_index(double v) const;
   float* cell(std::int32_t cx, std::int32_t cy, std::array<float, kClasses>** colour);
   const float* cell(std::int32_t cx, std::int32_t cy,

@@ -57,6 +57,7 @@ struct DnnlYoloNet::Impl {
     memory mem;
   };
   bool bf16 = false;
+  std::array<std::uint16_t, 256> u8_to_bf16{};  // bf16: the input's u8 / 255
   struct Conv {
     dnnl::convolution_forward prim;
     memory weights, bias, scratch;
@@ -227,6 +228,8 @@ DnnlYoloNet::DnnlYoloNet(std::array<DnnlConv, kLayers> layers, int anchors, int 
   // bf16 on a CPU oneDNN cannot run it on: say so now, not at the first
   // frame (the camera pipeline turns a detector's throw into empty frames).
   if (impl_->bf16) {
+    for (int i = 0; i < 256; ++i)
+      impl_->u8_to_bf16[static_cast<std::size_t>(i)] = to_bf16(static_cast<float>(i) / 255.0f);
     impl_->plan(32, 32);
     impl_->plans.clear();
   }
@@ -252,10 +255,8 @@ std::array<DnnlYoloNet::Head, 2> DnnlYoloNet::forward(const unsigned char* rgb, 
   // As to_float(): u8 -> float, divided by 255 (IEEE division, as torch's div).
   const std::size_t n = static_cast<std::size_t>(h) * w * 3;
   if (m.bf16) {
-    std::uint16_t lut[256];
-    for (int i = 0; i < 256; ++i) lut[i] = to_bf16(static_cast<float>(i) / 255.0f);
     std::uint16_t* x = p.act[0].b.data();
-    for (std::size_t i = 0; i < n; ++i) x[i] = lut[rgb[i]];
+    for (std::size_t i = 0; i < n; ++i) x[i] = m.u8_to_bf16[rgb[i]];
   } else {
     float* x = p.act[0].v.data();
     for (std::size_t i = 0; i < n; ++i) x[i] = static_cast<float>(rgb[i]) / 255.0f;
