@@ -10,6 +10,15 @@ namespace shark::autonomy {
 
 namespace {
 
+// Raster::color_class of a map colour: 0 none, 1 left, 2 right, 3 small
+// orange, 4 big orange, the order of ObservedColor.
+static_assert(static_cast<int>(ObservedColor::Unknown) == 0 &&
+              static_cast<int>(ObservedColor::Left) == 1 &&
+              static_cast<int>(ObservedColor::Right) == 2 &&
+              static_cast<int>(ObservedColor::SmallOrange) == 3 &&
+              static_cast<int>(ObservedColor::BigOrange) == 4);
+std::uint8_t raster_class(ObservedColor c) { return static_cast<std::uint8_t>(c); }
+
 std::int32_t floor_div(std::int32_t a, std::int32_t b) {
   return a >= 0 ? a / b : -((-a + b - 1) / b);
 }
@@ -370,22 +379,7 @@ ConeGridMap::Raster ConeGridMap::raster() const {
         if (t.s[src] >= cfg_.occupied_log_odds) {
           std::array<double, kClasses> c{};
           std::copy(t.colour[src].begin(), t.colour[src].end(), c.begin());
-          switch (colour_of(c)) {
-            case ObservedColor::Left:
-              r.color_class[dst] = 1;
-              break;
-            case ObservedColor::Right:
-              r.color_class[dst] = 2;
-              break;
-            case ObservedColor::SmallOrange:
-              r.color_class[dst] = 3;
-              break;
-            case ObservedColor::BigOrange:
-              r.color_class[dst] = 4;
-              break;
-            default:
-              break;
-          }
+          r.color_class[dst] = raster_class(colour_of(c));
         }
       }
   }
