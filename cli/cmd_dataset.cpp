@@ -2,6 +2,7 @@
 // detects on random generated tracks (scenarios/dataset.h).
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -35,7 +36,9 @@ const char* kHelp =
     "  --max-range R          cones up to R m from the car (default 20)\n"
     "  --lidar vlp16|hdl32|os64  sensor preset (default vlp16)\n"
     "  --width A:B            each track's width from A..B m (default 3:5; A alone fixes it)\n"
-    "  --cone-spacing A:B     each track's cone spacing from A..B m (default 3:5)\n";
+    "  --cone-spacing A:B     each track's cone spacing from A..B m (default 3:5)\n"
+    "  --jobs N               worker processes, each taking every N-th track (default 1;\n"
+    "                         the same colour.bin bytes for any N)\n";
 
 }  // namespace
 
@@ -85,6 +88,8 @@ int cmd_dataset(int argc, char** argv) {
         to_range(k, a.value(), cfg.width_min_m, cfg.width_max_m);
       } else if (k == "--cone-spacing") {
         to_range(k, a.value(), cfg.spacing_min_m, cfg.spacing_max_m);
+      } else if (k == "--jobs") {
+        cfg.jobs = job_count(k, a.value());
       } else {
         a.unknown();
       }
@@ -144,7 +149,11 @@ int cmd_dataset(int argc, char** argv) {
            << "unmatched detections by the side of the centerline they stand on.\n";
     std::printf("%s: %zu samples from %d tracks (%zu cones, left %.1f %%, right %.1f %%)\n",
                 bin.c_str(), st.samples, cfg.tracks, st.cones, lf, st.cones ? 100.0 - lf : 0.0);
-    std::printf("%.0f samples/s (%.2f s)\n", rate, st.wall_s);
+    if (cfg.jobs > 1)
+      std::printf("%.0f samples/s (%.2f s, %d jobs)\n", rate, st.wall_s,
+                  std::min(cfg.jobs, cfg.tracks));
+    else
+      std::printf("%.0f samples/s (%.2f s)\n", rate, st.wall_s);
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "shark dataset: %s\n", e.what());

@@ -1,11 +1,16 @@
 #include "scenarios/dataset.h"
 
+#include "scenarios/track_workers.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <stdexcept>
+#include <string>
+#include <type_traits>
 
 namespace shark::scenarios {
 
@@ -203,40 +208,66 @@ std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetC
   if (!(cfg.max_range_m > 0.0)) throw std::invalid_argument("dataset: max_range_m must be > 0");
   if (!(cfg.match_radius_m > 0.0))
     throw std::invalid_argument("dataset: match_radius_m must be > 0");
+  if (cfg.jobs < 1) throw std::invalid_argument("dataset: jobs must be >= 1");
   dataset_track_generator(cfg, cfg.seed);  // checks the layout ranges before any work
   const auto wall0 = std::chrono::steady_clock::now();
   ColourDatasetStats st;
   std::vector<autonomy::ColourSample> samples;
   ColourDatasetConfig lcfg = cfg;  // the detector's calibration = the preset's mount
   lcfg.detector.mount = sim::lidar_preset(cfg.drive.lidar_preset).mount;
-  const autonomy::LidarConeDetectorConfig& det_cfg = lcfg.detector;
-  for (int i = 0; i < cfg.tracks; ++i) {
+  // One track's samples, then its two counters, as bytes (a worker's
+  // result; ColourSample is plain data).
+  static_assert(std::is_trivially_copyable_v<autonomy::ColourSample>);
+  auto one_track = [&lcfg, &cfg](int i) {
+    const autonomy::LidarConeDetectorConfig& det_cfg = lcfg.detector;
     const std::uint64_t seed = cfg.seed + static_cast<std::uint64_t>(i);
     const tracks::Track track = tracks::generate_track(seed, dataset_track_generator(cfg, seed));
     // The noise of a track depends on its seed only, so a track's samples do
-    // not change with how many tracks come before it.
+    // not change with how many tracks come before it (or which worker made
+    // them).
     Rng rng(seed ^ 0xC0105DA7A5E7ull);
     autonomy::LidarConeDetector detector(det_cfg);
-    int from_track = 0;
-    drive_track(
-        track, cfg.drive, rng,
-        [&](const autonomy::LidarScan& scan, const PoseAt& pose, const sim::World& w) {
-          // Deskewed with the car's velocity, as the stack does with the
-          // EKF's: the cones are then in the body frame at the stamp.
-          const sim::VehicleState& v = w.vehicle();  // one revolution after the stamp
-          const autonomy::ConeObservations obs =
-              detector.detect(scan, Eigen::Vector3d(v.vx_mps, v.vy_mps, v.yaw_rate_radps));
-          autonomy::ColourSample smp;
-          if (make_colour_sample(obs.cones, pose, track, w.cones(), lcfg, smp, &st.unmatched)) {
-            samples.push_back(smp);
-            ++from_track;
-          } else {
-            ++st.empty_scans;
-          }
-          return cfg.samples_per_track == 0 || from_track < cfg.samples_per_track;
-        });
+    std::vector<autonomy::ColourSample> mine;
+    std::uint64_t counts[2] = {0, 0};  // unmatched, empty scans
+    drive_track(track, cfg.drive, rng,
+                [&](const autonomy::LidarScan& scan, const PoseAt& pose, const sim::World& w) {
+                  // Deskewed with the car's velocity, as the stack does with the
+                  // EKF's: the cones are then in the body frame at the stamp.
+                  const sim::VehicleState& v = w.vehicle();  // one revolution after the stamp
+                  const autonomy::ConeObservations obs =
+                      detector.detect(scan, Eigen::Vector3d(v.vx_mps, v.vy_mps, v.yaw_rate_radps));
+                  autonomy::ColourSample smp;
+                  std::size_t unmatched = 0;
+                  if (make_colour_sample(obs.cones, pose, track, w.cones(), lcfg, smp, &unmatched))
+                    mine.push_back(smp);
+                  else
+                    ++counts[1];
+                  counts[0] += unmatched;
+                  return cfg.samples_per_track == 0 ||
+                         static_cast<int>(mine.size()) < cfg.samples_per_track;
+                });
+    std::string out(sizeof counts + mine.size() * sizeof(autonomy::ColourSample), '\0');
+    std::memcpy(out.data(), counts, sizeof counts);
+    if (!mine.empty())
+      std::memcpy(out.data() + sizeof counts, mine.data(),
+                  mine.size() * sizeof(autonomy::ColourSample));
+    return out;
+  };
+  run_track_workers(cfg.tracks, cfg.jobs, one_track, [&](int i, std::string&& r) {
+    std::uint64_t counts[2];
+    if (r.size() < sizeof counts ||
+        (r.size() - sizeof counts) % sizeof(autonomy::ColourSample) != 0)
+      throw std::runtime_error("dataset: track " + std::to_string(i) + ": a result of " +
+                               std::to_string(r.size()) + " bytes is no whole sample list");
+    std::memcpy(counts, r.data(), sizeof counts);
+    st.unmatched += counts[0];
+    st.empty_scans += counts[1];
+    const std::size_t n = (r.size() - sizeof counts) / sizeof(autonomy::ColourSample);
+    const std::size_t at = samples.size();
+    samples.resize(at + n);
+    if (n > 0) std::memcpy(samples.data() + at, r.data() + sizeof counts, n * sizeof samples[0]);
     if (progress) progress(i + 1, cfg.tracks, samples.size());
-  }
+  });
   st.samples = samples.size();
   for (const auto& smp : samples)
     for (const std::uint8_t l : smp.label) {

@@ -97,6 +97,9 @@ struct ColourDatasetConfig {
   double min_forward_m = 0.0;   // "in front": body x above this [m]
   DriveConfig drive;
   autonomy::LidarConeDetectorConfig detector;  // its mount is set from the LiDAR preset
+  // Worker processes, each taking every jobs-th track (run_track_workers):
+  // the same samples in the same order for any count.
+  int jobs = 1;
 };
 
 struct ColourDatasetStats {

@@ -119,6 +119,30 @@ TEST_F(ColourDataset, SameSeedSameBytesAndTheFileReadsBack) {
   std::filesystem::remove_all(dir);
 }
 
+// Worker processes (--jobs) give the same samples in the same order and the
+// same counts as one process.
+TEST_F(ColourDataset, WorkersGiveTheSameSamplesAndCounts) {
+  for (const int jobs : {2, 3}) {
+    ColourDatasetConfig cfg = small_config();
+    cfg.jobs = jobs;  // 3: more workers than tracks
+    ColourDatasetStats st;
+    const auto got = generate_colour_dataset(cfg, {}, &st);
+    ASSERT_EQ(got.size(), samples_->size()) << jobs;
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].xy, (*samples_)[i].xy) << jobs << " " << i;
+      EXPECT_EQ(got[i].label, (*samples_)[i].label) << jobs << " " << i;
+      EXPECT_EQ(std::memcmp(got[i].range_m, (*samples_)[i].range_m, sizeof got[i].range_m), 0);
+    }
+    EXPECT_EQ(st.samples, stats_.samples);
+    EXPECT_EQ(st.cones, stats_.cones);
+    EXPECT_EQ(st.unmatched, stats_.unmatched);
+    EXPECT_EQ(st.empty_scans, stats_.empty_scans);
+  }
+  ColourDatasetConfig bad = small_config();
+  bad.jobs = 0;
+  EXPECT_THROW(generate_colour_dataset(bad), std::invalid_argument);
+}
+
 // Each track its own layout within the ranges, from its seed alone; equal
 // ends fix it; a bad range is refused before any work.
 TEST(ColourDatasetLayout, EachTrackDrawsItsWidthAndSpacingWithinTheRanges) {
