@@ -70,6 +70,8 @@ const char* kDetectorHelp =
     "                        stack's)\n"
     "  --band-blur S         Gaussian blur of the band, sigma in frame px (0: none)\n"
     "  --band-score-scale F  the band's scores times F (0 < F <= 1)\n"
+    "  --nms-iou F           boxes of one class overlapping more than F are merged\n"
+    "                        (YoloDetectorConfig::nms_iou; default: the stack's)\n"
     "  --band-union          every box of both passes, NMS alone merges them\n"
     "  --precision P         the network's arithmetic: auto (default: bf16 where the CPU\n"
     "                        has AVX-512 BF16, else f32) | f32 | bf16\n"
@@ -312,6 +314,10 @@ int eval_detector(int argc, char** argv) {
       dc.far_band_score_scale = to_double(k, v);
       if (!(dc.far_band_score_scale > 0.0 && dc.far_band_score_scale <= 1.0))
         throw std::runtime_error("--band-score-scale must be in (0, 1], got " + v);
+    } else if (k == "--nms-iou") {
+      dc.nms_iou = to_double(k, v);
+      if (!(dc.nms_iou > 0.0 && dc.nms_iou <= 1.0))
+        throw std::runtime_error("--nms-iou must be in (0, 1], got " + v);
     } else if (k == "--band-blur") {
       dc.far_band_blur_sigma_px = to_double(k, v);
       if (!(dc.far_band_blur_sigma_px >= 0.0 && dc.far_band_blur_sigma_px <= 10.0))
