@@ -32,7 +32,19 @@ foreach(src ${test_srcs})
     target_compile_definitions(${name} PRIVATE SHARK_CLI="$<TARGET_FILE:shark>")
     add_dependencies(${name} shark)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Every process that links the stack loads libtorch, whose start-up (its
+  # operator registry, ~290 shared objects) takes ~0.7 s here before main():
+  # one ctest entry per test case paid it ~380 times, ~250 of the suite's
+  # ~550 CPU seconds. The binaries of quick unit tests therefore run whole
+  # (one process, every case, gtest's own per-case output on failure); the
+  # closed-loop and batch binaries, whose cases take seconds to minutes, keep
+  # one entry per case so that ctest -j spreads them over the cores.
+  if(name MATCHES "^(scenario_|batch_)")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  else()
+    add_test(NAME ${name} COMMAND ${name})
+    set_tests_properties(${name} PROPERTIES TIMEOUT 600)
+  endif()
 endforeach()
 
 # The CLI's exit codes and files, through the binary itself.
