@@ -45,11 +45,13 @@ const char* kFig15Help =
     "                    track is replaced by {generate: {seed}} per track\n"
     "  --tracks N        held-out tracks (required)\n"
     "  --seed S          first track seed (default 1000000: far from the colour CNN's\n"
-    "                    training seeds 1-30 and the detector's 1-170)\n"
+    "                    training seeds 1-90 and the detector's 1-170)\n"
     "  --out DIR         output folder (default runs/fig15)\n"
     "  --bin-m B         range bin width in m, 1 or 2 (default 2), bins out to 20 m\n"
     "  --time-limit S    simulated seconds per track (default 300)\n"
     "  --set KEY=VALUE   override a scenario field (repeatable; as shark run)\n"
+    "  --jobs N          worker processes, each running every N-th track (default 1;\n"
+    "                    the same figures and files for any N)\n"
     "  --no-plot         skip fig15.png\n";
 
 const char* kDetectorHelp =
@@ -471,10 +473,12 @@ int eval_fig15(int argc, char** argv) {
       continue;
     }
     if (k != "--tracks" && k != "--seed" && k != "--out" && k != "--bin-m" && k != "--time-limit" &&
-        k != "--set")
+        k != "--set" && k != "--jobs")
       a.unknown();
     const std::string v = a.value();
-    if (k == "--tracks") {
+    if (k == "--jobs") {
+      cfg.jobs = job_count(k, v);
+    } else if (k == "--tracks") {
       tracks = to_int(k, v);
     } else if (k == "--seed") {
       seed = to_int(k, v);

@@ -3,13 +3,16 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "scenarios/batch/batch.h"
 #include "scenarios/config_io.h"
 #include "scenarios/runner/runner.h"
+#include "scenarios/track_workers.h"
 #include "sim/cone_sensor.h"
 
 namespace shark::scenarios {
@@ -159,12 +162,130 @@ void Fig15Probe::observe(const sim::World& world, const autonomy::Stack& stack) 
   prev_ = now;
 }
 
+namespace {
+
+// A track's record and curves as bytes (a worker's result) and back.
+struct Bytes {
+  std::string s;
+  template <class T>
+  void pod(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    s.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void str(const std::string& v) {
+    pod(static_cast<std::uint64_t>(v.size()));
+    s += v;
+  }
+};
+
+struct Reader {
+  const std::string& s;
+  std::size_t at = 0;
+  template <class T>
+  T pod() {
+    if (s.size() - at < sizeof(T))
+      throw std::runtime_error("fig15: a worker's result is cut short");
+    T v;
+    std::memcpy(&v, s.data() + at, sizeof v);
+    at += sizeof v;
+    return v;
+  }
+  std::string str() {
+    const auto n = pod<std::uint64_t>();
+    if (s.size() - at < n) throw std::runtime_error("fig15: a worker's result is cut short");
+    std::string v = s.substr(at, n);
+    at += n;
+    return v;
+  }
+};
+
+template <class Io, class Bin>
+void bin_counts(Io& io, Bin& b) {
+  if constexpr (std::is_same_v<Io, Bytes>) {
+    io.pod(b.matched), io.pod(b.coloured), io.pod(b.correct), io.pod(b.unmatched);
+  } else {
+    b.matched += io.template pod<std::size_t>();
+    b.coloured += io.template pod<std::size_t>();
+    b.correct += io.template pod<std::size_t>();
+    b.unmatched += io.template pod<std::size_t>();
+  }
+}
+
+std::string track_bytes(const Fig15Track& t, const Fig15Result& r) {
+  Bytes o;
+  o.pod(t.seed);
+  o.str(t.track);
+  o.str(t.result);
+  o.str(t.reason);
+  o.pod(t.laps);
+  o.pod(t.sim_time_s);
+  o.pod(t.frames);
+  const PerceptionSummary& p = t.perception;
+  o.str(p.cones);
+  o.pod(p.frames);
+  o.pod(p.mean_detections);
+  o.pod(p.matched);
+  o.pod(p.false_positives);
+  o.pod(p.coloured);
+  o.pod(p.colour_correct);
+  o.pod(p.coloured_10m);
+  o.pod(p.colour_correct_10m);
+  o.pod(p.position_rmse_m);
+  o.str(p.detector_precision);
+  for (const Fig15Curve& c : r.curves) {
+    o.pod(c.frames);
+    for (const Fig15Bin& b : c.bins) bin_counts(o, b);
+    bin_counts(o, c.near);
+    bin_counts(o, c.all);
+  }
+  return o.s;
+}
+
+// Reads a track's bytes: its record, and its curves added into r.
+Fig15Track add_track_bytes(const std::string& bytes, Fig15Result& r) {
+  Reader in{bytes};
+  Fig15Track t;
+  t.seed = in.pod<std::uint64_t>();
+  t.track = in.str();
+  t.result = in.str();
+  t.reason = in.str();
+  t.laps = in.pod<std::size_t>();
+  t.sim_time_s = in.pod<double>();
+  t.frames = in.pod<std::array<std::size_t, kFig15Sources>>();
+  PerceptionSummary& p = t.perception;
+  p.cones = in.str();
+  p.frames = in.pod<std::size_t>();
+  p.mean_detections = in.pod<double>();
+  p.matched = in.pod<std::size_t>();
+  p.false_positives = in.pod<std::size_t>();
+  p.coloured = in.pod<std::size_t>();
+  p.colour_correct = in.pod<std::size_t>();
+  p.coloured_10m = in.pod<std::size_t>();
+  p.colour_correct_10m = in.pod<std::size_t>();
+  p.position_rmse_m = in.pod<double>();
+  p.detector_precision = in.str();
+  for (Fig15Curve& c : r.curves) {
+    c.frames += in.pod<std::size_t>();
+    for (Fig15Bin& b : c.bins) bin_counts(in, b);
+    bin_counts(in, c.near);
+    bin_counts(in, c.all);
+  }
+  if (in.at != bytes.size()) throw std::runtime_error("fig15: a worker's result is too long");
+  return t;
+}
+
+}  // namespace
+
 Fig15Result run_fig15(const Fig15Config& cfg, const Fig15Progress& progress) {
   if (cfg.tracks < 1) throw std::runtime_error("fig15: tracks must be >= 1");
   if (!(cfg.time_limit_s > 0.0)) throw std::runtime_error("fig15: time_limit_s must be > 0");
+  if (cfg.jobs < 1) throw std::runtime_error("fig15: jobs must be >= 1");
   Fig15Result r = make_fig15_result(cfg);
   const int n = cfg.replace_track ? cfg.tracks : 1;
-  for (int i = 0; i < n; ++i) {
+  // One track's run into a result of its own (the counts are sums, so the
+  // tracks' results add up to one run after another).
+  auto one_track = [&cfg](int i) {
+    Fig15Result mine = make_fig15_result(cfg);
     Scenario sc = cfg.scenario;
     sc.time_limit_s = cfg.time_limit_s;
     Fig15Track rec;
@@ -176,9 +297,7 @@ Fig15Result run_fig15(const Fig15Config& cfg, const Fig15Progress& progress) {
       rec.seed = sc.track.generate_seed;
     }
     const tracks::Track track = make_track(sc);
-    std::array<std::size_t, kFig15Sources> before{};
-    for (std::size_t s = 0; s < kFig15Sources; ++s) before[s] = r.curves[s].frames;
-    Fig15Probe probe(cfg, track, r);
+    Fig15Probe probe(cfg, track, mine);
     const RunOutcome o = simulate(sc, track, {}, [&](const StepView& v) {
       probe.observe(v.world, v.stack);
       return true;
@@ -189,10 +308,13 @@ Fig15Result run_fig15(const Fig15Config& cfg, const Fig15Progress& progress) {
     rec.laps = o.laps.size();
     rec.sim_time_s = o.sim_time_s;
     rec.perception = o.perception;
-    for (std::size_t s = 0; s < kFig15Sources; ++s) rec.frames[s] = r.curves[s].frames - before[s];
-    r.tracks.push_back(rec);
-    if (progress) progress(i + 1, n, rec);
-  }
+    for (std::size_t s = 0; s < kFig15Sources; ++s) rec.frames[s] = mine.curves[s].frames;
+    return track_bytes(rec, mine);
+  };
+  run_track_workers(n, cfg.jobs, one_track, [&](int i, std::string&& bytes) {
+    r.tracks.push_back(add_track_bytes(bytes, r));
+    if (progress) progress(i + 1, n, r.tracks.back());
+  });
   return r;
 }
 

@@ -55,6 +55,9 @@ struct Fig15Config {
   double match_radius_m = 0.5;        // [m] detection <-> true cone
   double map_radius_m = 20.0;         // [m] mapped cones this near the car are judged
   double near_m = 10.0;               // [m] the "within 10 m" total (the paper's figure)
+  // Worker processes, each running every jobs-th track (run_track_workers):
+  // the same figures and files for any count.
+  int jobs = 1;
 };
 
 struct Fig15Bin {

@@ -177,6 +177,29 @@ TEST(Fig15, SameSeedsSameCsvBytes) {
   EXPECT_GT(a.size(), 1000u);
 }
 
+// Worker processes (--jobs) give the same figures, track records and files
+// as one process.
+TEST(Fig15, WorkersGiveTheSameFigures) {
+  Fig15Config cfg;
+  cfg.scenario =
+      load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/full_stack_test_field.yaml");
+  cfg.tracks = 3;
+  cfg.time_limit_s = 6.5;
+  const Fig15Result one = run_fig15(cfg);
+  cfg.jobs = 2;
+  std::vector<int> order;
+  const Fig15Result two =
+      run_fig15(cfg, [&order](int done, int, const Fig15Track&) { order.push_back(done); });
+  EXPECT_EQ(order, (std::vector<int>{1, 2, 3}));
+  EXPECT_EQ(fig15_csv(one), fig15_csv(two));
+  cfg.jobs = 1;
+  EXPECT_EQ(fig15_json(one, cfg), fig15_json(two, cfg));
+  ASSERT_EQ(two.tracks.size(), 3u);
+  EXPECT_GT(two.tracks[2].perception.frames, 0u);
+  cfg.jobs = 0;
+  EXPECT_THROW(run_fig15(cfg), std::runtime_error);
+}
+
 TEST(Fig15, BinsAndBadConfig) {
   Fig15Config cfg;
   cfg.bin_m = 1.0;
