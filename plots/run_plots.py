@@ -217,13 +217,49 @@ def plot_localization_error(run, out_path):
 
 def make_plots(runs, out_dir):
     os.makedirs(out_dir, exist_ok=True)
-    plot_trajectory(runs, os.path.join(out_dir, "trajectory.png"))
+    tasks = [lambda: plot_trajectory(runs, os.path.join(out_dir, "trajectory.png"))]
     if len(runs) == 1:
-        plot_localization(runs[0], os.path.join(out_dir, "localization.png"))
-        plot_localization_error(runs[0], os.path.join(out_dir, "localization_error.png"))
+        tasks.append(lambda: plot_localization(runs[0], os.path.join(out_dir, "localization.png")))
+        tasks.append(lambda: plot_localization_error(
+            runs[0], os.path.join(out_dir, "localization_error.png")))
     for column, ylabel, name in SERIES:
         if any(column in r["cols"] for r in runs):  # runs from before rear_slip lack it
-            plot_series(runs, column, ylabel, os.path.join(out_dir, name))
+            tasks.append(lambda column=column, ylabel=ylabel, name=name: plot_series(
+                runs, column, ylabel, os.path.join(out_dir, name)))
+    run_split(tasks)
+
+
+def run_split(tasks):
+    """Runs the figures in two processes where there are two cores (each
+    figure is drawn on its own, so the files are the same either way): a
+    forked child takes every second one. Raises when the child failed."""
+    if len(tasks) < 2 or (os.cpu_count() or 1) < 2 or not hasattr(os, "fork"):
+        for t in tasks:
+            t()
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        code = 0
+        try:
+            for t in tasks[1::2]:
+                t()
+        except BaseException:  # reported here, the parent sees the status
+            import traceback
+            traceback.print_exc()
+            code = 1
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+    try:
+        for t in tasks[0::2]:
+            t()
+    finally:
+        _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError("a plotting process failed (status %d)" % status)
 
 
 def main(argv):
