@@ -37,8 +37,8 @@ const char* kHelp =
     "  --lidar vlp16|hdl32|os64  sensor preset (default vlp16)\n"
     "  --width A:B            each track's width from A..B m (default 3:5; A alone fixes it)\n"
     "  --cone-spacing A:B     each track's cone spacing from A..B m (default 3:5)\n"
-    "  --jobs N               worker processes, each taking every N-th track (default 1;\n"
-    "                         the same colour.bin bytes for any N)\n";
+    "  --jobs N               worker processes, each taking every N-th track (default: all\n"
+    "                         cores; the same colour.bin bytes for any N; 1: this process)\n";
 
 }  // namespace
 
@@ -53,6 +53,7 @@ int cmd_dataset(int argc, char** argv) {
       throw std::runtime_error("dataset: unknown kind '" + std::string(argv[0]) +
                                "' (colour or camera; see shark dataset --help)");
     scenarios::ColourDatasetConfig cfg;
+    cfg.jobs = default_jobs();
     long long tracks = -1, seed = 1, spt = 0, every = 1;
     std::string out;
     for (ArgWalker a(argc - 1, argv + 1, "dataset colour"); a.next();) {

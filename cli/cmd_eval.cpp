@@ -50,8 +50,8 @@ const char* kFig15Help =
     "  --bin-m B         range bin width in m, 1 or 2 (default 2), bins out to 20 m\n"
     "  --time-limit S    simulated seconds per track (default 300)\n"
     "  --set KEY=VALUE   override a scenario field (repeatable; as shark run)\n"
-    "  --jobs N          worker processes, each running every N-th track (default 1;\n"
-    "                    the same figures and files for any N)\n"
+    "  --jobs N          worker processes, each running every N-th track (default: all\n"
+    "                    cores; the same figures and files for any N; 1: this process)\n"
     "  --no-plot         skip fig15.png\n";
 
 const char* kDetectorHelp =
@@ -456,6 +456,7 @@ int eval_fig15(int argc, char** argv) {
   std::vector<std::string> sets;
   bool plot = true;
   scenarios::Fig15Config cfg;
+  cfg.jobs = default_jobs();
   for (ArgWalker a(argc, argv, "eval fig15"); a.next();) {
     const std::string& k = a.arg();
     if (a.is_help()) {

@@ -32,9 +32,9 @@ expect 0 "track convert" -- "$shark" track convert "$tmp/g.yaml" "$tmp/g.csv"
 expect 0 "converted track passes the check" -- "$shark" track check "$tmp/g.csv"
 expect 0 "compare" -- "$shark" compare "$tmp/pass" "$tmp/fail" --out "$tmp/cmp"
 expect 2 "compare of a folder without a report" -- "$shark" compare "$tmp" --out "$tmp/cmp2"
-expect 0 "dataset colour" -- "$shark" dataset colour --tracks 2 --samples-per-track 5 --scan-every 3 --out "$tmp/d1"
+expect 0 "dataset colour in this process" -- "$shark" dataset colour --tracks 2 --samples-per-track 5 --scan-every 3 --jobs 1 --out "$tmp/d1"
 expect 0 "dataset colour in 2 worker processes" -- "$shark" dataset colour --tracks 2 --samples-per-track 5 --scan-every 3 --jobs 2 --out "$tmp/d2"
-cmp -s "$tmp/d1/colour.bin" "$tmp/d2/colour.bin" || { echo "FAIL: dataset colour --jobs 2 gave other bytes"; fails=$((fails + 1)); }
+cmp -s "$tmp/d1/colour.bin" "$tmp/d2/colour.bin" || { echo "FAIL: dataset colour --jobs 2 gave other bytes than --jobs 1"; fails=$((fails + 1)); }
 expect 2 "dataset colour --jobs 0" -- "$shark" dataset colour --tracks 2 --jobs 0 --out "$tmp/d3"
 for verb in "run" "compare" "track" "track generate" "track check" "track render" "track convert"; do
   expect 0 "shark $verb --help" -- "$shark" $verb --help
