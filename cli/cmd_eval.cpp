@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -99,6 +100,7 @@ const char* kColourHelp =
     "  --lidar PRESET      vlp16|hdl32|os64 (default vlp16)\n"
     "  --width A:B         each track's width from A..B m (default 3:5; A alone fixes it)\n"
     "  --cone-spacing A:B  each track's cone spacing from A..B m (default 3:5)\n"
+    "  --jobs N            worker processes making the samples (default: all cores)\n"
     "  --csv FILE          also write the table as CSV\n";
 
 const char* kLidarHelp =
@@ -155,6 +157,7 @@ int eval_colour(int argc, char** argv) {
   Common c;
   std::string model;
   scenarios::ColourDatasetConfig cfg;
+  cfg.jobs = default_jobs();
   for (ArgWalker a(argc, argv, "eval colour"); a.next();) {
     const std::string& k = a.arg();
     if (a.is_help()) {
@@ -181,6 +184,8 @@ int eval_colour(int argc, char** argv) {
       to_range(k, v, cfg.width_min_m, cfg.width_max_m);
     } else if (k == "--cone-spacing") {
       to_range(k, v, cfg.spacing_min_m, cfg.spacing_max_m);
+    } else if (k == "--jobs") {
+      cfg.jobs = job_count(k, v);
     } else {
       a.unknown();
     }
@@ -188,7 +193,11 @@ int eval_colour(int argc, char** argv) {
   if (model.empty()) throw std::runtime_error("eval colour: MODEL is required");
   check(c, "eval colour");
   sim::lidar_preset(cfg.drive.lidar_preset);
-  const autonomy::ColourNet net(model);
+  // Loaded (and checked) before the samples are made, but by a process of
+  // its own: the workers fork from this one before libtorch has started
+  // any threads.
+  if (!std::filesystem::exists(model))
+    throw std::runtime_error("eval colour: model " + model + " not found");
   cfg.tracks = static_cast<int>(c.tracks);
   cfg.seed = static_cast<std::uint64_t>(c.seed);
   cfg.drive.scan_every = c.every > 0 ? static_cast<int>(c.every) : 1;
@@ -197,6 +206,7 @@ int eval_colour(int argc, char** argv) {
     if (tty) std::fprintf(stderr, "\rtrack %d/%d, %zu samples", d, n, s);
   });
   if (tty) std::fprintf(stderr, "\n");
+  const autonomy::ColourNet net(model);
   const scenarios::ColourEvalResult r = scenarios::eval_colour(net, samples);
   std::printf("colour accuracy, %zu samples from %d held-out tracks (seeds %lld..%lld)\n",
               r.samples, cfg.tracks, c.seed, c.seed + c.tracks - 1);
