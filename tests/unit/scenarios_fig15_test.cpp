@@ -136,12 +136,19 @@ void check_files(const Fig15Config& cfg, const Fig15Result& r) {
   fs::remove_all(dir);
 }
 
-TEST(Fig15, ShortRunOfTheWholeStack) {
+// The default scenario (the whole stack on the test field's sensors) on
+// `tracks` generated tracks, each run cut at time_limit_s.
+Fig15Config full_stack(int tracks, double time_limit_s) {
   Fig15Config cfg;
   cfg.scenario =
       load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/full_stack_test_field.yaml");
-  cfg.tracks = 1;
-  cfg.time_limit_s = 12.0;
+  cfg.tracks = tracks;
+  cfg.time_limit_s = time_limit_s;
+  return cfg;
+}
+
+TEST(Fig15, ShortRunOfTheWholeStack) {
+  Fig15Config cfg = full_stack(1, 12.0);
   const Fig15Result r = run_fig15(cfg);
   {
     SCOPED_TRACE("track record");
@@ -166,11 +173,7 @@ TEST(Fig15, ShortRunOfTheWholeStack) {
 }
 
 TEST(Fig15, SameSeedsSameCsvBytes) {
-  Fig15Config cfg;
-  cfg.scenario =
-      load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/full_stack_test_field.yaml");
-  cfg.tracks = 1;
-  cfg.time_limit_s = 6.5;  // 65 scans and frames, 1 s of driving
+  Fig15Config cfg = full_stack(1, 6.5);  // 65 scans and frames, 1 s of driving
   const std::string a = fig15_csv(run_fig15(cfg));
   const std::string b = fig15_csv(run_fig15(cfg));
   EXPECT_EQ(a, b);
@@ -180,11 +183,7 @@ TEST(Fig15, SameSeedsSameCsvBytes) {
 // Worker processes (--jobs) give the same figures, track records and files
 // as one process.
 TEST(Fig15, WorkersGiveTheSameFigures) {
-  Fig15Config cfg;
-  cfg.scenario =
-      load_scenario(std::string(SHARK_SOURCE_DIR) + "/scenarios/full_stack_test_field.yaml");
-  cfg.tracks = 3;
-  cfg.time_limit_s = 6.5;
+  Fig15Config cfg = full_stack(3, 6.5);
   const Fig15Result one = run_fig15(cfg);
   cfg.jobs = 2;
   std::vector<int> order;
