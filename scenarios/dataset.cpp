@@ -1,7 +1,5 @@
 #include "scenarios/dataset.h"
 
-#include "scenarios/track_workers.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+
+#include "scenarios/track_workers.h"
 
 namespace shark::scenarios {
 
