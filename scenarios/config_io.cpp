@@ -370,8 +370,6 @@ const Table<autonomy::PlannerConfig>& planner_table() {
       integer("max_points", &P::max_points, 2, 10000, "midpoints in a walk"),
       integer("min_sightings", &P::min_sightings, 1, 1000,
               "frames that must see a cone before the path uses it"),
-      real("min_side_evidence", &P::min_side_evidence, 0.0, 1.0, "",
-           "raw detections: |sum p_left - p_right| per sighting a side needs"),
   };
   return t;
 }

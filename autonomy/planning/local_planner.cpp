@@ -30,10 +30,6 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
   const auto boundary = [](ObservedColor k) {
     return k == ObservedColor::Left || k == ObservedColor::Right;
   };
-  // A boundary cone with a side to pair by (see min_side_evidence).
-  const auto sided = [this](const Remembered& m) {
-    return cfg_.fused_input || std::abs(m.side_votes) >= cfg_.min_side_evidence * m.hits;
-  };
   for (const ConeObservation& o : frame.cones) {
     if (o.color == ObservedColor::Unknown) continue;
     const double wx = state.x_m + c * o.x_m - s * o.y_m;
@@ -73,7 +69,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
   const double range2 = cfg_.max_range_m * cfg_.max_range_m;
   for (const Remembered& m : memory_) {
     const double dx = m.x_m - state.x_m, dy = m.y_m - state.y_m;
-    if (m.hits < cfg_.min_sightings || (boundary(m.color) && !sided(m))) continue;
+    if (m.hits < cfg_.min_sightings) continue;
     if (dx * dx + dy * dy > range2 || body_x(m.x_m, m.y_m) < -3.0) continue;
     if (m.color == ObservedColor::Left) cones_.push_back({m.x_m, m.y_m, 0, false});
     if (m.color == ObservedColor::Right) cones_.push_back({m.x_m, m.y_m, 1, false});
@@ -94,7 +90,7 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
   const bool any_orange = std::any_of(memory_.begin(), memory_.end(),
                                       [](const Remembered& m) { return is_orange(m.color); });
   for (const Remembered& m : memory_)
-    if (any_orange && boundary(m.color) && m.hits >= cfg_.min_sightings && sided(m))
+    if (any_orange && boundary(m.color) && m.hits >= cfg_.min_sightings)
       sides_.push_back({m.x_m, m.y_m, m.color == ObservedColor::Left ? 0 : 1, false});
   const double span2 = cfg_.orange_boundary_span_m * cfg_.orange_boundary_span_m;
   // The nearest same-side cone of sides_[i] within the span (sides_.size()

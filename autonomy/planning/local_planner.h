@@ -60,15 +60,6 @@ struct PlannerConfig {
   // the map had it left at p_left 0.7-0.8, and hooked the path's end). The
   // stack sets it when the map is on.
   bool fused_input = false;
-  // Raw detections only (not fused_input): a remembered boundary cone whose
-  // side evidence is contradictory, |summed p_left - p_right| below this
-  // times its sightings, has no side to pair by, and is left out as an
-  // unknown cone is. A truncated big orange cone of a start gate read once
-  // as right and once as left (votes -0.24 over 2 sightings) stood as a
-  // right cone in the left boundary, paired across the lane and hooked the
-  // path into the cones (camera_cones_test_field seed 12). Consistent
-  // detections give ~0.9 a sighting. 0: every side is taken.
-  double min_side_evidence = 0.3;
 };
 
 class LocalPlanner {

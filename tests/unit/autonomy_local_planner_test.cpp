@@ -300,49 +300,6 @@ TEST(LocalPlanner, FusedInputTakesTheLatestColour) {
   }
 }
 
-// Raw detections: a boundary cone whose side evidence contradicts itself
-// (seen as left once, as right the next time, each barely) has no side, and
-// the planner leaves it out; consistent evidence keeps it, and the map's
-// fused cones are taken as they come. Here every cone of a one-sided corridor
-// is such a cone: no path from them, where the same cones seen consistently
-// give the offset path. (camera_cones_test_field seed 12 with a retrained
-// detector: a truncated start-gate cone read right, then left, paired across
-// the lane as a right cone and hooked the path into the left boundary.)
-TEST(LocalPlanner, ContradictorySideEvidenceLeavesTheConeOut) {
-  const auto left_only = corridor(1.5, true, false);
-  // Frame i: every cone Left (p 0.55 / 0.40) on even frames, Right (0.40 /
-  // 0.55) on odd ones, or Left at 0.9 / 0.05 throughout when consistent.
-  auto frame = [&](int i, bool consistent) {
-    ConeObservations o = observe(left_only, 0.0, 0.0, 0.0, 0.1 * i);
-    for (ConeObservation& k : o.cones) {
-      const bool right = !consistent && i % 2 == 1;
-      k.color = right ? ObservedColor::Right : ObservedColor::Left;
-      k.p_left = consistent ? 0.9 : (right ? 0.40 : 0.55);
-      k.p_right = consistent ? 0.05 : (right ? 0.55 : 0.40);
-    }
-    return o;
-  };
-  struct Case {
-    bool consistent, fused;
-    double min_evidence;
-    bool path;
-  };
-  for (const Case c : {Case{false, false, 0.3, false}, Case{false, false, 0.0, true},
-                       Case{true, false, 0.3, true}, Case{false, true, 0.3, true}}) {
-    PlannerConfig cfg;
-    cfg.min_side_evidence = c.min_evidence;
-    cfg.fused_input = c.fused;
-    LocalPlanner planner(cfg);
-    bool ok = false;
-    for (int i = 0; i < 4; ++i) ok = planner.update(pose(0.0, 0.0, 0.0), frame(i, c.consistent));
-    EXPECT_EQ(ok, c.path) << "consistent " << c.consistent << " fused " << c.fused
-                          << " min_side_evidence " << c.min_evidence;
-    if (ok) {
-      EXPECT_GE(path_length(planner.path()), 10.0);
-    }
-  }
-}
-
 // The first pair in view 7 m ahead (a camera misses the cones beside the
 // car): no path within the default 6 m first step, a path from the car
 // through that pair with max_first_step_m 8.
