@@ -1,14 +1,13 @@
 #include "scenarios/dataset.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 
 #include "scenarios/track_workers.h"
 
@@ -215,9 +214,7 @@ std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetC
   std::vector<autonomy::ColourSample> samples;
   ColourDatasetConfig lcfg = cfg;  // the detector's calibration = the preset's mount
   lcfg.detector.mount = sim::lidar_preset(cfg.drive.lidar_preset).mount;
-  // One track's samples, then its two counters, as bytes (a worker's
-  // result; ColourSample is plain data).
-  static_assert(std::is_trivially_copyable_v<autonomy::ColourSample>);
+  // One track's two counters, then its samples, as a worker's result.
   auto one_track = [&lcfg, &cfg](int i) {
     const autonomy::LidarConeDetectorConfig& det_cfg = lcfg.detector;
     const std::uint64_t seed = cfg.seed + static_cast<std::uint64_t>(i);
@@ -228,7 +225,7 @@ std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetC
     Rng rng(seed ^ 0xC0105DA7A5E7ull);
     autonomy::LidarConeDetector detector(det_cfg);
     std::vector<autonomy::ColourSample> mine;
-    std::uint64_t counts[2] = {0, 0};  // unmatched, empty scans
+    std::array<std::uint64_t, 2> counts{};  // unmatched, empty scans
     drive_track(track, cfg.drive, rng,
                 [&](const autonomy::LidarScan& scan, const PoseAt& pose, const sim::World& w) {
                   // Deskewed with the car's velocity, as the stack does with the
@@ -246,26 +243,18 @@ std::vector<autonomy::ColourSample> generate_colour_dataset(const ColourDatasetC
                   return cfg.samples_per_track == 0 ||
                          static_cast<int>(mine.size()) < cfg.samples_per_track;
                 });
-    std::string out(sizeof counts + mine.size() * sizeof(autonomy::ColourSample), '\0');
-    std::memcpy(out.data(), counts, sizeof counts);
-    if (!mine.empty())
-      std::memcpy(out.data() + sizeof counts, mine.data(),
-                  mine.size() * sizeof(autonomy::ColourSample));
-    return out;
+    ResultWriter out;
+    out.pod(counts);
+    out.pods(mine);
+    return out.take();
   };
   run_track_workers(cfg.tracks, cfg.jobs, one_track, [&](int i, std::string&& r) {
-    std::uint64_t counts[2];
-    if (r.size() < sizeof counts ||
-        (r.size() - sizeof counts) % sizeof(autonomy::ColourSample) != 0)
-      throw std::runtime_error("dataset: track " + std::to_string(i) + ": a result of " +
-                               std::to_string(r.size()) + " bytes is no whole sample list");
-    std::memcpy(counts, r.data(), sizeof counts);
+    ResultReader in(r, "dataset: track " + std::to_string(i));
+    const auto counts = in.pod<std::array<std::uint64_t, 2>>();
+    in.pods(samples);
+    in.done();
     st.unmatched += counts[0];
     st.empty_scans += counts[1];
-    const std::size_t n = (r.size() - sizeof counts) / sizeof(autonomy::ColourSample);
-    const std::size_t at = samples.size();
-    samples.resize(at + n);
-    if (n > 0) std::memcpy(samples.data() + at, r.data() + sizeof counts, n * sizeof samples[0]);
     if (progress) progress(i + 1, cfg.tracks, samples.size());
   });
   st.samples = samples.size();

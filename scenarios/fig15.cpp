@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <sstream>
 #include <stdexcept>
@@ -165,43 +164,9 @@ void Fig15Probe::observe(const sim::World& world, const autonomy::Stack& stack) 
 namespace {
 
 // A track's record and curves as bytes (a worker's result) and back.
-struct Bytes {
-  std::string s;
-  template <class T>
-  void pod(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    s.append(reinterpret_cast<const char*>(&v), sizeof v);
-  }
-  void str(const std::string& v) {
-    pod(static_cast<std::uint64_t>(v.size()));
-    s += v;
-  }
-};
-
-struct Reader {
-  const std::string& s;
-  std::size_t at = 0;
-  template <class T>
-  T pod() {
-    if (s.size() - at < sizeof(T))
-      throw std::runtime_error("fig15: a worker's result is cut short");
-    T v;
-    std::memcpy(&v, s.data() + at, sizeof v);
-    at += sizeof v;
-    return v;
-  }
-  std::string str() {
-    const auto n = pod<std::uint64_t>();
-    if (s.size() - at < n) throw std::runtime_error("fig15: a worker's result is cut short");
-    std::string v = s.substr(at, n);
-    at += n;
-    return v;
-  }
-};
-
 template <class Io, class Bin>
 void bin_counts(Io& io, Bin& b) {
-  if constexpr (std::is_same_v<Io, Bytes>) {
+  if constexpr (std::is_same_v<Io, ResultWriter>) {
     io.pod(b.matched), io.pod(b.coloured), io.pod(b.correct), io.pod(b.unmatched);
   } else {
     b.matched += io.template pod<std::size_t>();
@@ -212,7 +177,7 @@ void bin_counts(Io& io, Bin& b) {
 }
 
 std::string track_bytes(const Fig15Track& t, const Fig15Result& r) {
-  Bytes o;
+  ResultWriter o;
   o.pod(t.seed);
   o.str(t.track);
   o.str(t.result);
@@ -238,12 +203,12 @@ std::string track_bytes(const Fig15Track& t, const Fig15Result& r) {
     bin_counts(o, c.near);
     bin_counts(o, c.all);
   }
-  return o.s;
+  return o.take();
 }
 
 // Reads a track's bytes: its record, and its curves added into r.
 Fig15Track add_track_bytes(const std::string& bytes, Fig15Result& r) {
-  Reader in{bytes};
+  ResultReader in(bytes, "fig15");
   Fig15Track t;
   t.seed = in.pod<std::uint64_t>();
   t.track = in.str();
@@ -270,7 +235,7 @@ Fig15Track add_track_bytes(const std::string& bytes, Fig15Result& r) {
     bin_counts(in, c.near);
     bin_counts(in, c.all);
   }
-  if (in.at != bytes.size()) throw std::runtime_error("fig15: a worker's result is too long");
+  in.done();
   return t;
 }
 

@@ -104,5 +104,54 @@ TEST(TrackWorkers, ADeliverThatThrowsStopsTheWorkers) {
   EXPECT_TRUE(no_children_left());
 }
 
+TEST(TrackWorkers, ResultBytesReadBackAndRefuseAWrongLength) {
+  struct Plain {
+    double a;
+    int b;
+  };
+  ResultWriter w;
+  w.pod(Plain{1.5, -3});
+  w.str("gen-7");
+  w.pods(std::vector<float>{1.0f, 2.5f, -4.0f});
+  w.pods(std::vector<float>{});
+  const std::string bytes = w.take();
+  {
+    ResultReader r(bytes, "test");
+    const Plain p = r.pod<Plain>();
+    EXPECT_EQ(p.a, 1.5);
+    EXPECT_EQ(p.b, -3);
+    EXPECT_EQ(r.str(), "gen-7");
+    std::vector<float> v{9.0f};  // appended to
+    r.pods(v);
+    EXPECT_EQ(v, (std::vector<float>{9.0f, 1.0f, 2.5f, -4.0f}));
+    r.pods(v);
+    EXPECT_EQ(v.size(), 4u);
+    EXPECT_NO_THROW(r.done());
+  }
+  {
+    const std::string cut = bytes.substr(0, bytes.size() - 9);  // into the floats' sizes
+    ResultReader r(cut, "track 3");
+    r.pod<Plain>();
+    r.str();
+    std::vector<float> v;
+    try {
+      r.pods(v);
+      r.pods(v);
+      FAIL() << "no throw";
+    } catch (const std::runtime_error& e) {
+      EXPECT_STREQ(e.what(), "track 3: a worker's result is cut short");
+    }
+  }
+  {
+    ResultReader r(bytes + "x", "track 4");
+    r.pod<Plain>();
+    r.str();
+    std::vector<float> v;
+    r.pods(v);
+    r.pods(v);
+    EXPECT_THROW(r.done(), std::runtime_error);
+  }
+}
+
 }  // namespace
 }  // namespace shark::scenarios
