@@ -193,9 +193,8 @@ int eval_colour(int argc, char** argv) {
   if (model.empty()) throw std::runtime_error("eval colour: MODEL is required");
   check(c, "eval colour");
   sim::lidar_preset(cfg.drive.lidar_preset);
-  // Loaded (and checked) before the samples are made, but by a process of
-  // its own: the workers fork from this one before libtorch has started
-  // any threads.
+  // Only checked here, loaded after the samples are made: the sample
+  // workers fork from this process before libtorch has started any threads.
   if (!std::filesystem::exists(model))
     throw std::runtime_error("eval colour: model " + model + " not found");
   cfg.tracks = static_cast<int>(c.tracks);

@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <sstream>
 #include <stdexcept>
-#include <type_traits>
 
 #include "scenarios/batch/batch.h"
 #include "scenarios/config_io.h"
@@ -163,80 +162,59 @@ void Fig15Probe::observe(const sim::World& world, const autonomy::Stack& stack) 
 
 namespace {
 
-// A track's record and curves as bytes (a worker's result) and back.
-template <class Io, class Bin>
-void bin_counts(Io& io, Bin& b) {
-  if constexpr (std::is_same_v<Io, ResultWriter>) {
-    io.pod(b.matched), io.pod(b.coloured), io.pod(b.correct), io.pod(b.unmatched);
-  } else {
-    b.matched += io.template pod<std::size_t>();
-    b.coloured += io.template pod<std::size_t>();
-    b.correct += io.template pod<std::size_t>();
-    b.unmatched += io.template pod<std::size_t>();
+// A track's record and its own curves, as a worker's result: one field list
+// for writing (Io = ResultWriter, const Track and Result) and reading back.
+template <class Io, class Track, class Result>
+void track_fields(Io& io, Track& t, Result& r) {
+  io.io(t.seed);
+  io.io(t.track);
+  io.io(t.result);
+  io.io(t.reason);
+  io.io(t.laps);
+  io.io(t.sim_time_s);
+  io.io(t.frames);
+  auto& p = t.perception;
+  io.io(p.cones);
+  io.io(p.frames);
+  io.io(p.mean_detections);
+  io.io(p.matched);
+  io.io(p.false_positives);
+  io.io(p.coloured);
+  io.io(p.colour_correct);
+  io.io(p.coloured_10m);
+  io.io(p.colour_correct_10m);
+  io.io(p.position_rmse_m);
+  io.io(p.detector_precision);
+  auto counts = [&io](auto& b) {
+    io.io(b.matched);
+    io.io(b.coloured);
+    io.io(b.correct);
+    io.io(b.unmatched);
+  };
+  for (auto& c : r.curves) {
+    io.io(c.frames);
+    for (auto& b : c.bins) counts(b);
+    counts(c.near);
+    counts(c.all);
   }
 }
 
-std::string track_bytes(const Fig15Track& t, const Fig15Result& r) {
-  ResultWriter o;
-  o.pod(t.seed);
-  o.str(t.track);
-  o.str(t.result);
-  o.str(t.reason);
-  o.pod(t.laps);
-  o.pod(t.sim_time_s);
-  o.pod(t.frames);
-  const PerceptionSummary& p = t.perception;
-  o.str(p.cones);
-  o.pod(p.frames);
-  o.pod(p.mean_detections);
-  o.pod(p.matched);
-  o.pod(p.false_positives);
-  o.pod(p.coloured);
-  o.pod(p.colour_correct);
-  o.pod(p.coloured_10m);
-  o.pod(p.colour_correct_10m);
-  o.pod(p.position_rmse_m);
-  o.str(p.detector_precision);
-  for (const Fig15Curve& c : r.curves) {
-    o.pod(c.frames);
-    for (const Fig15Bin& b : c.bins) bin_counts(o, b);
-    bin_counts(o, c.near);
-    bin_counts(o, c.all);
+// Adds one track's curves (the same bins) into the run's.
+void add_curves(const Fig15Result& from, Fig15Result& into) {
+  auto add = [](const Fig15Bin& a, Fig15Bin& b) {
+    b.matched += a.matched;
+    b.coloured += a.coloured;
+    b.correct += a.correct;
+    b.unmatched += a.unmatched;
+  };
+  for (std::size_t s = 0; s < kFig15Sources; ++s) {
+    const Fig15Curve& a = from.curves[s];
+    Fig15Curve& b = into.curves[s];
+    b.frames += a.frames;
+    for (std::size_t i = 0; i < a.bins.size(); ++i) add(a.bins[i], b.bins[i]);
+    add(a.near, b.near);
+    add(a.all, b.all);
   }
-  return o.take();
-}
-
-// Reads a track's bytes: its record, and its curves added into r.
-Fig15Track add_track_bytes(const std::string& bytes, Fig15Result& r) {
-  ResultReader in(bytes, "fig15");
-  Fig15Track t;
-  t.seed = in.pod<std::uint64_t>();
-  t.track = in.str();
-  t.result = in.str();
-  t.reason = in.str();
-  t.laps = in.pod<std::size_t>();
-  t.sim_time_s = in.pod<double>();
-  t.frames = in.pod<std::array<std::size_t, kFig15Sources>>();
-  PerceptionSummary& p = t.perception;
-  p.cones = in.str();
-  p.frames = in.pod<std::size_t>();
-  p.mean_detections = in.pod<double>();
-  p.matched = in.pod<std::size_t>();
-  p.false_positives = in.pod<std::size_t>();
-  p.coloured = in.pod<std::size_t>();
-  p.colour_correct = in.pod<std::size_t>();
-  p.coloured_10m = in.pod<std::size_t>();
-  p.colour_correct_10m = in.pod<std::size_t>();
-  p.position_rmse_m = in.pod<double>();
-  p.detector_precision = in.str();
-  for (Fig15Curve& c : r.curves) {
-    c.frames += in.pod<std::size_t>();
-    for (Fig15Bin& b : c.bins) bin_counts(in, b);
-    bin_counts(in, c.near);
-    bin_counts(in, c.all);
-  }
-  in.done();
-  return t;
 }
 
 }  // namespace
@@ -274,10 +252,18 @@ Fig15Result run_fig15(const Fig15Config& cfg, const Fig15Progress& progress) {
     rec.sim_time_s = o.sim_time_s;
     rec.perception = o.perception;
     for (std::size_t s = 0; s < kFig15Sources; ++s) rec.frames[s] = mine.curves[s].frames;
-    return track_bytes(rec, mine);
+    ResultWriter out;
+    track_fields(out, rec, mine);
+    return out.take();
   };
   run_track_workers(n, cfg.jobs, one_track, [&](int i, std::string&& bytes) {
-    r.tracks.push_back(add_track_bytes(bytes, r));
+    Fig15Track rec;
+    Fig15Result mine = make_fig15_result(cfg);
+    ResultReader in(bytes, "fig15");
+    track_fields(in, rec, mine);
+    in.done();
+    add_curves(mine, r);
+    r.tracks.push_back(std::move(rec));
     if (progress) progress(i + 1, n, r.tracks.back());
   });
   return r;

@@ -45,6 +45,12 @@ class ResultWriter {
     pod(static_cast<std::uint64_t>(v.size()));
     bytes_ += v;
   }
+  // The same through one name, for a field list shared with ResultReader::io.
+  template <class T>
+  void io(const T& v) {
+    pod(v);
+  }
+  void io(const std::string& v) { str(v); }
   std::string take() { return std::move(bytes_); }
 
  private:
@@ -74,6 +80,12 @@ class ResultReader {
     const auto n = pod<std::uint64_t>();
     return std::string(take(n), n);
   }
+  // Reads into v: ResultWriter::io's counterpart.
+  template <class T>
+  void io(T& v) {
+    v = pod<T>();
+  }
+  void io(std::string& v) { v = str(); }
   // Throws unless every byte was read.
   void done() const {
     if (at_ != s_.size()) fail("too long");
