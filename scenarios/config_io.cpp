@@ -1274,6 +1274,8 @@ const Table<autonomy::CameraPerceptionConfig>& camera_perception_table() {
            "contact point -> base centre, small cones"),
       real("big_base_offset_m", &C::big_base_offset_m, 0.0, 0.99, "m", "big cones"),
       real("min_colour_probability", &C::min_colour_probability, 0.0, 1.0, ""),
+      real("cross_class_iou", &C::cross_class_iou, 1e-6, 1.0, "",
+           "a box on a better box of another class by more is the same cone (1: off)"),
       flag("detector_roi", &C::detector_roi, "detector only on the rows below the horizon"),
       real("roi_margin_px", &C::roi_margin_px, 0.0, 10000.0, "px", "above the horizon row"),
   };

@@ -188,9 +188,52 @@ TEST(CameraPerception, DropRules) {
   EXPECT_TRUE(p.last_debug().size_mismatch);
 }
 
+// Generated track 8, camera-only: a far cone the network was unsure of came
+// out as a blue box (0.86) and a red one (0.71) on nearly the same pixels
+// (per-class NMS keeps both). Reported as two cones, the planner had a left
+// and a right cone 0.15 m apart and the path hooked into the left cones.
+TEST(CameraPerception, TwoClassesOnOneBoxAreOneCone) {
+  const Staged s = stage({cone(12.0, -1.5, ConeColor::Blue), cone(12.0, 1.5, ConeColor::Red)});
+  ASSERT_EQ(s.labels.size(), 2u);
+  const std::size_t blue = s.scene.cones[s.labels[0].cone].color == ConeColor::Blue ? 0 : 1;
+  FakeDetector det;
+  det.boxes.push_back(from_label(s.labels[blue], 0.86));
+  det.boxes.push_back(from_label(s.labels[1 - blue], 0.80));  // the other cone: kept
+  a::ImageDetection twin = from_label(s.labels[blue], 0.71);  // best first, as detect() gives
+  twin.cls = 2;                                               // red
+  twin.class_prob = {0.3, 0.0, 0.6, 0.05, 0.05};
+  twin.left_px += 1.0;
+  twin.right_px += 1.0;
+  det.boxes.push_back(twin);
+  a::CameraConePerception p({}, calibration(), det);
+  const auto obs = p.process(s.image);
+  ASSERT_EQ(obs.cones.size(), 2u);
+  EXPECT_EQ(p.last_debug().cross_class, 1u);
+  EXPECT_EQ(p.last_debug().kept, 2u);
+  EXPECT_EQ(obs.cones[0].color, a::ObservedColor::Right);
+  EXPECT_LT(obs.cones[0].y_m, 0.0);
+  EXPECT_EQ(obs.cones[1].color, a::ObservedColor::Left);
+  EXPECT_GT(obs.cones[1].y_m, 0.0);
+  // Off (1): both boxes of the blue cone are reported.
+  a::CameraPerceptionConfig off;
+  off.cross_class_iou = 1.0;
+  a::CameraConePerception q(off, calibration(), det);
+  const auto both = q.process(s.image);
+  ASSERT_EQ(both.cones.size(), 3u);
+  EXPECT_EQ(q.last_debug().cross_class, 0u);
+  EXPECT_EQ(both.cones[2].color, a::ObservedColor::Left);
+  EXPECT_LT(
+      std::hypot(both.cones[2].x_m - both.cones[0].x_m, both.cones[2].y_m - both.cones[0].y_m),
+      0.3);
+}
+
 TEST(CameraPerception, BadConfigIsRefused) {
   a::CameraPerceptionConfig cfg;
   cfg.min_score = 1.5;
+  EXPECT_THROW(a::CameraConePerception(cfg, calibration(), std::make_unique<FakeDetector>()),
+               std::invalid_argument);
+  cfg = {};
+  cfg.cross_class_iou = 0.0;
   EXPECT_THROW(a::CameraConePerception(cfg, calibration(), std::make_unique<FakeDetector>()),
                std::invalid_argument);
   EXPECT_THROW(a::CameraConePerception({}, calibration(), std::unique_ptr<a::ConeDetector>()),

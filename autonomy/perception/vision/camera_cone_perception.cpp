@@ -1,5 +1,7 @@
 #include "autonomy/perception/vision/camera_cone_perception.h"
 
+#include "autonomy/perception/vision/yolo_decode.h"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -31,6 +33,8 @@ void validate(const CameraPerceptionConfig& c) {
     bad("big_base_offset_m must be in [0, 1)");
   if (!(c.min_colour_probability >= 0.0 && c.min_colour_probability <= 1.0))
     bad("min_colour_probability must be in [0, 1]");
+  if (!(c.cross_class_iou > 0.0 && c.cross_class_iou <= 1.0))
+    bad("cross_class_iou must be in (0, 1]");
   if (!(c.roi_margin_px >= 0.0 && c.roi_margin_px <= 10000.0))
     bad("roi_margin_px must be in [0, 10000]");
 }
@@ -127,8 +131,22 @@ ConeObservations CameraConePerception::process(const CameraImage& image) {
     return out;  // the hot loop never throws: no cones this frame
   }
   debug_.detections = detections_.size();
-  for (const ImageDetection& d : detections_)
-    if (auto o = observe(d)) out.cones.push_back(*o);
+  // The boxes come best first (ConeDetector::detect), so each is judged
+  // against the better-scored boxes of other classes already kept.
+  kept_.clear();
+  for (const ImageDetection& d : detections_) {
+    if (d.score >= cfg_.min_score && cfg_.cross_class_iou < 1.0 &&
+        std::any_of(kept_.begin(), kept_.end(), [&](const ImageDetection* k) {
+          return k->cls != d.cls && box_iou(*k, d) > cfg_.cross_class_iou;
+        })) {
+      ++debug_.cross_class;
+      continue;
+    }
+    if (auto o = observe(d)) {
+      out.cones.push_back(*o);
+      kept_.push_back(&d);
+    }
+  }
   return out;
 }
 

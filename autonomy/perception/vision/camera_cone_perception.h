@@ -20,6 +20,15 @@
 // scheme's left and right classes. The colour is Left/Right when that class
 // wins with at least min_colour_probability, SmallOrange/BigOrange for the
 // orange classes, otherwise Unknown (e.g. a yellow box on an FSAC track).
+//
+// One cone, one box: the detector's NMS works within each class, so a cone
+// it is unsure of can come out twice, as a red and as a blue box on nearly
+// the same pixels. Such a pair would stand in the planner as a left and a
+// right cone 0.1-0.2 m apart (generated track 8: a far right-hand cone read
+// both ways, the walk paired across it and hooked into the left cones).
+// A box overlapping a better-scored box of another class by more than
+// cross_class_iou is dropped; its class probabilities are the kept box's
+// doubt already.
 #pragma once
 
 #include <cstdint>
@@ -55,6 +64,7 @@ struct CameraPerceptionConfig {
   double small_base_offset_m = 0.114;   // [m] half the small cone's plate (228 mm)
   double big_base_offset_m = 0.1425;    // [m] half the big cone's plate (285 mm)
   double min_colour_probability = 0.5;  // below: colour Unknown
+  double cross_class_iou = 0.45;  // boxes of other classes overlapping more: one cone (1: off)
   // Region of interest: the detector looks for cones only from the row of
   // the horizon's highest point (GroundHomography::horizon_top_px) minus
   // roi_margin_px down (with its own context rows above, yolo_detector.h);
@@ -79,6 +89,7 @@ struct CameraPerceptionDebug {
   std::size_t low_score = 0;     // below min_score
   std::size_t off_ground = 0;    // contact at or above the horizon
   std::size_t out_of_range = 0;  // beyond max_range_m or behind min_forward_m
+  std::size_t cross_class = 0;   // on a better box of another class (one cone)
   bool size_mismatch = false;    // the frame's size is not the calibration's: nothing reported
 };
 
@@ -116,6 +127,7 @@ class CameraConePerception {
   int roi_first_row_ = 0;
   CameraPerceptionDebug debug_;
   std::vector<ImageDetection> detections_;
+  std::vector<const ImageDetection*> kept_;  // this frame's reported boxes (process)
 };
 
 }  // namespace shark::autonomy
