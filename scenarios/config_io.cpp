@@ -367,6 +367,8 @@ const Table<autonomy::PlannerConfig>& planner_table() {
       real("merge_radius_m", &P::merge_radius_m, 0.0, 10.0, "m"),
       real("orange_boundary_span_m", &P::orange_boundary_span_m, 0.0, 100.0, "m",
            "boundary gap an orange cone's side is judged across"),
+      real("orange_side_votes", &P::orange_side_votes, 1e-6, 1e6, "",
+           "an orange cone seen this surely as left or right keeps that side"),
       integer("max_points", &P::max_points, 2, 10000, "midpoints in a walk"),
       integer("min_sightings", &P::min_sightings, 1, 1000,
               "frames that must see a cone before the path uses it"),

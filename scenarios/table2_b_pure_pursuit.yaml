@@ -10,6 +10,14 @@
 # with a 7 m/s^2 stop: 13.100 s on seed 1, but seeds 2 and 3 spin off in
 # lap 1 (EBS), so the PI loop stays.
 # table2_b_mpc.yaml is the MPC side.
+# The stop: from ~15 m/s at 5 m/s^2 the car needs 22.5 m, and with the
+# default 8 m run-out past the start position before it brakes, 30.5 m in
+# all, past the 30 m the scorer allows. It passed until session 24 only
+# because the local path ended short at the gate and the speed profile
+# braked for that; with a better path (the planner's tangent fix) seed 1
+# was still moving 30.0 m after the finish. Braking from 4 m (26.5 m in
+# all) keeps 5 m/s^2, which the car can take at its grip limit on the
+# circle (6 m/s^2 slid seed 1 into 2 cones); the laps are the same.
 name: table2_b_pure_pursuit
 track: {stock: test_field}
 scheme: fsac
@@ -27,6 +35,7 @@ autonomy:
   rate_hz: 20.0
   controller: pure_pursuit
   speed: {max_speed_mps: 25.0, max_lat_accel_mps2: 18.0, max_accel_mps2: 8.0}
+  mission: {finish_run_out_m: 4.0}
   localization:
     mode: ekf
     lidar_odometry: {method: icp}

@@ -71,20 +71,21 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     const double dx = m.x_m - state.x_m, dy = m.y_m - state.y_m;
     if (m.hits < cfg_.min_sightings) continue;
     if (dx * dx + dy * dy > range2 || body_x(m.x_m, m.y_m) < -3.0) continue;
-    if (m.color == ObservedColor::Left) cones_.push_back({m.x_m, m.y_m, 0, false});
-    if (m.color == ObservedColor::Right) cones_.push_back({m.x_m, m.y_m, 1, false});
+    if (m.color == ObservedColor::Left) cones_.push_back({m.x_m, m.y_m, 0, false, m.hits});
+    if (m.color == ObservedColor::Right) cones_.push_back({m.x_m, m.y_m, 1, false, m.hits});
   }
   // Orange cones join the side whose boundary passes nearest: the distance
   // to a boundary cone, or to the line from one to its nearest neighbour of
-  // the same side either way (at most orange_boundary_span_m apart), up to
-  // one chord past either end: a gate's orange cones stand in a gap of their
-  // boundary, whose far end may be out of sight. Only neighbours: a longer
+  // the same side either way (at most orange_boundary_span_m apart),
+  // extended by one chord past either end: a gate's orange cones stand in a
+  // gap of their boundary, whose far end may be out of sight. Only neighbours: a longer
   // chord of a bend, extended, crosses the track. All remembered boundary
   // cones count, those up to 5 m behind the car too. The nearest single cone
   // misled at a gate, where a misplaced cone of the other side can stand
   // nearer than the gap's ends (camera_cones_test_field seed 9). One
   // standing next to a boundary cone is ignored; with no boundary within
-  // max_pair_distance_m, the car's side.
+  // max_pair_distance_m, the car's side; one seen as a boundary cone with
+  // orange_side_votes of evidence, that side.
   sides_.clear();
   chords_.clear();
   const bool any_orange = std::any_of(memory_.begin(), memory_.end(),
@@ -131,8 +132,10 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     for (const auto& [i, j] : chords_) {
       const WorkCone& a = sides_[i];
       const double ux = sides_[j].x - a.x, uy = sides_[j].y - a.y, len2 = ux * ux + uy * uy;
-      const double t = ((m.x_m - a.x) * ux + (m.y_m - a.y) * uy) / len2;
-      if (t < -1.0 || t > 2.0) continue;
+      // The nearest point of the chord extended by one chord each way: a
+      // cone just past an extension's end is still measured (to that end)
+      // rather than dropped, so no cone flips side on a few millimetres.
+      const double t = std::clamp(((m.x_m - a.x) * ux + (m.y_m - a.y) * uy) / len2, -1.0, 2.0);
       to_side[a.side] =
           std::min(to_side[a.side], norm2d(a.x + t * ux - m.x_m, a.y + t * uy - m.y_m));
     }
@@ -140,7 +143,8 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
     int side = to_side[0] <= to_side[1] ? 0 : 1;
     if (std::min(to_side[0], to_side[1]) > cfg_.max_pair_distance_m)
       side = body_y(m.x_m, m.y_m) >= 0.0 ? 0 : 1;
-    cones_.push_back({m.x_m, m.y_m, side, false});
+    if (std::abs(m.side_votes) >= cfg_.orange_side_votes) side = m.side_votes > 0.0 ? 0 : 1;
+    cones_.push_back({m.x_m, m.y_m, side, false, m.hits});
   }
 
   // 2. Pairs: each cone with its nearest cone of the other side.
@@ -217,8 +221,14 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
       for (const WorkCone& k : cones_) {
         if (k.paired) continue;
         double tx = dx, ty = dy, nb = std::numeric_limits<double>::infinity();
+        // The boundary's direction there: towards the nearest same-side cone
+        // within 7 m, not one a single frame showed beside a cone seen more
+        // often (LiDAR test field seed 50: a one-frame ghost 1.1 m outside a
+        // left cone set its tangent across the lane and the offset point on
+        // the left boundary, and the car left the track).
+        const int min_hits = std::min(k.hits, 2);
         for (const WorkCone& o : cones_) {
-          if (&o == &k || o.side != k.side) continue;
+          if (&o == &k || o.side != k.side || o.hits < min_hits) continue;
           const double d = norm2d(o.x - k.x, o.y - k.y);
           if (d > 1e-6 && d < 7.0 && d < nb) nb = d, tx = (o.x - k.x) / d, ty = (o.y - k.y) / d;
         }

@@ -48,7 +48,15 @@ struct PlannerConfig {
   // from each to its nearest neighbour of that side either way, up to this
   // far apart, a chord past either end: a start gate's gap) passes nearest.
   double orange_boundary_span_m = 12.0;  // [m]
-  int max_points = 40;                   // walk length cap (midpoints)
+  // ... unless it was seen as a boundary cone of one side with at least this
+  // much summed evidence (p_left - p_right per sighting): then that side. A
+  // left or right cone the detector once takes for orange keeps its side
+  // (test field seed 33 with other weights: a left cone past the finish
+  // gate, read big orange in one frame, went right, and the left boundary
+  // lost it). A gate cone half hidden at the image edge, read both ways
+  // (test field seed 12), stays below it and is judged by the boundaries.
+  double orange_side_votes = 2.0;
+  int max_points = 40;  // walk length cap (midpoints)
   // Frames that must see a cone before the path uses it: 1 takes it at once;
   // 2 keeps out single-frame ghosts (raw camera detections without the map).
   int min_sightings = 1;
@@ -84,6 +92,7 @@ class LocalPlanner {
     double x, y;
     int side;  // 0 left, 1 right
     bool paired;
+    int hits = 1;  // frames that saw it
   };
   struct Node {
     double x, y, tx, ty, wl, wr;  // position, track direction (0 if unknown), widths

@@ -30,6 +30,19 @@ double dist_to_polyline(double x, double y, const std::vector<std::pair<double, 
   return best;
 }
 
+// Every cone in one frame, beside or behind the car too (as if seen before),
+// in the body frame of a car standing at st.
+ConeObservations frame_at(const std::vector<WorldCone>& cones, const VehicleStateEstimate& st,
+                          double stamp) {
+  ConeObservations f;
+  f.stamp_s = stamp;
+  const double c = std::cos(st.yaw_rad), s = std::sin(st.yaw_rad);
+  for (const WorldCone& k : cones)
+    f.cones.push_back({c * (k.x - st.x_m) + s * (k.y - st.y_m),
+                       -s * (k.x - st.x_m) + c * (k.y - st.y_m), k.color, 1.0});
+  return f;
+}
+
 std::vector<WorldCone> corridor(double half_width, bool left, bool right) {
   std::vector<WorldCone> cones;
   for (double x = -10.0; x <= 60.0; x += 5.0) {
@@ -215,6 +228,140 @@ TEST(LocalPlanner, GateConesJoinTheBoundaryThatPassesNearest) {
     EXPECT_LT(std::abs(p.y_m), 1.2) << "at x " << p.x_m;  // between the gate's orange cones
   }
   EXPECT_TRUE(through_gate);
+}
+
+// Camera-only generated track 4 at the start (shipped weights; world frame,
+// the planner's memory dumped from the run). The gate's big orange pairs
+// stand 5.9-6.1 m ahead, the first boundary cones 10.4 m ahead. The rear
+// left gate cone (body (6.10, 1.71)) lies just past the left boundary's
+// first chord extended one chord back (t = -1.007) and just inside the
+// right one's (t = -0.998): when the extension was a cut-off, only the
+// right boundary was measured there (3.5 m against the left cone's 4.3 m),
+// the two left gate cones stood on opposite sides 0.24 m apart, no gate
+// pair formed and the car stopped in EBS without a path. Measured to the
+// extended chord's end, the left boundary passes 0.1 m from it.
+TEST(LocalPlanner, GateConeJustPastAChordsExtensionKeepsItsSide) {
+  const std::vector<WorldCone> cones = {
+      {-22.49, 22.85, ObservedColor::Left},      {-20.64, 19.90, ObservedColor::Right},
+      {-18.84, 24.97, ObservedColor::Left},      {-16.69, 22.19, ObservedColor::Right},
+      {-14.91, 27.18, ObservedColor::Left},      {-26.43, 20.69, ObservedColor::BigOrange},
+      {-24.58, 17.56, ObservedColor::BigOrange}, {-24.70, 17.70, ObservedColor::BigOrange},
+      {-26.20, 20.72, ObservedColor::BigOrange}};
+  const double x = -30.60, y = 16.16, yaw = 0.529;
+  LocalPlanner planner({});
+  ASSERT_TRUE(planner.update(pose(x, y, yaw), observe(cones, x, y, yaw, 0.0)));
+  // Through the gate, midway between its pairs (body frame).
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  bool through_gate = false;
+  for (const auto& p : planner.path()) {
+    const double bx = c * (p.x_m - x) + s * (p.y_m - y), by = -s * (p.x_m - x) + c * (p.y_m - y);
+    if (bx < 5.8 || bx > 6.2) continue;
+    through_gate = true;
+    EXPECT_LT(std::abs(by), 0.5) << "at body x " << bx;
+  }
+  EXPECT_TRUE(through_gate);
+}
+
+// Camera-only test field seed 33 with other detector weights, just past the
+// finish gate (world frame; the planner's memory dumped from the run). The
+// left cone (4.22, 2.70) was seen as left in four frames, then once as big
+// orange. Taken for an orange cone whose side the boundaries decide, it
+// went right: the left boundary then had only the cone 8.4 m behind it, the
+// right one's 11 m chord passed 3.0 m from the left gate cones, they went
+// right too, and the path hooked left through the left cones into a cone.
+// With four sightings' evidence for the left it stays left.
+TEST(LocalPlanner, ALeftConeOnceTakenForOrangeKeepsItsSide) {
+  std::vector<WorldCone> cones = {
+      {-5.53, -1.06, ObservedColor::Right},    {-4.26, 2.66, ObservedColor::Left},
+      {5.51, -1.07, ObservedColor::Right},     {10.26, 1.59, ObservedColor::Right},
+      {14.07, 5.68, ObservedColor::Right},     {-0.21, -2.07, ObservedColor::BigOrange},
+      {0.63, -2.13, ObservedColor::BigOrange}, {0.50, 1.93, ObservedColor::BigOrange},
+      {-0.30, 2.00, ObservedColor::BigOrange}, {4.22, 2.70, ObservedColor::Left}};
+  const auto st = pose(-3.52, 0.32, -0.259);
+  // Frames of the car standing there: the ones before see the cone as left.
+  ConeObservations frame;
+  const double c = std::cos(st.yaw_rad), s = std::sin(st.yaw_rad);
+  for (const WorldCone& k : cones)
+    frame.cones.push_back({c * (k.x - st.x_m) + s * (k.y - st.y_m),
+                           -s * (k.x - st.x_m) + c * (k.y - st.y_m), k.color, 1.0});
+  LocalPlanner planner({});
+  for (int i = 0; i < 4; ++i) {
+    frame.stamp_s = 0.1 * i;
+    ASSERT_TRUE(planner.update(st, frame));
+  }
+  frame.stamp_s = 0.4;
+  frame.cones.back().color = ObservedColor::BigOrange;
+  ASSERT_TRUE(planner.update(st, frame));
+  // The path stays right of the left boundary from the gate to that cone.
+  bool checked = false;
+  for (const auto& p : planner.path()) {
+    if (p.x_m < 0.0 || p.x_m > 4.2) continue;
+    checked = true;
+    EXPECT_LT(p.y_m, 2.0 - 0.5) << "at x " << p.x_m;
+    EXPECT_GT(p.y_m, -2.0 + 0.5) << "at x " << p.x_m;
+  }
+  EXPECT_TRUE(checked);
+}
+
+// LiDAR test field seed 16, just past the finish gate (world frame; the
+// planner's memory dumped from the run, the gate cones given the sides their
+// summed evidence says). The cones seen for a while stand in frames 1-4;
+// frame 5 adds two one-frame right-hand ghosts 1.5 m from the left cone
+// (4.21, 2.77), 3.6 m across the lane from the right cone (5.54, -1.04). No
+// pair forms past the gate, so the walk offsets lone cones inwards; the
+// right cone's tangent towards a ghost ran across the lane, its offset point
+// came out along the lane (3.51, -0.95), the next step from there to (7.57,
+// -1.13) ran through the cone, and the car hit it.
+TEST(LocalPlanner, AGhostAcrossTheLaneDoesNotSetATangent) {
+  const std::vector<WorldCone> seen = {
+      {0.28, 2.04, ObservedColor::Left},    {-0.33, 2.04, ObservedColor::Left},
+      {-0.29, -2.02, ObservedColor::Right}, {0.32, -2.02, ObservedColor::Right},
+      {4.21, 2.77, ObservedColor::Left},    {7.98, 4.85, ObservedColor::Left},
+      {5.54, -1.04, ObservedColor::Right},  {10.47, 1.68, ObservedColor::Right}};
+  const std::vector<WorldCone> ghosts = {{5.70, 2.53, ObservedColor::Right},
+                                         {5.74, 2.90, ObservedColor::Right}};
+  const auto st = pose(-0.43, -0.05, -0.047);
+  LocalPlanner planner({});
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(planner.update(st, frame_at(seen, st, 0.1 * i)));
+  std::vector<WorldCone> all = seen;
+  all.insert(all.end(), ghosts.begin(), ghosts.end());
+  ASSERT_TRUE(planner.update(st, frame_at(all, st, 0.4)));
+  for (const auto& p : planner.path())
+    EXPECT_GT(std::hypot(p.x_m - 5.54, p.y_m + 1.04), 1.0) << "at " << p.x_m << ", " << p.y_m;
+}
+
+// LiDAR test field seed 50, after the finish (world frame; the planner's
+// memory dumped from the run, the gate cones given the sides their summed
+// evidence says). The cones seen for a while stand in frames 1-4; frame 5
+// adds one-frame ghosts, among them a left one 1.1 m outside the left cone
+// (4.28, 2.73). No pair forms past the gate; as the nearest same-side cone
+// the ghost set that cone's boundary tangent across the lane, the offset
+// point fell on the left boundary (2.32, 2.37) and the car went off the
+// track. A cone seen more than once takes its tangent from cones seen more
+// than once.
+TEST(LocalPlanner, AOneFrameGhostDoesNotSetATangent) {
+  const std::vector<WorldCone> seen = {
+      {-4.22, 2.73, ObservedColor::Left},   {-5.52, -1.11, ObservedColor::Right},
+      {4.28, 2.73, ObservedColor::Left},    {5.57, -1.08, ObservedColor::Right},
+      {-0.28, 2.01, ObservedColor::Left},   {0.32, 2.00, ObservedColor::Left},
+      {-0.29, -2.00, ObservedColor::Right}, {0.33, -2.00, ObservedColor::Right}};
+  const std::vector<WorldCone> ghosts = {{4.08, 3.84, ObservedColor::Left},
+                                         {4.26, 3.44, ObservedColor::Right},
+                                         {8.00, 4.77, ObservedColor::Left},
+                                         {9.02, -6.53, ObservedColor::Right}};
+  const auto st = pose(-4.16, 0.46, -0.295);
+  LocalPlanner planner({});
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(planner.update(st, frame_at(seen, st, 0.1 * i)));
+  std::vector<WorldCone> all = seen;
+  all.insert(all.end(), ghosts.begin(), ghosts.end());
+  ASSERT_TRUE(planner.update(st, frame_at(all, st, 0.4)));
+  bool checked = false;
+  for (const auto& p : planner.path()) {
+    if (p.x_m < 0.5 || p.x_m > 4.5) continue;
+    checked = true;
+    EXPECT_LT(p.y_m, 2.0 - 0.5) << "at x " << p.x_m;  // off the left boundary
+  }
+  EXPECT_TRUE(checked);
 }
 
 TEST(LocalPlanner, MemoryBridgesAnEmptyFrameAndForgets) {
