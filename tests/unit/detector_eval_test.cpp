@@ -16,10 +16,10 @@ namespace {
 
 const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
 // Thresholds of the shipped-model check, well below what the shipped weights
-// give: on these 10 frames mAP@0.5 0.878 (0.875 counting detections of cones
-// too small to label as false), recall < 10 m 100 % (34 boxes), precision
-// 90 % at score 0.3; on the README's 200 frames of 10 held-out tracks mAP@0.5
-// 0.752 (strict 0.749), recall < 10 m 99.6 %, precision 90 % (88 % strict).
+// give: on these 10 frames mAP@0.5 0.892 (strict the same), recall < 10 m
+// 100 % (34 boxes), precision 89 % at score 0.3; on the README's 200 frames
+// of 10 held-out tracks mAP@0.5 0.804 (strict 0.798), recall < 10 m 99.9 %,
+// precision 92 %. (The 20-epoch weights before them: 0.878 here, 0.752 there.)
 constexpr double kMinMap = 0.6;
 constexpr double kMinNearRecall = 0.9;
 constexpr double kMinPrecision = 0.75;
