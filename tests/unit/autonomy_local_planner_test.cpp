@@ -214,13 +214,8 @@ TEST(LocalPlanner, GateConesJoinTheBoundaryThatPassesNearest) {
       {2.31, 2.34, ObservedColor::Left}};
   const auto st = pose(-4.35, 0.59, -0.301);
   // One frame holding them all (some stand beside or behind the car: seen before).
-  ConeObservations frame;
-  const double c = std::cos(st.yaw_rad), s = std::sin(st.yaw_rad);
-  for (const WorldCone& k : cones)
-    frame.cones.push_back({c * (k.x - st.x_m) + s * (k.y - st.y_m),
-                           -s * (k.x - st.x_m) + c * (k.y - st.y_m), k.color, 1.0});
   LocalPlanner planner({});
-  ASSERT_TRUE(planner.update(st, frame));
+  ASSERT_TRUE(planner.update(st, frame_at(cones, st, 0.0)));
   bool through_gate = false;
   for (const auto& p : planner.path()) {
     if (std::abs(p.x_m) > 0.6) continue;
@@ -279,19 +274,10 @@ TEST(LocalPlanner, ALeftConeOnceTakenForOrangeKeepsItsSide) {
       {-0.30, 2.00, ObservedColor::BigOrange}, {4.22, 2.70, ObservedColor::Left}};
   const auto st = pose(-3.52, 0.32, -0.259);
   // Frames of the car standing there: the ones before see the cone as left.
-  ConeObservations frame;
-  const double c = std::cos(st.yaw_rad), s = std::sin(st.yaw_rad);
-  for (const WorldCone& k : cones)
-    frame.cones.push_back({c * (k.x - st.x_m) + s * (k.y - st.y_m),
-                           -s * (k.x - st.x_m) + c * (k.y - st.y_m), k.color, 1.0});
   LocalPlanner planner({});
-  for (int i = 0; i < 4; ++i) {
-    frame.stamp_s = 0.1 * i;
-    ASSERT_TRUE(planner.update(st, frame));
-  }
-  frame.stamp_s = 0.4;
-  frame.cones.back().color = ObservedColor::BigOrange;
-  ASSERT_TRUE(planner.update(st, frame));
+  for (int i = 0; i < 4; ++i) ASSERT_TRUE(planner.update(st, frame_at(cones, st, 0.1 * i)));
+  cones.back().color = ObservedColor::BigOrange;
+  ASSERT_TRUE(planner.update(st, frame_at(cones, st, 0.4)));
   // The path stays right of the left boundary from the gate to that cone.
   bool checked = false;
   for (const auto& p : planner.path()) {
