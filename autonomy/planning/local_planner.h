@@ -51,10 +51,11 @@ struct PlannerConfig {
   // ... unless it was seen as a boundary cone of one side with at least this
   // much summed evidence (p_left - p_right per sighting): then that side. A
   // left or right cone the detector once takes for orange keeps its side
-  // (test field seed 33 with other weights: a left cone past the finish
-  // gate, read big orange in one frame, went right, and the left boundary
-  // lost it). A gate cone half hidden at the image edge, read both ways
-  // (test field seed 12), stays below it and is judged by the boundaries.
+  // (camera-only test field seed 33 with the 60-epoch detector: a left cone
+  // past the finish gate, read big orange in one frame, went right, and the
+  // left boundary lost it). A gate cone half hidden at the image edge, read
+  // both ways (test field seed 12), stays below it and is judged by the
+  // boundaries.
   double orange_side_votes = 2.0;
   int max_points = 40;  // walk length cap (midpoints)
   // Frames that must see a cone before the path uses it: 1 takes it at once;

@@ -1,11 +1,11 @@
 #include "autonomy/perception/vision/camera_cone_perception.h"
 
-#include "autonomy/perception/vision/yolo_decode.h"
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <utility>
+
+#include "autonomy/perception/vision/yolo_decode.h"
 
 namespace shark::autonomy {
 

@@ -27,8 +27,8 @@
 // right cone 0.1-0.2 m apart (generated track 8: a far right-hand cone read
 // both ways, the walk paired across it and hooked into the left cones).
 // A box overlapping a better-scored box of another class by more than
-// cross_class_iou is dropped; its class probabilities are the kept box's
-// doubt already.
+// cross_class_iou is dropped; the kept box's class probabilities already
+// carry the doubt.
 #pragma once
 
 #include <cstdint>
