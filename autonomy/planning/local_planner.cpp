@@ -78,14 +78,14 @@ bool LocalPlanner::update(const VehicleStateEstimate& state, const ConeObservati
   // to a boundary cone, or to the line from one to its nearest neighbour of
   // the same side either way (at most orange_boundary_span_m apart),
   // extended by one chord past either end: a gate's orange cones stand in a
-  // gap of their boundary, whose far end may be out of sight. Only neighbours: a longer
-  // chord of a bend, extended, crosses the track. All remembered boundary
-  // cones count, those up to 5 m behind the car too. The nearest single cone
-  // misled at a gate, where a misplaced cone of the other side can stand
-  // nearer than the gap's ends (camera_cones_test_field seed 9). One
-  // standing next to a boundary cone is ignored; with no boundary within
-  // max_pair_distance_m, the car's side; one seen as a boundary cone with
-  // orange_side_votes of evidence, that side.
+  // gap of their boundary, whose far end may be out of sight. Only
+  // neighbours: a longer chord of a bend, extended, crosses the track. All
+  // remembered boundary cones count, those up to 5 m behind the car too. The
+  // nearest single cone misled at a gate, where a misplaced cone of the
+  // other side can stand nearer than the gap's ends (camera_cones_test_field
+  // seed 9). One standing next to a boundary cone is ignored; with no
+  // boundary within max_pair_distance_m, the car's side; one seen as a
+  // boundary cone with orange_side_votes of evidence, that side.
   sides_.clear();
   chords_.clear();
   const bool any_orange = std::any_of(memory_.begin(), memory_.end(),
