@@ -1120,6 +1120,8 @@ const Table<autonomy::GroundRemovalConfig>& ground_removal_table() {
       real("max_slope_change", &G::max_slope_change, 0.0, 10.0, "1/m"),
       real("min_line_span_m", &G::min_line_span_m, 0.0, 100.0, "m",
            "shorter lines take the plane's slope"),
+      real("max_new_line_slope_change", &G::max_new_line_slope_change, 0.0, 2.0, "",
+           "rise/run: a line's first two bins against the previous line"),
       real("plane_fit_range_m", &G::plane_fit_range_m, 0.5, 1000.0, "m", "near-ground plane fit"),
       real("plane_band_slope", &G::plane_band_slope, 0.0, 2.0, "", "rise/run"),
       integer("plane_min_bins", &G::plane_min_bins, 3, 100000),

@@ -132,6 +132,84 @@ TEST(GroundRemoval, ConeInBinWithoutGroundIsNotGround) {
   ASSERT_EQ(obs.cones.size(), 2u);
 }
 
+// The scene of the two tests below, built from the deskewed scan of test
+// field seed 16 at 7.9 s: VLP-16 rings on flat ground, and in sector 110
+// (40..42 deg) the lowest points of its bins in that scan, a far cone seen
+// by one ring 7.3 cm up at 13.24 m and, with near_cone, a cone whose foot
+// (4.3 cm up) is the lowest point of the -9 deg ring's bin at 4.78 m.
+struct NextRingScene {
+  Synthetic s;
+  std::vector<std::size_t> far;  // the -3 deg ring's points in the sector
+  std::vector<std::pair<double, double>> cones;
+};
+NextRingScene next_ring_scene(bool near_cone) {
+  const Ground flat = [](double, double) { return 0.0; };
+  const double deg = kPi / 180.0, lo = 40.0 * deg, hi = 42.0 * deg, az = 41.0 * deg;
+  // Range, height above the ground (the scan's noise).
+  const std::vector<std::pair<double, double>> rings = {{3.140, -0.0054}, {3.588, -0.0059},
+                                                        {4.202, -0.0032}, {6.446, -0.0010},
+                                                        {8.918, -0.0013}, {14.670, -0.0012}};
+  NextRingScene sc;
+  Synthetic& s = sc.s;
+  for (int ring = 0; ring < 7; ++ring) {
+    const double e = (-15.0 + 2.0 * ring) * deg;
+    const double r = 0.75 / std::tan(-e);
+    for (double a = -kPi; a < kPi; a += 0.2 * deg)
+      if (a < lo - 0.05 * deg || a > hi + 0.05 * deg)
+        s.add(1.0 + r * std::cos(a), r * std::sin(a), 0.0, true);
+  }
+  auto sector_ring = [&](double r, double z, bool far) {
+    for (double a = lo + 0.1 * deg; a < hi - 0.05 * deg; a += 0.2 * deg) {
+      if (far) sc.far.push_back(s.truth.size());
+      s.add(1.0 + r * std::cos(a), r * std::sin(a), z, true);
+    }
+  };
+  for (const auto& [r, z] : rings) sector_ring(r, z, r > 14.0);
+  const auto at = [&](double r) { return std::pair{1.0 + r * std::cos(az), r * std::sin(az)}; };
+  if (near_cone) {
+    const auto [nx, ny] = at(4.779 + 0.09);
+    for (double a = -1.0; a <= 1.0; a += 0.25)
+      s.add(nx - 0.09 * std::cos(az + a), ny - 0.09 * std::sin(az + a), 0.0433, false);
+    add_cone(s, nx, ny, flat);
+    sc.cones.push_back({nx, ny});
+  } else {
+    sector_ring(4.735, -0.0020, false);
+  }
+  const auto [fx, fy] = at(13.240 + 0.08);
+  for (double a = -0.6; a <= 0.6; a += 0.3)
+    s.add(fx - 0.08 * std::cos(az + a), fy - 0.08 * std::sin(az + a), 0.0733, false);
+  sc.cones.push_back({fx, fy});
+  return sc;
+}
+
+void check_next_ring_scene(const NextRingScene& sc) {
+  ASSERT_GT(sc.far.size(), 5u);
+  LidarConeDetector det{LidarConeDetectorConfig{}};
+  const auto mask = det.ground_mask(sc.s.scan);
+  int far_ground = 0;
+  for (std::size_t i : sc.far) far_ground += mask[i];
+  EXPECT_EQ(far_ground, static_cast<int>(sc.far.size())) << "the -3 deg ring's ground";
+  const ConeObservations obs = det.detect(sc.s.scan);
+  EXPECT_EQ(obs.cones.size(), sc.cones.size());
+  for (const auto& [x, y] : sc.cones) {
+    double best = 1e9;
+    for (const auto& o : obs.cones) best = std::min(best, std::hypot(o.x_m - x, o.y_m - y));
+    EXPECT_LT(best, 0.2) << "cone at (" << x << ", " << y << ")";
+  }
+}
+
+// The near cone's foot starts a ground line with the next two rings, tilted
+// by -0.01; continued over the 5.7 m to the -3 deg ring that line put the
+// ground 6.5 cm low, and the sector's piece of the ring was clustered into
+// a cone 14.7 m away. The ring's one bin on the ground now marks the ground.
+TEST(GroundRemoval, TheNextRingInOneBinIsGround) { check_next_ring_scene(next_ring_scene(true)); }
+
+// Without the tilt, the far cone's one ring (7.3 cm up) and the next ring's
+// ground made a two-bin line sloping 0.056 down, and the cone was ground.
+TEST(GroundRemoval, AFarConeAndTheNextRingAreNotOneLine) {
+  check_next_ring_scene(next_ring_scene(false));
+}
+
 TEST(Clustering, ConePositionAndCovariance) {
   const Ground flat = [](double, double) { return 0.0; };
   Synthetic s;

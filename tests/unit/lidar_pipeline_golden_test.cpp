@@ -105,9 +105,9 @@ TEST(LidarPipelineGolden, ScansGroundMasksDetectionsAndSamplesOfADrive) {
   EXPECT_GT(detections, 100u);
   EXPECT_GT(ground_points, 100000u);
   EXPECT_EQ(scans.h, 0xfb9f3a452366051bull);
-  EXPECT_EQ(ground.h, 0x675d040cc6a32541ull);
-  EXPECT_EQ(cones.h, 0x9063f643138d3e5aull);
-  EXPECT_EQ(samples.h, 0x7fb6823a6080a8afull);
+  EXPECT_EQ(ground.h, 0xc3b7965a7cd47997ull);
+  EXPECT_EQ(cones.h, 0x1969b3bf5939d18dull);
+  EXPECT_EQ(samples.h, 0x27124a8b2272f02dull);
 }
 
 }  // namespace

@@ -59,6 +59,7 @@ void validate(const LidarConeDetectorConfig& c) {
           "ground thresholds must be positive");
   require(std::isfinite(g.sensor_height_m), "ground.sensor_height_m must be finite");
   require(g.min_line_span_m >= 0.0, "ground.min_line_span_m must be >= 0");
+  require(g.max_new_line_slope_change >= 0.0, "ground.max_new_line_slope_change must be >= 0");
   require(g.plane_fit_range_m > 0.0 && g.plane_band_slope >= 0.0 && g.plane_min_bins >= 3 &&
               g.prior_slope_tolerance >= 0.0,
           "need ground.plane_fit_range_m > 0, plane_band_slope >= 0, plane_min_bins >= 3 and "
@@ -287,6 +288,18 @@ struct LidarConeDetector::Impl {
           s.lines.push_back({cur.r_first, cur.r_last, a, b, cur.z_last});
           prev = s.lines.back();
           prev_is_prior = false;
+        } else if (cur.n == 1 &&
+                   std::abs(cur.z_last - (prev.ze + pb * std::max(0.0, cur.r_last - prev.r1))) <=
+                       g.ground_threshold_m) {
+          // A lone bin on the ground continued along the plane's slope (the
+          // next ring, seen in one bin) marks the ground where it is, and the
+          // points near it are labelled against it. Without it they were
+          // labelled against the previous line continued over the gap
+          // between two rings: a line of three bins, one a cone's foot,
+          // sloped 0.01 off and put the -3 deg ring's ground 6.5 cm low at
+          // 14.7 m, and a piece of that ring became a cone.
+          s.lines.push_back(
+              {cur.r_first, cur.r_last, cur.z_last - pb * cur.r_last, pb, cur.z_last});
         }
         cur = Fit{};
       };
@@ -313,6 +326,12 @@ struct LidarConeDetector::Impl {
         if (!t.solve(a, b, rms, pb, g.min_line_span_m))
           return t.n == 1 || std::abs(z - pred) <= g.ground_threshold_m;
         if (std::abs(b) > g.max_slope || rms > g.max_fit_error_m) return false;
+        // Two bins alone set the slope: within max_new_line_slope_change of
+        // the previous line's (a far cone's foot and the next ring's ground
+        // are not one line).
+        if (t.n == 2 && t.r_last - t.r_first >= g.min_line_span_m &&
+            std::abs(b - prev.b) > g.max_new_line_slope_change)
+          return false;
         // The sector's first line passes under the sensor near the plane
         // (Himmelsbach's intercept test): a flat run of cone flanks does not.
         if (prev_is_prior && std::abs(a - pa) > g.ground_threshold_m + g.max_fit_error_m)

@@ -36,6 +36,11 @@ struct GroundRemovalConfig {
   // A line spanning less than this (one ring falling in two bins) takes the
   // ground plane's slope along its sector: its own fitted slope is noise.
   double min_line_span_m = 1.0;
+  // A line's first two bins (at least min_line_span_m apart) set its slope
+  // alone: it must be within this of the previous line's slope. A far cone
+  // seen by one ring a few cm up, then the next ring's ground, made a line
+  // sloping 0.056 down that took the cone for ground.
+  double max_new_line_slope_change = 0.03;  // rise/run
   // The local ground plane z = c0 + cx x + cy y (levelled sensor frame) is
   // fitted first through the bins' lowest points within plane_fit_range_m,
   // robustly (least squares in a band around the current plane that narrows
