@@ -105,8 +105,8 @@ TEST(LidarPipelineGolden, ScansGroundMasksDetectionsAndSamplesOfADrive) {
   EXPECT_GT(detections, 100u);
   EXPECT_GT(ground_points, 100000u);
   EXPECT_EQ(scans.h, 0xfb9f3a452366051bull);
-  EXPECT_EQ(ground.h, 0xc3b7965a7cd47997ull);
-  EXPECT_EQ(cones.h, 0x1969b3bf5939d18dull);
+  EXPECT_EQ(ground.h, 0xae8fd0d963fe31c6ull);
+  EXPECT_EQ(cones.h, 0xb5398cfbb158f8f0ull);
   EXPECT_EQ(samples.h, 0x27124a8b2272f02dull);
 }
 

@@ -288,16 +288,19 @@ struct LidarConeDetector::Impl {
           s.lines.push_back({cur.r_first, cur.r_last, a, b, cur.z_last});
           prev = s.lines.back();
           prev_is_prior = false;
-        } else if (cur.n == 1 &&
+        } else if (cur.n == 1 && !prev_is_prior &&
                    std::abs(cur.z_last - (prev.ze + pb * std::max(0.0, cur.r_last - prev.r1))) <=
                        g.ground_threshold_m) {
-          // A lone bin on the ground continued along the plane's slope (the
-          // next ring, seen in one bin) marks the ground where it is, and the
-          // points near it are labelled against it. Without it they were
-          // labelled against the previous line continued over the gap
-          // between two rings: a line of three bins, one a cone's foot,
-          // sloped 0.01 off and put the -3 deg ring's ground 6.5 cm low at
-          // 14.7 m, and a piece of that ring became a cone.
+          // A lone bin past a line, on the ground continued from the line's
+          // end along the plane's slope (the next ring, seen in one bin),
+          // marks the ground where it is, and the points near it are
+          // labelled against it. Without it they were labelled against the
+          // line continued over the gap between two rings: a line of three
+          // bins, one a cone's foot, sloped 0.01 off and put the -3 deg
+          // ring's ground 6.5 cm low at 14.7 m, and a piece of that ring
+          // became a cone. (Before a sector's first line the lone bin may be
+          // a near cone's foot where the lowest ring meets the ground: an
+          // OS1-64 cone 1.9 m away was lost so.)
           s.lines.push_back(
               {cur.r_first, cur.r_last, cur.z_last - pb * cur.r_last, pb, cur.z_last});
         }
