@@ -305,6 +305,9 @@ TEST(Detector, MountRotationAndBadConfig) {
   bad = {};
   bad.cluster.tolerance_m = -1.0;
   EXPECT_THROW(LidarConeDetector{bad}, std::invalid_argument);
+  bad = {};
+  bad.ground.max_new_line_slope_change = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(LidarConeDetector{bad}, std::invalid_argument);
 }
 
 }  // namespace
