@@ -300,7 +300,8 @@ struct LidarConeDetector::Impl {
           // ring's ground 6.5 cm low at 14.7 m, and a piece of that ring
           // became a cone. (Before a sector's first line the lone bin may be
           // a near cone's foot where the lowest ring meets the ground: an
-          // OS1-64 cone 1.9 m away was lost so.)
+          // OS1-64 cone 1.9 m away was lost so.) `prev` stays: the lines
+          // after it are built as before, only the labels use it.
           s.lines.push_back(
               {cur.r_first, cur.r_last, cur.z_last - pb * cur.r_last, pb, cur.z_last});
         }

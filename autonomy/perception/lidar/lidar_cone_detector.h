@@ -33,6 +33,10 @@ struct GroundRemovalConfig {
   // the previous line) of that line's extrapolation: the ground bends
   // gently, a cone's flank seen by a lone ring in a bin does not.
   double max_slope_change = 0.01;  // rise/run per metre of gap
+  // A lone bin past a line, within ground_threshold_m of that line's end
+  // continued along the plane's slope (the next ring seen in one bin), is a
+  // one-bin line with the plane's slope: the points near it are labelled
+  // against it, not against the line continued over the gap (no setting).
   // A line spanning less than this (one ring falling in two bins) takes the
   // ground plane's slope along its sector: its own fitted slope is noise.
   double min_line_span_m = 1.0;
