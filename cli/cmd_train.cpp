@@ -118,6 +118,10 @@ const char* kDetectorUsage =
     "  --val-images N     validation images for the mAP (default 300)\n"
     "  --val-every K      validation mAP every K epochs (default 5, and after the last)\n"
     "  --flip 0|1         random horizontal flips (default 1)\n"
+    "  --crop WxH         train on a random WxH crop of each image (multiples of 16, within\n"
+    "                     --input; default off): with --input 640x480 the network runs at\n"
+    "                     the frame's full resolution for the training cost of a WxH input\n"
+    "  --crop-top F       crops start at row F x input height or lower (default 0.2)\n"
     "  --threads T        libtorch threads (default 1)\n"
     "  --init MODEL       fine-tune: start from MODEL's weights and anchors (its input size\n"
     "                     and channels must match --input and --channels)\n"
@@ -159,6 +163,19 @@ int train_detector(int argc, char** argv, const std::string& command) {
       cfg.init_model = a.value();
     } else if (s == "--extra") {
       cfg.extra_train_dirs.push_back(a.value());
+    } else if (s == "--crop") {
+      const std::string v = a.value();
+      const auto x = v.find('x');
+      if (x == std::string::npos)
+        throw std::runtime_error("--crop must be WxH (e.g. 320x240), got " + v);
+      cfg.crop_w = positive_int(s, v.substr(0, x));
+      cfg.crop_h = positive_int(s, v.substr(x + 1));
+    } else if (s == "--crop-top") {
+      const std::string v = a.value();
+      const double f = to_double(s, v);
+      if (!(f >= 0.0 && f <= 1.0))
+        throw std::runtime_error("--crop-top must be in [0, 1], got " + v);
+      cfg.crop_top_fraction = f;
     } else if (s == "--input") {
       const std::string v = a.value();
       const auto x = v.find('x');

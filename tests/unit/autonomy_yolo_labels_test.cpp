@@ -5,6 +5,7 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "autonomy/perception/vision/detector_data.h"
 
@@ -66,6 +67,43 @@ TEST(YoloLabels, MissingFileAndPaths) {
   const auto list = read_image_list(write("list.txt", "images/a.png\n\n  images/b.png \n"));
   ASSERT_EQ(list.size(), 2u);
   EXPECT_EQ(list[1], "images/b.png");
+}
+
+TEST(YoloLabels, CropClipsAndRenormalises) {
+  // A 640 x 480 image: box A (pixels x 100..140, y 200..260) inside the crop,
+  // B (x 300..340) cut by the crop's right edge at 320, C (x 316..356) keeps
+  // only a 4 x 20 px sliver (80 px^2), D outside the crop altogether.
+  auto box = [](int cls, double x0, double y0, double x1, double y1) {
+    return YoloLabel{cls, 0.5 * (x0 + x1) / 640.0, 0.5 * (y0 + y1) / 480.0, (x1 - x0) / 640.0,
+                     (y1 - y0) / 480.0};
+  };
+  const std::vector<YoloLabel> in = {box(0, 100, 200, 140, 260), box(2, 300, 200, 340, 240),
+                                     box(4, 316, 220, 356, 240), box(0, 500, 10, 520, 40)};
+  const auto out = crop_yolo_labels(in, 640, 480, 0, 120, 320, 240, 100.0);
+  ASSERT_EQ(out.size(), 2u);
+  // A: x 100..140 of 320, y 80..140 of 240.
+  EXPECT_EQ(out[0].cls, 0);
+  EXPECT_NEAR(out[0].cx, 120.0 / 320.0, 1e-12);
+  EXPECT_NEAR(out[0].cy, 110.0 / 240.0, 1e-12);
+  EXPECT_NEAR(out[0].w, 40.0 / 320.0, 1e-12);
+  EXPECT_NEAR(out[0].h, 60.0 / 240.0, 1e-12);
+  // B clipped to x 300..320: its visible part's box, as a frame edge clips.
+  EXPECT_EQ(out[1].cls, 2);
+  EXPECT_NEAR(out[1].cx, 310.0 / 320.0, 1e-12);
+  EXPECT_NEAR(out[1].w, 20.0 / 320.0, 1e-12);
+  EXPECT_NEAR(out[1].cy, 100.0 / 240.0, 1e-12);
+  // The sliver comes back with a smaller floor.
+  EXPECT_EQ(crop_yolo_labels(in, 640, 480, 0, 120, 320, 240, 50.0).size(), 3u);
+  // The whole image as the crop changes nothing.
+  const auto same = crop_yolo_labels(in, 640, 480, 0, 0, 640, 480, 1.0);
+  ASSERT_EQ(same.size(), in.size());
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    EXPECT_NEAR(same[i].cx, in[i].cx, 1e-12);
+    EXPECT_NEAR(same[i].h, in[i].h, 1e-12);
+  }
+  EXPECT_THROW(crop_yolo_labels(in, 640, 480, 400, 0, 320, 240, 1.0), std::invalid_argument);
+  EXPECT_THROW(crop_yolo_labels(in, 640, 480, 0, -1, 320, 240, 1.0), std::invalid_argument);
+  EXPECT_THROW(crop_yolo_labels(in, 640, 480, 0, 0, 0, 240, 1.0), std::invalid_argument);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "autonomy/perception/vision/detector_data.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -100,6 +101,35 @@ std::string label_path_for(const std::string& image_path) {
   const auto slash = p.rfind('/');
   if (dot == std::string::npos || dot < slash) return p + ".txt";
   return p.substr(0, dot) + ".txt";
+}
+
+std::vector<YoloLabel> crop_yolo_labels(const std::vector<YoloLabel>& labels, int image_w,
+                                        int image_h, int x0, int y0, int crop_w, int crop_h,
+                                        double min_area_px) {
+  if (image_w <= 0 || image_h <= 0 || crop_w <= 0 || crop_h <= 0 || x0 < 0 || y0 < 0 ||
+      x0 + crop_w > image_w || y0 + crop_h > image_h)
+    throw std::invalid_argument("crop " + std::to_string(crop_w) + "x" + std::to_string(crop_h) +
+                                " at (" + std::to_string(x0) + ", " + std::to_string(y0) +
+                                ") is not inside the " + std::to_string(image_w) + "x" +
+                                std::to_string(image_h) + " image");
+  std::vector<YoloLabel> out;
+  const double cx0 = x0, cy0 = y0, cx1 = x0 + crop_w, cy1 = y0 + crop_h;
+  for (const YoloLabel& l : labels) {
+    // Pixel edges: 0 is the image's left (top) edge.
+    const double l0 = std::max((l.cx - 0.5 * l.w) * image_w, cx0);
+    const double l1 = std::min((l.cx + 0.5 * l.w) * image_w, cx1);
+    const double t0 = std::max((l.cy - 0.5 * l.h) * image_h, cy0);
+    const double t1 = std::min((l.cy + 0.5 * l.h) * image_h, cy1);
+    if (!(l1 > l0 && t1 > t0) || (l1 - l0) * (t1 - t0) < min_area_px) continue;
+    YoloLabel c;
+    c.cls = l.cls;
+    c.cx = (0.5 * (l0 + l1) - cx0) / crop_w;
+    c.cy = (0.5 * (t0 + t1) - cy0) / crop_h;
+    c.w = (l1 - l0) / crop_w;
+    c.h = (t1 - t0) / crop_h;
+    out.push_back(c);
+  }
+  return out;
 }
 
 }  // namespace shark::autonomy

@@ -31,4 +31,16 @@ std::vector<std::string> read_image_list(const std::string& path);
 // (the last "images" component replaced); throws if there is none.
 std::string label_path_for(const std::string& image_path);
 
+// The labels of an image of image_w x image_h px as seen in its crop of
+// crop_w x crop_h px from pixel (x0, y0): every box clipped to the crop and
+// normalised to it (edges at 0 and 1), as the frame's own edge clips a
+// truncated cone's box. A box whose clipped part covers less than
+// min_area_px (px^2, in the image's pixels) is left out: what is left of it
+// in the crop is too little to label, as the labelling floor leaves out a
+// cone with too few visible pixels. Throws std::invalid_argument when the
+// crop is empty or reaches outside the image.
+std::vector<YoloLabel> crop_yolo_labels(const std::vector<YoloLabel>& labels, int image_w,
+                                        int image_h, int x0, int y0, int crop_w, int crop_h,
+                                        double min_area_px);
+
 }  // namespace shark::autonomy

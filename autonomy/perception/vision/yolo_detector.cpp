@@ -365,6 +365,9 @@ struct YoloConeDetector::Impl {
     if (cfg.far_band_rows <= 0 || first_row <= 0 || image_w < 2 * kStep || image_w % kStep != 0 ||
         image_h < 2 * kStep)
       return {0, 0};
+    // A network that takes the frame at its own size is at full resolution
+    // already: a band pass would only repeat it.
+    if (arch.input_w >= image_w && arch.input_h >= image_h) return {0, 0};
     int lo = std::max(0, (first_row - cfg.far_band_context_px) / kStep * kStep);
     const int want = first_row + cfg.far_band_rows + cfg.far_band_context_px;
     const int hi = std::min((want + kStep - 1) / kStep * kStep, image_h / kStep * kStep);
@@ -813,6 +816,8 @@ void write_sidecar(const std::string& path, const std::string& data_dir, const Y
     << "  \"epochs\": " << cfg.epochs << ",\n  \"batch\": " << cfg.batch << ",\n"
     << "  \"learning_rate\": " << cfg.learning_rate << ",\n  \"seed\": " << cfg.seed << ",\n"
     << "  \"flip\": " << (cfg.flip ? "true" : "false") << ",\n"
+    << "  \"crop\": [" << cfg.crop_w << ", " << cfg.crop_h << "],\n"
+    << "  \"crop_top_fraction\": " << cfg.crop_top_fraction << ",\n"
     << "  \"threads\": " << cfg.threads << ",\n"
     << "  \"train_wall_s\": " << r.wall_s << ",\n"
     << "  \"final_loss\": " << (r.epochs.empty() ? 0.0 : r.epochs.back().total) << ",\n"
@@ -850,6 +855,16 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
   if (cfg.max_images < 0 || cfg.max_val_images < 0) bad("image limits must be >= 0");
   if (cfg.val_every < 1) bad("val_every must be >= 1");
   if (cfg.threads < 1) bad("threads must be >= 1");
+  const bool crop = cfg.crop_w > 0 || cfg.crop_h > 0;
+  if (crop && (cfg.crop_w < 32 || cfg.crop_h < 32 || cfg.crop_w % 16 != 0 || cfg.crop_h % 16 != 0 ||
+               cfg.crop_w > cfg.input_w || cfg.crop_h > cfg.input_h))
+    bad("crop " + std::to_string(cfg.crop_w) + "x" + std::to_string(cfg.crop_h) +
+        " must be multiples of 16, at least 32x32 and within the input " +
+        std::to_string(cfg.input_w) + "x" + std::to_string(cfg.input_h));
+  if (!(cfg.crop_top_fraction >= 0.0 && cfg.crop_top_fraction <= 1.0))
+    bad("crop_top_fraction must be in [0, 1]");
+  if (!(cfg.crop_min_area_px >= 0.0) || !std::isfinite(cfg.crop_min_area_px))
+    bad("crop_min_area_px must be >= 0");
   if (out_path.empty()) bad("no output path");
   YoloTrainResult r;
   r.arch.input_w = cfg.input_w;
@@ -940,18 +955,39 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
 
       std::vector<std::int64_t> idx(order.begin() + static_cast<std::ptrdiff_t>(b0),
                                     order.begin() + static_cast<std::ptrdiff_t>(b0 + len));
-      torch::Tensor x = to_float(train.images.index_select(0, long_tensor(idx)));
+      torch::Tensor x;
+      std::vector<std::vector<YoloLabel>> cropped;  // the batch's labels in its crops
+      YoloArch batch_arch = r.arch;                 // the grid the batch's targets go on
+      if (crop) {
+        const int top =
+            std::min(cfg.input_h - cfg.crop_h,
+                     static_cast<int>(std::lround(cfg.crop_top_fraction * cfg.input_h)));
+        std::vector<torch::Tensor> parts;
+        for (std::size_t i = 0; i < len; ++i) {
+          const auto x0 = static_cast<int>(rng.uniform_int(0, cfg.input_w - cfg.crop_w));
+          const auto y0 = static_cast<int>(rng.uniform_int(top, cfg.input_h - cfg.crop_h));
+          parts.push_back(train.images[idx[i]].narrow(0, y0, cfg.crop_h).narrow(1, x0, cfg.crop_w));
+          cropped.push_back(crop_yolo_labels(train.labels[static_cast<std::size_t>(idx[i])],
+                                             cfg.input_w, cfg.input_h, x0, y0, cfg.crop_w,
+                                             cfg.crop_h, cfg.crop_min_area_px));
+        }
+        x = to_float(torch::stack(parts));
+        batch_arch.input_w = cfg.crop_w;
+        batch_arch.input_h = cfg.crop_h;
+      } else {
+        x = to_float(train.images.index_select(0, long_tensor(idx)));
+      }
       std::vector<bool> flipped(len, false);
       std::vector<const std::vector<YoloLabel>*> labs;
       for (std::size_t i = 0; i < len; ++i) {
-        labs.push_back(&train.labels[static_cast<std::size_t>(idx[i])]);
+        labs.push_back(crop ? &cropped[i] : &train.labels[static_cast<std::size_t>(idx[i])]);
         if (cfg.flip && rng.uniform(0.0, 1.0) < 0.5) {
           flipped[i] = true;
           x[static_cast<std::int64_t>(i)] = x[static_cast<std::int64_t>(i)].flip({2});
         }
       }
       std::array<HeadTargets, kYoloHeads> targets;
-      assign(labs, flipped, r.arch, targets);
+      assign(labs, flipped, batch_arch, targets);
       opt.zero_grad();
       const LossParts lp = yolo_loss(net->forward(x), targets, r.arch, cfg);
       const torch::Tensor loss = lp.box + lp.obj + lp.cls;

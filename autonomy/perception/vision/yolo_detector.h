@@ -22,8 +22,10 @@
 // al., AAAI 2020) over assigned anchors, objectness BCE over all anchors with
 // the target the assigned box's IoU (detached), class cross-entropy (softmax,
 // as the detector reports class probabilities) over assigned anchors. Adam,
-// linear warm-up then cosine decay, optional horizontal flips. One thread,
-// torch::manual_seed and shark::Rng: the same seed, the same weights.
+// linear warm-up then cosine decay, optional horizontal flips, optional random
+// crops (a network of the frame's full resolution trained on 320 x 240 crops:
+// autonomy/models/cone_detector_full_res.pt). One thread, torch::manual_seed
+// and shark::Rng: the same seed, the same weights.
 //
 // Model file: libtorch archive of the weights plus "shark_yolo_version",
 // "shark_yolo_arch" (input w, h, base channels, classes, anchors per head)
@@ -160,7 +162,8 @@ class YoloConeDetector final : public ConeDetector {
   int window_first_row(int image_h, int first_row) const;
   // Frame rows [first, last) the band pass of detect_rows(first_row) runs
   // the network on, context included; {0, 0} when there is no band pass
-  // (off, first_row <= 0, or a frame width not a multiple of 16).
+  // (off, first_row <= 0, a frame width not a multiple of 16, or a network
+  // whose input is the frame's size: its main pass is at full resolution).
   std::pair<int, int> band_rows(int image_w, int image_h, int first_row) const;
   // The band pass alone: its boxes (every one, not only the far ones) in
   // full-frame pixels, scores times far_band_score_scale, after the score
@@ -206,7 +209,20 @@ struct YoloTrainConfig {
   // More `shark dataset camera` folders whose train.txt images join the
   // training set (their val.txt is not read; validation stays DATA's).
   std::vector<std::string> extra_train_dirs;
-  std::string command;  // recorded in MODEL.json
+  // Random crops (0 x 0: off). Each training image is seen a epoch as one
+  // crop of crop_w x crop_h input px, drawn anew every time, its boxes
+  // clipped to it (crop_yolo_labels; what keeps under crop_min_area_px is
+  // left out). The network is fully convolutional, so it can then run at the
+  // frame's full resolution (--input 640x480, no resize: a cone 20 m away is
+  // 8 x 13 px instead of 4 x 7) for the training cost per image of a 320 x
+  // 240 input. The crop's top row is drawn from [crop_top_fraction *
+  // input_h, input_h - crop_h]: the rows above that are sky above the
+  // inference window (0.2 of the frame: rows 96-479 of 480, the window the
+  // shipped calibration gives, docs/camera.md).
+  int crop_w = 0, crop_h = 0;      // [input px], multiples of 16, within the input
+  double crop_top_fraction = 0.2;  // of input_h
+  double crop_min_area_px = 12.0;  // [input px^2] the labelling floor's pixel count
+  std::string command;             // recorded in MODEL.json
 };
 
 struct YoloEpochStats {
