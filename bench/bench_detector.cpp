@@ -8,7 +8,9 @@
 // calibration), /1 with the far band pass (YoloDetectorConfig::far_band_rows
 // 40), /0 without (the default); the second argument: the network's
 // arithmetic (0 auto, 1 f32, 2 bf16; DetectorPrecision). The model: $SHARK_DETECTOR_MODEL, else
-// autonomy/models/cone_detector.pt.
+// autonomy/models/cone_detector.pt (the full-resolution one:
+// SHARK_DETECTOR_MODEL=autonomy/models/cone_detector_full_res.pt; it has no
+// band pass, so /1/0 is /0/0 for it).
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>

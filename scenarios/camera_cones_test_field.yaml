@@ -2,7 +2,9 @@
 # laps of an unseen track) with no ground-truth cones and no LiDAR cones. The
 # stack drives on what its monocular camera sees: each 640 x 480 frame
 # (OSMesa, 10 Hz, rendered from the running simulation) goes through the
-# YOLO-style detector (the shipped autonomy/models/cone_detector.pt), every
+# YOLO-style detector (autonomy/models/cone_detector_full_res.pt: the network
+# at the frame's full resolution; the stack's default, cone_detector.pt at
+# half resolution, had 4-6x the false positives here), every
 # box's bottom-edge midpoint through the ground homography of the shipped
 # calibration (autonomy/models/camera_default_calibration.yaml, paper eq.
 # 10-11) to the ground; the class gives the side (FSAC: left red, right blue).
@@ -29,6 +31,7 @@ autonomy:
     lidar_odometry: {method: icp}
   perception:
     cones: camera
+    camera: {detector_model: ../autonomy/models/cone_detector_full_res.pt}
   # Raw camera boxes go straight to the planner (no map to filter them): a
   # cone must be seen in 2 frames before the path uses it. Single-frame
   # ghosts (a right-side box mid-lane, one among the left boundary's cones)

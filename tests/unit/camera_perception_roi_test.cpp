@@ -28,6 +28,8 @@ using shark::tracks::ConeColor;
 namespace {
 
 const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
+// The network that takes the frame at full resolution (640 x 480 input).
+const std::string kFullResModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector_full_res.pt";
 // The weights that shipped until session 24 (DetectorBf16's raw-output bounds).
 const std::string kFixtureModel = SHARK_SOURCE_DIR "/tests/data/models/cone_detector_20_epochs.pt";
 const std::string kCalibration =
@@ -177,22 +179,39 @@ TEST(DetectorRoi, PerceptionGivesTheDetectorTheRowsBelowTheHorizon) {
   EXPECT_THROW(a::validate(cfg), std::invalid_argument);
 }
 
-// The shipped network on rows 96.. of the frame (the window the default
-// margin and context give) against the whole frame: the same cones, boxes within a
-// pixel, in full-frame pixels (they match the frame's label boxes).
-TEST(DetectorRoi, SameBoxesAsTheWholeFrame) {
-  const Frame& f = frame();
-  const a::GroundHomography h = a::GroundHomography::load(kCalibration);
-  a::YoloConeDetector det(kModel);
-  const int first_row = a::detector_roi_first_row(h, a::CameraPerceptionConfig{}.roi_margin_px);
-  // Row 199 is input row 99.5; 48 context rows above, down to a multiple of 16.
-  EXPECT_EQ(det.window_first_row(f.image.height, first_row), 96);
-  EXPECT_EQ(det.window_first_row(f.image.height, 0), 0);
-  EXPECT_EQ(det.window_first_row(f.image.height, 479), 352);
+// The window's first row for the shipped network (320 x 240 input) and the
+// full-resolution one (640 x 480): the stack's row 199 with 48 input rows of
+// context above, down to a multiple of 16 input rows.
+TEST(DetectorRoi, WindowRows) {
+  const int first_row = a::detector_roi_first_row(a::GroundHomography::load(kCalibration),
+                                                  a::CameraPerceptionConfig{}.roi_margin_px);
+  EXPECT_EQ(first_row, 199);
   a::YoloDetectorConfig no_context;
   no_context.roi_context_px = 0;
-  a::YoloConeDetector tight(kModel, no_context);
-  EXPECT_EQ(tight.window_first_row(f.image.height, 479), 416);  // at least 32 input rows
+  a::YoloConeDetector half(kModel), half_tight(kModel, no_context);
+  ASSERT_EQ(half.arch().input_h, 240);
+  EXPECT_EQ(half.window_first_row(480, first_row), 96);  // input row 99.5 - 48 -> 48
+  EXPECT_EQ(half.window_first_row(480, 0), 0);
+  EXPECT_EQ(half.window_first_row(480, 479), 352);        // 191.5 -> 176
+  EXPECT_EQ(half_tight.window_first_row(480, 479), 416);  // 224, but at least 32 input rows
+  a::YoloConeDetector full(kFullResModel), full_tight(kFullResModel, no_context);
+  ASSERT_EQ(full.arch().input_h, 480);
+  EXPECT_EQ(full.window_first_row(480, first_row), 144);  // 151 -> 144
+  EXPECT_EQ(full.window_first_row(480, 479), 416);        // 431 -> 416
+  EXPECT_EQ(full_tight.window_first_row(480, 479), 448);  // 464, but at least 32 input rows
+}
+
+// Each shipped network on its window below the horizon (rows 96.. and 144..
+// with the default margin and context) against the whole frame: the same
+// cones, boxes within a pixel, in full-frame pixels (they match the frame's
+// label boxes).
+class DetectorRoiModels : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(DetectorRoiModels, SameBoxesAsTheWholeFrame) {
+  const Frame& f = frame();
+  const a::GroundHomography h = a::GroundHomography::load(kCalibration);
+  a::YoloConeDetector det(GetParam());
+  const int first_row = a::detector_roi_first_row(h, a::CameraPerceptionConfig{}.roi_margin_px);
   const std::vector<a::ImageDetection> full = det.detect(f.image);
   const std::vector<a::ImageDetection> roi = det.detect_rows(f.image, first_row);
   ASSERT_GE(full.size(), 12u);
@@ -211,7 +230,7 @@ TEST(DetectorRoi, SameBoxesAsTheWholeFrame) {
   EXPECT_GE(compared, 24u);
   // Full-frame coordinates: every labelled cone within 15 m that the whole
   // frame's boxes find (IoU >= 0.5 with its label box) the ROI's boxes find
-  // as well (rows not shifted by the window's 96).
+  // as well (rows not shifted by the window's first row).
   std::size_t near = 0;
   for (const r::ConeLabel& l : f.labels) {
     if (l.range_m > 15.0) continue;
@@ -231,6 +250,11 @@ TEST(DetectorRoi, SameBoxesAsTheWholeFrame) {
   }
   EXPECT_GE(near, 8u);
 }
+
+INSTANTIATE_TEST_SUITE_P(Shipped, DetectorRoiModels, ::testing::Values(kModel, kFullResModel),
+                         [](const ::testing::TestParamInfo<std::string>& i) {
+                           return std::string(i.index == 0 ? "HalfResolution" : "FullResolution");
+                         });
 
 // The whole perception (score and range cuts, homography) with and without
 // the region of interest: the same cones within a few centimetres.
@@ -334,6 +358,20 @@ TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
   EXPECT_TRUE(same_detections(bd, band_torch.detect_rows(frame().image, row)));
   // A second frame size through the same detector (a new plan) and back.
   EXPECT_TRUE(same_detections(direct.detect(frame().image), whole));
+  // The full-resolution network (input 640 x 480, the window 640 x 336).
+  cfg.onednn_direct = true;
+  a::YoloConeDetector full_direct(kFullResModel, cfg);
+  cfg.onednn_direct = false;
+  a::YoloConeDetector full_torch(kFullResModel, cfg);
+  const auto [fd, ft] = raw_outputs(full_direct, full_torch);
+  ASSERT_EQ(fd.size(), ft.size());
+  ASSERT_GT(fd.size(), rd.size());
+  differ = 0;
+  for (std::size_t i = 0; i < fd.size(); ++i) differ += fd[i] != ft[i];
+  EXPECT_EQ(differ, 0u) << "of " << fd.size() << " raw outputs of the full-resolution network";
+  const std::vector<a::ImageDetection> full_rows = full_direct.detect_rows(frame().image, row);
+  EXPECT_GE(full_rows.size(), 10u);
+  EXPECT_TRUE(same_detections(full_rows, full_torch.detect_rows(frame().image, row)));
 }
 
 // The network in bfloat16 (DetectorPrecision::Bf16) against the same
@@ -395,7 +433,7 @@ TEST(DetectorBf16, CloseToFloat) {
   const std::string picked = a::YoloConeDetector(kModel, cfg).precision();
   EXPECT_EQ(picked, a::DnnlYoloNet::cpu_has_bf16() ? "bf16" : "f32");
   if (!a::DnnlYoloNet::cpu_has_bf16()) GTEST_SKIP() << "this CPU has no AVX-512 BF16";
-  for (const std::string& model : {kFixtureModel, kModel}) {
+  for (const std::string& model : {kFixtureModel, kModel, kFullResModel}) {
     SCOPED_TRACE(model);
     close_to_float(model, model == kFixtureModel);
   }

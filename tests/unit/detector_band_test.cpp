@@ -127,6 +127,22 @@ TEST(DetectorBand, RowsItRunsOn) {
   EXPECT_TRUE(det.detect_band(a::CameraImage{}, kFirstRow).empty());
 }
 
+// A network that takes the frame at its own size (the full-resolution
+// model) has no band pass: detect_rows() is its window pass alone.
+TEST(DetectorBand, NoneForAFullResolutionNetwork) {
+  const std::string full_res = SHARK_SOURCE_DIR "/autonomy/models/cone_detector_full_res.pt";
+  a::YoloConeDetector det(full_res, band_on());
+  a::YoloConeDetector plain(full_res);
+  ASSERT_EQ(det.arch().input_w, 640);
+  EXPECT_EQ(det.band_rows(640, 480, kFirstRow), (std::pair<int, int>{0, 0}));
+  EXPECT_TRUE(det.detect_band(frame().image, kFirstRow).empty());
+  const std::vector<a::ImageDetection> with = det.detect_rows(frame().image, kFirstRow);
+  const std::vector<a::ImageDetection> without = plain.detect_rows(frame().image, kFirstRow);
+  ASSERT_GE(without.size(), 10u);
+  ASSERT_EQ(with.size(), without.size());
+  for (const a::ImageDetection& d : without) EXPECT_TRUE(contains(with, d));
+}
+
 TEST(DetectorBand, BadConfigIsRefused) {
   for (int field = 0; field < 4; ++field) {
     a::YoloDetectorConfig c = band_on();

@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "autonomy/perception/vision/yolo_detector.h"
 #include "scenarios/camera_dataset.h"
@@ -21,6 +23,11 @@ const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
 // of 10 held-out tracks mAP@0.5 0.804 (strict 0.798), recall < 10 m 99.9 %,
 // precision 92 %. (The 20-epoch weights before them: 0.878 here, 0.752 there.)
 constexpr double kMinMap = 0.6;
+// The full-resolution network (autonomy/models/cone_detector_full_res.pt) on
+// the same 10 frames: mAP@0.5 0.982 (strict 0.982), recall 96.5 %,
+// precision 95.6 % at score 0.3; on the README's 200 frames 0.928.
+const std::string kFullResModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector_full_res.pt";
+constexpr double kMinMapFullRes = 0.85;
 constexpr double kMinNearRecall = 0.9;
 constexpr double kMinPrecision = 0.75;
 
@@ -70,6 +77,53 @@ TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
   img.rgb.assign(640 * 480 * 3, 90);
   autonomy::YoloConeDetector da(a), db(b);
   EXPECT_EQ(da.raw_output(img), db.raw_output(img));
+}
+
+// Random crops: a network of the frame's full resolution (640 x 480 input)
+// trained on 320 x 240 crops learns as the resized one does (the loss falls
+// to under half), the same seed gives the same run, and the model it writes
+// takes the whole frame. Crops that are not whole cells or do not fit in the
+// input are refused.
+TEST(DetectorTraining, RandomCropsAtFullResolution) {
+  const std::string data = tiny_dataset("crop_data");
+  autonomy::YoloTrainConfig cfg;
+  cfg.epochs = 20;
+  cfg.batch = 4;
+  cfg.warmup_iterations = 2;
+  cfg.val_every = 100;
+  cfg.input_w = 640;
+  cfg.input_h = 480;
+  cfg.crop_w = 320;
+  cfg.crop_h = 240;
+  const auto tmp = std::filesystem::temp_directory_path();
+  const std::string a = (tmp / "shark_detector_eval_test_crop_a.pt").string();
+  const std::string b = (tmp / "shark_detector_eval_test_crop_b.pt").string();
+  const autonomy::YoloTrainResult r = autonomy::train_yolo_detector(data, cfg, a);
+  ASSERT_EQ(r.epochs.size(), 20u);
+  const double first = r.epochs.front().total, last = r.epochs.back().total;
+  EXPECT_LT(last, 0.5 * first) << first << " -> " << last;
+  EXPECT_EQ(r.arch.input_w, 640);
+  EXPECT_EQ(r.arch.input_h, 480);
+  const autonomy::YoloTrainResult r2 = autonomy::train_yolo_detector(data, cfg, b);
+  for (std::size_t i = 0; i < r.epochs.size(); ++i)
+    EXPECT_EQ(r.epochs[i].total, r2.epochs[i].total) << i;
+  autonomy::YoloConeDetector det(a);
+  EXPECT_EQ(det.arch().input_w, 640);
+  // Without crops the same seed draws other batches: another run.
+  autonomy::YoloTrainConfig whole = cfg;
+  whole.crop_w = whole.crop_h = 0;
+  whole.epochs = 1;
+  const autonomy::YoloTrainResult r3 = autonomy::train_yolo_detector(data, whole, b);
+  EXPECT_NE(r3.epochs[0].total, r.epochs[0].total);
+  for (const auto& [w, h] : {std::pair{330, 240}, {320, 16}, {704, 240}, {320, 496}}) {
+    autonomy::YoloTrainConfig bad = cfg;
+    bad.crop_w = w;
+    bad.crop_h = h;
+    EXPECT_THROW(autonomy::train_yolo_detector(data, bad, b), std::runtime_error) << w << "x" << h;
+  }
+  autonomy::YoloTrainConfig bad_top = cfg;
+  bad_top.crop_top_fraction = 1.5;
+  EXPECT_THROW(autonomy::train_yolo_detector(data, bad_top, b), std::runtime_error);
 }
 
 // Fine-tuning: --init starts from a model's weights and anchors (a first
@@ -191,6 +245,27 @@ TEST(DetectorEval, ShippedModelOnHeldOutFrames) {
   EXPECT_GT(r.ignored, 0u);
   EXPECT_GE(r.map, r.map_strict);
   for (std::size_t k = 0; k < autonomy::kConeClasses; ++k) EXPECT_GE(r.ap[k], r.ap_strict[k]);
+}
+
+// The full-resolution network on the same frames: above its own threshold,
+// and above the half-resolution network it was made to beat.
+TEST(DetectorEval, FullResolutionModelBeatsTheHalfResolutionOne) {
+  autonomy::YoloDetectorConfig dc;
+  dc.score_threshold = 0.01;
+  dc.max_detections = 300;
+  autonomy::YoloConeDetector full(kFullResModel, dc), half(kModel, dc);
+  ASSERT_EQ(full.arch().input_w, 640);
+  ASSERT_EQ(half.arch().input_w, 320);
+  DetectorEvalConfig cfg;
+  cfg.tracks = 2;
+  cfg.frames_per_track = 5;
+  cfg.seed = 2000000;
+  const DetectorEvalResult rf = eval_detector(full, cfg);
+  const DetectorEvalResult rh = eval_detector(half, cfg);
+  EXPECT_EQ(rf.boxes, rh.boxes);
+  EXPECT_GE(rf.map, kMinMapFullRes) << "mAP@0.5 " << rf.map;
+  EXPECT_GT(rf.map, rh.map) << "full " << rf.map << ", half " << rh.map;
+  EXPECT_GT(rf.all.found, rh.all.found);
 }
 
 }  // namespace
