@@ -128,6 +128,15 @@ const char* kDetectorUsage =
     "  --extra DIR        also train on DIR/train.txt (another dataset folder; repeatable)\n"
     "Prints the loss parts and time per epoch and the validation mAP@0.5.\n";
 
+// "WxH" of a size option (--input, --crop): two positive integers.
+void size_option(const std::string& opt, const std::string& v, int& w, int& h) {
+  const auto x = v.find('x');
+  if (x == std::string::npos)
+    throw std::runtime_error(opt + " must be WxH (e.g. 320x240), got " + v);
+  w = positive_int(opt, v.substr(0, x));
+  h = positive_int(opt, v.substr(x + 1));
+}
+
 int train_detector(int argc, char** argv, const std::string& command) {
   std::string data, out;
   autonomy::YoloTrainConfig cfg;
@@ -164,12 +173,7 @@ int train_detector(int argc, char** argv, const std::string& command) {
     } else if (s == "--extra") {
       cfg.extra_train_dirs.push_back(a.value());
     } else if (s == "--crop") {
-      const std::string v = a.value();
-      const auto x = v.find('x');
-      if (x == std::string::npos)
-        throw std::runtime_error("--crop must be WxH (e.g. 320x240), got " + v);
-      cfg.crop_w = positive_int(s, v.substr(0, x));
-      cfg.crop_h = positive_int(s, v.substr(x + 1));
+      size_option(s, a.value(), cfg.crop_w, cfg.crop_h);
     } else if (s == "--crop-top") {
       const std::string v = a.value();
       const double f = to_double(s, v);
@@ -177,12 +181,7 @@ int train_detector(int argc, char** argv, const std::string& command) {
         throw std::runtime_error("--crop-top must be in [0, 1], got " + v);
       cfg.crop_top_fraction = f;
     } else if (s == "--input") {
-      const std::string v = a.value();
-      const auto x = v.find('x');
-      if (x == std::string::npos)
-        throw std::runtime_error("--input must be WxH (e.g. 320x240), got " + v);
-      cfg.input_w = positive_int(s, v.substr(0, x));
-      cfg.input_h = positive_int(s, v.substr(x + 1));
+      size_option(s, a.value(), cfg.input_w, cfg.input_h);
     } else {
       a.unknown();
     }

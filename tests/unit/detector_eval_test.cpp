@@ -46,13 +46,20 @@ std::string tiny_dataset(const std::string& name = "data", int tracks = 2, int f
   return dir.string();
 }
 
-TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
-  const std::string data = tiny_dataset();
+// The short training runs of these tests: 20 epochs of batch 4, validation
+// once, after the last epoch.
+autonomy::YoloTrainConfig short_run() {
   autonomy::YoloTrainConfig cfg;
   cfg.epochs = 20;
   cfg.batch = 4;
   cfg.warmup_iterations = 2;
-  cfg.val_every = 100;  // once, after the last epoch
+  cfg.val_every = 100;
+  return cfg;
+}
+
+TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
+  const std::string data = tiny_dataset();
+  const autonomy::YoloTrainConfig cfg = short_run();
   const auto tmp = std::filesystem::temp_directory_path();
   const std::string a = (tmp / "shark_detector_eval_test_a.pt").string();
   const std::string b = (tmp / "shark_detector_eval_test_b.pt").string();
@@ -86,11 +93,7 @@ TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
 // input are refused.
 TEST(DetectorTraining, RandomCropsAtFullResolution) {
   const std::string data = tiny_dataset("crop_data");
-  autonomy::YoloTrainConfig cfg;
-  cfg.epochs = 20;
-  cfg.batch = 4;
-  cfg.warmup_iterations = 2;
-  cfg.val_every = 100;
+  autonomy::YoloTrainConfig cfg = short_run();
   cfg.input_w = 640;
   cfg.input_h = 480;
   cfg.crop_w = 320;
@@ -135,11 +138,7 @@ TEST(DetectorTraining, FineTuneStartsFromTheModelAndTakesExtraData) {
   const std::string data = tiny_dataset("ft_data");
   const std::string extra = tiny_dataset("ft_extra", 1, 3, 0, 4343, 20.0);
   const auto tmp = std::filesystem::temp_directory_path();
-  autonomy::YoloTrainConfig cfg;
-  cfg.epochs = 20;
-  cfg.batch = 4;
-  cfg.warmup_iterations = 2;
-  cfg.val_every = 100;
+  const autonomy::YoloTrainConfig cfg = short_run();
   const std::string base = (tmp / "shark_detector_eval_test_base.pt").string();
   const autonomy::YoloTrainResult r0 = autonomy::train_yolo_detector(data, cfg, base);
   autonomy::YoloTrainConfig ft = cfg;
