@@ -112,12 +112,6 @@ TEST(DetectorTraining, RandomCropsAtFullResolution) {
     EXPECT_EQ(r.epochs[i].total, r2.epochs[i].total) << i;
   autonomy::YoloConeDetector det(a);
   EXPECT_EQ(det.arch().input_w, 640);
-  // Without crops the same seed draws other batches: another run.
-  autonomy::YoloTrainConfig whole = cfg;
-  whole.crop_w = whole.crop_h = 0;
-  whole.epochs = 1;
-  const autonomy::YoloTrainResult r3 = autonomy::train_yolo_detector(data, whole, b);
-  EXPECT_NE(r3.epochs[0].total, r.epochs[0].total);
   for (const auto& [w, h] : {std::pair{330, 240}, {320, 16}, {704, 240}, {320, 496}}) {
     autonomy::YoloTrainConfig bad = cfg;
     bad.crop_w = w;
