@@ -383,7 +383,8 @@ TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
 // how far bf16 strays in the raw outputs depends on the weights (the shipped
 // 60-epoch ones: worst 0.144 relative, mean 0.0168, both on logits near 0),
 // so the bounds stay with the network they were set on. The boxes are
-// checked for both networks, with the same bounds.
+// checked for every network (the fixture, the shipped one and the
+// full-resolution one), with the same bounds.
 void close_to_float(const std::string& model, bool raw_bounds) {
   a::YoloDetectorConfig cfg;
   cfg.precision = a::DetectorPrecision::F32;
