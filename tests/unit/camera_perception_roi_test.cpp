@@ -314,6 +314,13 @@ TEST(DetectorFused, SameOutputsAsTheTrainedModules) {
 
 namespace {
 
+// Elements that are not bit for bit equal (the vectors are the same size).
+std::size_t count_differing(const std::vector<float>& x, const std::vector<float>& y) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) n += x[i] != y[i];
+  return n;
+}
+
 bool same_detections(const std::vector<a::ImageDetection>& x,
                      const std::vector<a::ImageDetection>& y) {
   if (x.size() != y.size()) return false;
@@ -338,9 +345,7 @@ TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
   const auto [rd, rt] = raw_outputs(direct, torch_path);
   ASSERT_EQ(rd.size(), rt.size());
   ASSERT_GT(rd.size(), 1000u);
-  std::size_t differ = 0;
-  for (std::size_t i = 0; i < rd.size(); ++i) differ += rd[i] != rt[i];
-  EXPECT_EQ(differ, 0u) << "of " << rd.size() << " raw outputs";
+  EXPECT_EQ(count_differing(rd, rt), 0u) << "of " << rd.size() << " raw outputs";
   const std::vector<a::ImageDetection> whole = direct.detect(frame().image);
   EXPECT_GE(whole.size(), 10u);
   EXPECT_TRUE(same_detections(whole, torch_path.detect(frame().image)));
@@ -366,9 +371,8 @@ TEST(DetectorDnnl, BitForBitTheLibtorchPath) {
   const auto [fd, ft] = raw_outputs(full_direct, full_torch);
   ASSERT_EQ(fd.size(), ft.size());
   ASSERT_GT(fd.size(), rd.size());
-  differ = 0;
-  for (std::size_t i = 0; i < fd.size(); ++i) differ += fd[i] != ft[i];
-  EXPECT_EQ(differ, 0u) << "of " << fd.size() << " raw outputs of the full-resolution network";
+  EXPECT_EQ(count_differing(fd, ft), 0u)
+      << "of " << fd.size() << " raw outputs of the full-resolution network";
   const std::vector<a::ImageDetection> full_rows = full_direct.detect_rows(frame().image, row);
   EXPECT_GE(full_rows.size(), 10u);
   EXPECT_TRUE(same_detections(full_rows, full_torch.detect_rows(frame().image, row)));

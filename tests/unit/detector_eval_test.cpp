@@ -203,16 +203,26 @@ TEST(DetectorEval, BookkeepingWithoutDetections) {
 // 2,000,000-2,000,001, never used for training or the README's eval).
 // Thresholds well below the README's full evaluation (see
 // autonomy/models/README.md).
-TEST(DetectorEval, ShippedModelOnHeldOutFrames) {
+// Every box down to score 0.01, as the AP needs.
+autonomy::YoloDetectorConfig all_boxes() {
   autonomy::YoloDetectorConfig dc;
   dc.score_threshold = 0.01;
   dc.max_detections = 300;
-  autonomy::YoloConeDetector det(kModel, dc);
+  return dc;
+}
+
+// The checks' frames: 5 of each of tracks 2,000,000 and 2,000,001.
+DetectorEvalConfig check_frames() {
   DetectorEvalConfig cfg;
   cfg.tracks = 2;
   cfg.frames_per_track = 5;
   cfg.seed = 2000000;
-  const DetectorEvalResult r = eval_detector(det, cfg);
+  return cfg;
+}
+
+TEST(DetectorEval, ShippedModelOnHeldOutFrames) {
+  autonomy::YoloConeDetector det(kModel, all_boxes());
+  const DetectorEvalResult r = eval_detector(det, check_frames());
   EXPECT_GT(r.boxes, 50u);
   EXPECT_GE(r.map, kMinMap) << "mAP@0.5 " << r.map;
   // Near cones (< 10 m) are what the car steers by: found almost always.
@@ -243,18 +253,11 @@ TEST(DetectorEval, ShippedModelOnHeldOutFrames) {
 // The full-resolution network on the same frames: above its own threshold,
 // and above the half-resolution network it was made to beat.
 TEST(DetectorEval, FullResolutionModelBeatsTheHalfResolutionOne) {
-  autonomy::YoloDetectorConfig dc;
-  dc.score_threshold = 0.01;
-  dc.max_detections = 300;
-  autonomy::YoloConeDetector full(kFullResModel, dc), half(kModel, dc);
+  autonomy::YoloConeDetector full(kFullResModel, all_boxes()), half(kModel, all_boxes());
   ASSERT_EQ(full.arch().input_w, 640);
   ASSERT_EQ(half.arch().input_w, 320);
-  DetectorEvalConfig cfg;
-  cfg.tracks = 2;
-  cfg.frames_per_track = 5;
-  cfg.seed = 2000000;
-  const DetectorEvalResult rf = eval_detector(full, cfg);
-  const DetectorEvalResult rh = eval_detector(half, cfg);
+  const DetectorEvalResult rf = eval_detector(full, check_frames());
+  const DetectorEvalResult rh = eval_detector(half, check_frames());
   EXPECT_EQ(rf.boxes, rh.boxes);
   EXPECT_GE(rf.map, kMinMapFullRes) << "mAP@0.5 " << rf.map;
   EXPECT_GT(rf.map, rh.map) << "full " << rf.map << ", half " << rh.map;

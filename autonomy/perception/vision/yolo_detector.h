@@ -216,9 +216,9 @@ struct YoloTrainConfig {
   // frame's full resolution (--input 640x480, no resize: a cone 20 m away is
   // 8 x 13 px instead of 4 x 7) for the training cost per image of a 320 x
   // 240 input. The crop's top row is drawn from [crop_top_fraction *
-  // input_h, input_h - crop_h]: the rows above that are sky above the
-  // inference window (0.2 of the frame: rows 96-479 of 480, the window the
-  // shipped calibration gives, docs/camera.md).
+  // input_h, input_h - crop_h]: the rows above row 96 of 480 (0.2) are sky
+  // above every inference window the shipped calibration gives (rows 96-479
+  // for a 320 x 240 network, 144-479 at full resolution; docs/camera.md).
   int crop_w = 0, crop_h = 0;      // [input px], multiples of 16, within the input
   double crop_top_fraction = 0.2;  // of input_h
   double crop_min_area_px = 12.0;  // [input px^2] the labelling floor's pixel count
