@@ -14,6 +14,7 @@
 #include "autonomy/perception/vision/yolo_detector.h"
 #include "cli/args.h"
 #include "cli/commands.h"
+#include "render/labels.h"
 #include "scenarios/config_io.h"
 #include "scenarios/detector_eval.h"
 #include "scenarios/eval.h"
@@ -66,6 +67,8 @@ const char* kDetectorHelp =
     "  --frames-per-track K  frames per track (default 20)\n"
     "  --score T             operating score threshold of the range table (default 0.3)\n"
     "  --scheme fsac|fsg     cone colours (default fsac)\n"
+    "  --boxes whole|visible the truth boxes, as shark dataset camera --boxes (default\n"
+    "                        whole)\n"
     "  --band-rows N         far band of the detector (YoloDetectorConfig::far_band_rows,\n"
     "                        frame px below the ROI's first row; 0: off; default: the\n"
     "                        stack's, 0; 40 measured best)\n"
@@ -85,7 +88,8 @@ const char* kDetectorHelp =
     "The detector runs as the closed loop runs it (the rows below the horizon, and the\n"
     "far band). Also printed: the error breakdown per class at the operating threshold\n"
     "(scenarios/detector_eval.h: truth boxes found, taken for another class, mislocated\n"
-    "or missed; false positives on another class, duplicates, mislocated, background).\n";
+    "or missed; false positives on another class, duplicates, mislocated, background), and\n"
+    "the recall of the cones a nearer cone partly hides against the others'.\n";
 
 const char* kColourHelp =
     "usage: shark eval colour MODEL --tracks N [options]\n"
@@ -342,6 +346,12 @@ int eval_detector(int argc, char** argv) {
         dc.precision = autonomy::DetectorPrecision::Bf16;
       else
         throw std::runtime_error("--precision must be auto, f32 or bf16, got '" + v + "'");
+    } else if (k == "--boxes") {
+      try {
+        cfg.frames.labels.boxes = render::parse_label_box_rule(v);
+      } catch (const std::invalid_argument& e) {
+        throw std::runtime_error(std::string("--boxes: ") + e.what());
+      }
     } else if (k == "--scheme") {
       if (v == "fsac")
         cfg.frames.scheme = tracks::ColorScheme::FSAC;
@@ -381,7 +391,8 @@ int eval_detector(int argc, char** argv) {
         dc.far_band_union ? "union of both passes" : "far contacts from the band");
   else
     std::printf("far band: off\n");
-  std::printf("arithmetic: %s\n", det.precision());
+  std::printf("arithmetic: %s; truth boxes: %s\n", det.precision(),
+              render::label_box_rule_name(cfg.frames.labels.boxes));
   static const char* kNames[] = {"blue", "yellow", "red", "orange", "big_orange"};
   for (int k = 0; k < autonomy::kConeClasses; ++k)
     if (r.truth_per_class[static_cast<std::size_t>(k)] > 0)
@@ -440,6 +451,17 @@ int eval_detector(int argc, char** argv) {
                 kNames[k], r.confusion[k][k], other, as.empty() ? "" : (" (" + as + ")").c_str(),
                 r.mislocated[k], r.missed[k], r.fp_other_class[k], r.fp_duplicate[k],
                 r.fp_mislocated[k], r.fp_background[k]);
+  }
+  std::printf("recall at score >= %.2f of cones a nearer cone partly hides / of the others:\n",
+              cfg.score_threshold);
+  for (std::size_t k = 0; k < autonomy::kConeClasses; ++k) {
+    if (r.truth_per_class[k] == 0) continue;
+    const std::size_t n = r.truth_per_class[k] - r.hidden[k];
+    const std::size_t f = r.confusion[k][k] - r.hidden_found[k];
+    auto pct = [](std::size_t a, std::size_t b) { return b > 0 ? 100.0 * a / b : 0.0; };
+    std::printf("  %-10s %4zu / %4zu (%5.1f %%)   %5zu / %5zu (%5.1f %%)\n", kNames[k],
+                r.hidden_found[k], r.hidden[k], pct(r.hidden_found[k], r.hidden[k]), f, n,
+                pct(f, n));
   }
   std::printf("detect() %.2f ms per frame (wall, this run; see bench_detector)\n",
               r.mean_detect_ms);

@@ -39,7 +39,7 @@ const char* kDatasetHelp =
     "poses along the centerline (up to 0.6 m off it, heading noise 0.08 rad), with a fresh\n"
     "appearance per frame (sun, ground, sky, exposure, noise, cone tint, knocked over or\n"
     "moved cones). Writes DIR/images/*.png, DIR/labels/*.txt (YOLO: class cx cy w h,\n"
-    "normalised; box = visible pixels, contact point = bottom-edge midpoint),\n"
+    "normalised; contact point = bottom-edge midpoint of the box),\n"
     "DIR/classes.txt, DIR/train.txt, DIR/val.txt and DIR/manifest.json. Same args, same bytes.\n"
     "  --tracks N             generated tracks (required), seeds S .. S+N-1\n"
     "  --frames-per-track K   frames per track (required)\n"
@@ -49,9 +49,20 @@ const char* kDatasetHelp =
     "  --width W --height H   image size (default 640 x 480)\n"
     "  --val-tracks M         the last M tracks go to val.txt (default 0)\n"
     "  --min-visible-px P     fewer visible pixels: no label (default 12)\n"
+    "  --boxes whole|visible  label box: the whole cone's projected box unless a nearer cone\n"
+    "                         shows inside it, else its visible pixels' box (default\n"
+    "                         whole); visible: always the visible pixels' box\n"
     "  --png-compression L    zlib level 0..9 (default 1)\n"
     "  --near-start M         every pose within M m before the start line, the start gate's\n"
     "                         big orange cones ahead (default 0: anywhere on the lap)\n";
+
+render::LabelBoxRule parse_box_rule(const std::string& v) {
+  try {
+    return render::parse_label_box_rule(v);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error(std::string("--boxes: ") + e.what());
+  }
+}
 
 tracks::ColorScheme parse_scheme(const std::string& v) {
   if (v == "fsac") return tracks::ColorScheme::FSAC;
@@ -162,6 +173,8 @@ int cmd_dataset_camera(int argc, char** argv) {
         cfg.val_tracks = checked_int(k, a.value(), 0, 1000000);
       else if (k == "--min-visible-px")
         cfg.labels.min_visible_px = checked_int(k, a.value(), 1, 1000000);
+      else if (k == "--boxes")
+        cfg.labels.boxes = parse_box_rule(a.value());
       else if (k == "--png-compression")
         cfg.png_compression = checked_int(k, a.value(), 0, 9);
       else if (k == "--near-start")

@@ -17,6 +17,16 @@ void validate(const LabelConfig& c) {
   if (!(c.max_range_m > 0.0)) throw std::invalid_argument("LabelConfig: max_range_m must be > 0");
 }
 
+const char* label_box_rule_name(LabelBoxRule r) {
+  return r == LabelBoxRule::Visible ? "visible" : "whole";
+}
+
+LabelBoxRule parse_label_box_rule(const std::string& name) {
+  if (name == "visible") return LabelBoxRule::Visible;
+  if (name == "whole") return LabelBoxRule::Whole;
+  throw std::invalid_argument("label boxes must be 'visible' or 'whole', got '" + name + "'");
+}
+
 bool projected_box(const SceneCone& cone, const CameraModel& camera, const tracks::Pose2& car,
                    Box& out) {
   const Eigen::Isometry3d w2c = camera.world_to_camera(car);
@@ -59,6 +69,7 @@ std::vector<ConeLabel> label_cones(const Scene& scene, const CameraModel& camera
     }
   }
   const Eigen::Isometry3d c2w = camera.world_to_camera(car).inverse();
+  const double cam_x = c2w.translation().x(), cam_y = c2w.translation().y();
   const double w = camera.width(), h = camera.height();
   std::vector<ConeLabel> out;
   for (std::size_t i = 0; i < acc.size(); ++i) {
@@ -70,9 +81,8 @@ std::vector<ConeLabel> label_cones(const Scene& scene, const CameraModel& camera
     l.cone = i;
     l.cls = static_cast<int>(cone.color);
     l.visible_px = a.n;
-    l.box = {a.umin - 0.5, a.vmin - 0.5, a.umax + 0.5, a.vmax + 0.5};
-    l.contact_px = {0.5 * (l.box.left + l.box.right), l.box.bottom};
-    l.range_m = std::hypot(cone.x_m - c2w.translation().x(), cone.y_m - c2w.translation().y());
+    l.visible = {a.umin - 0.5, a.vmin - 0.5, a.umax + 0.5, a.vmax + 0.5};
+    l.range_m = std::hypot(cone.x_m - cam_x, cone.y_m - cam_y);
     if (l.range_m > cfg.max_range_m) continue;
     const auto g = camera.project_world(Eigen::Vector3d(cone.x_m, cone.y_m, 0.0), car);
     if (g) l.ground_px = *g;
@@ -83,9 +93,30 @@ std::vector<ConeLabel> label_cones(const Scene& scene, const CameraModel& camera
                      std::min(p.bottom, h - 0.5)};
     } else {
       l.truncated = true;  // part of it behind the camera
-      l.projected = l.box;
+      l.projected = l.visible;
     }
     out.push_back(l);
+  }
+  for (ConeLabel& l : out) {
+    // Any pixel of a nearer cone in the projected box, grown to whole pixels.
+    const int u0 = std::max(0, static_cast<int>(std::floor(l.projected.left)));
+    const int u1 = std::min(ids.width - 1, static_cast<int>(std::ceil(l.projected.right)));
+    const int v0 = std::max(0, static_cast<int>(std::floor(l.projected.top)));
+    const int v1 = std::min(ids.height - 1, static_cast<int>(std::ceil(l.projected.bottom)));
+    for (int v = v0; v <= v1 && !l.hidden_by_cone; ++v) {
+      const std::uint32_t* row = ids.id.data() + static_cast<std::size_t>(v) * ids.width;
+      for (int u = u0; u <= u1; ++u) {
+        const std::uint32_t id = row[u];
+        if (id == 0 || id > acc.size() || id - 1 == l.cone) continue;
+        const SceneCone& o = scene.cones[id - 1];
+        if (std::hypot(o.x_m - cam_x, o.y_m - cam_y) < l.range_m) {
+          l.hidden_by_cone = true;
+          break;
+        }
+      }
+    }
+    l.box = cfg.boxes == LabelBoxRule::Whole && !l.hidden_by_cone ? l.projected : l.visible;
+    l.contact_px = {0.5 * (l.box.left + l.box.right), l.box.bottom};
   }
   return out;
 }

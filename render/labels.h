@@ -2,15 +2,27 @@
 //
 // Visibility comes from the id pass (Renderer::render_ids: every cone drawn
 // in a flat colour of its own, the ground occluding): a cone is labelled when
-// at least min_visible_px of its pixels survive the depth test. Its box is
-// the bounding box of those visible pixels (so a half-hidden cone gets the
-// box of its visible half), in the camera model's pixel coordinates (pixel
-// (0, 0) centred at (0, 0)): left = u_min - 0.5, right = u_max + 0.5, and
-// likewise top/bottom, i.e. the box's outer pixel edges. The contact point
-// is the bottom edge's midpoint ((left + right) / 2, bottom): the paper's
-// labelling rule (§II-C: the bottom-edge midpoint of the box is taken as the
-// cone's contact point with the ground). The box of the whole projected mesh
-// (occlusion ignored, clipped to the image) is kept beside it.
+// at least min_visible_px of its pixels survive the depth test. Boxes are in
+// the camera model's pixel coordinates (pixel (0, 0) centred at (0, 0)).
+// Two boxes are kept: the bounding box of the visible pixels (left = u_min -
+// 0.5, right = u_max + 0.5, likewise top/bottom: the outer pixel edges) and
+// the box of the whole projected mesh (occlusion ignored, clipped to the
+// image). The label's box is one of them (LabelBoxRule). The contact point
+// is the label box's bottom-edge midpoint ((left + right) / 2, bottom): the
+// paper's labelling rule (§II-C: the bottom-edge midpoint of the box is taken
+// as the cone's contact point with the ground).
+//
+// Why LabelBoxRule::Whole is the default: beyond ~15 m a cone's base plate is
+// under a pixel tall, so whether a row of pixel centres falls in it (and the
+// visible box has the plate's width, not the narrower body's) is chance: a
+// big cone at 25 m is 4 or 7 px wide by that chance. A detector cannot learn
+// that jitter, and at IoU >= 0.5 a 4 px box allows about 1 px of error
+// (measured: the full-resolution detector's far big orange boxes were 0.8 px
+// wider than the visible labels where they matched, 2.7 px where they did
+// not). The projected mesh's box is exact, so a cone no other cone hides gets
+// it (the ground hides nothing: the camera's ground is flat). A cone with a
+// nearer cone's pixel inside its projected box keeps the visible box, which
+// is then what the picture shows of it (a gate's rear cone: a sliver).
 //
 // YOLO format: one line "class cx cy w h" per box, normalised by the image
 // size with the image spanning [0, 1] edge to edge: cx = ((left + right) / 2
@@ -28,12 +40,23 @@
 
 namespace shark::render {
 
+// The box a label carries (see the top of this file).
+enum class LabelBoxRule {
+  Visible,  // the bounding box of the visible pixels
+  Whole,    // the projected mesh's box, unless a nearer cone shows inside it: then Visible
+};
+
 struct LabelConfig {
+  LabelBoxRule boxes = LabelBoxRule::Whole;
   int min_visible_px = 12;      // fewer visible pixels: no label
   bool label_knocked = true;    // label cones lying on their side
   double max_range_m = 1000.0;  // [m] no label beyond this camera-to-cone distance
 };
 void validate(const LabelConfig& c);
+// "visible" / "whole"; parse_label_box_rule throws std::invalid_argument on
+// another name.
+const char* label_box_rule_name(LabelBoxRule r);
+LabelBoxRule parse_label_box_rule(const std::string& name);
 
 struct Box {
   double left = 0.0, top = 0.0, right = 0.0, bottom = 0.0;  // pixel edges
@@ -42,12 +65,14 @@ struct Box {
 };
 
 struct ConeLabel {
-  std::size_t cone = 0;  // index into Scene::cones
-  int cls = 0;           // ConeColor value
-  Box box;               // visible pixels
-  Box projected;         // whole mesh, clipped to the image
+  std::size_t cone = 0;         // index into Scene::cones
+  int cls = 0;                  // ConeColor value
+  Box box;                      // the label's box (LabelConfig::boxes)
+  Box visible;                  // visible pixels
+  Box projected;                // whole mesh, clipped to the image
+  bool hidden_by_cone = false;  // a nearer cone's pixel lies inside `projected`
   int visible_px = 0;
-  Eigen::Vector2d contact_px = Eigen::Vector2d::Zero();  // bottom-edge midpoint of box
+  Eigen::Vector2d contact_px = Eigen::Vector2d::Zero();  // bottom-edge midpoint of `box`
   Eigen::Vector2d ground_px = Eigen::Vector2d::Zero();   // projected base centre (may be hidden)
   double range_m = 0.0;    // camera to the cone's base centre, on the ground
   bool truncated = false;  // the projected mesh leaves the image

@@ -299,6 +299,9 @@ HomographyEval evaluate_homography(const autonomy::GroundHomography& h,
   render::LabelConfig lc;
   lc.min_visible_px = cfg.min_visible_px;
   lc.label_knocked = false;
+  // The contact point of the visible pixels' box, as the figures in
+  // docs/camera.md were measured (cones with bottom and sides in view only).
+  lc.boxes = render::LabelBoxRule::Visible;
   const int nbins = static_cast<int>(std::ceil(cfg.max_range_m / cfg.bin_m - 1e-9));
   std::vector<std::vector<double>> err(static_cast<std::size_t>(nbins)), pct(err.size()),
       raw(err.size()), bias(err.size());
@@ -320,9 +323,9 @@ HomographyEval evaluate_homography(const autonomy::GroundHomography& h,
       ++ev.frames;
       for (const render::ConeLabel& l : labels) {
         // The contact point needs the cone's bottom and both sides in view.
-        if (l.truncated || std::abs(l.box.bottom - l.projected.bottom) > 1.0 ||
-            std::abs(l.box.left - l.projected.left) > 1.0 ||
-            std::abs(l.box.right - l.projected.right) > 1.0) {
+        if (l.truncated || std::abs(l.visible.bottom - l.projected.bottom) > 1.0 ||
+            std::abs(l.visible.left - l.projected.left) > 1.0 ||
+            std::abs(l.visible.right - l.projected.right) > 1.0) {
           ++ev.skipped;
           continue;
         }

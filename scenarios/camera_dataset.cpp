@@ -223,9 +223,15 @@ CameraDatasetStats write_camera_dataset(const CameraDatasetConfig& cfg, const st
       {"lateral_max_m", cfg.lateral_max_m},
       {"heading_sigma_rad", cfg.heading_sigma_rad},
       {"min_visible_px", cfg.labels.min_visible_px},
+      {"label_boxes", render::label_box_rule_name(cfg.labels.boxes)},
       {"label_rule",
-       "box = bounding box of the cone's visible pixels (id pass); contact point = bottom-edge "
-       "midpoint; YOLO: class cx cy w h normalised, image edges at 0 and 1"},
+       std::string(cfg.labels.boxes == render::LabelBoxRule::Whole
+                       ? "box = bounding box of the cone's projected mesh, clipped to the image, "
+                         "or of its visible pixels (id pass) where a nearer cone shows inside "
+                         "that box"
+                       : "box = bounding box of the cone's visible pixels (id pass)") +
+           "; contact point = bottom-edge midpoint; YOLO: class cx cy w h normalised, image "
+           "edges at 0 and 1"},
       {"classes", render::class_names()},
       {"camera", camera_json(cam)},
       {"counts",

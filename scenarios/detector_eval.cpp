@@ -227,11 +227,17 @@ DetectorEvalResult eval_detector(autonomy::ConeDetector& detector, const Detecto
         }
       }
       tally_errors(op, truth, match, found, cfg.iou_threshold, r);
-      for (std::size_t j = 0; j < labels.size(); ++j)
+      for (std::size_t j = 0; j < labels.size(); ++j) {
         for (DetectorRangeBin* x : {&r.bins[bin_of(r.bins, labels[j].range_m)], &r.all}) {
           ++x->truth;
           x->found += found[j] ? 1 : 0;
         }
+        if (labels[j].hidden_by_cone) {
+          const auto c = static_cast<std::size_t>(labels[j].cls);
+          ++r.hidden[c];
+          r.hidden_found[c] += found[j] ? 1 : 0;
+        }
+      }
       if (progress) progress(r.images, total);
     }
   }

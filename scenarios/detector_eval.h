@@ -44,9 +44,9 @@ struct DetectorEvalConfig {
   // min_visible_px visible pixels: far ones a few pixels wide) are, as PASCAL
   // VOC's "difficult" objects and KITTI's "DontCare" regions, left out: a
   // detection that matches no labelled cone and lies on such a cone (its area
-  // at least half inside the cone's visible box grown by 1 px) counts neither
-  // as a true nor as a false positive. false: it is a false positive (the
-  // strict figures are computed either way).
+  // at least half inside the cone's box by frames.labels.boxes, grown by
+  // 1 px) counts neither as a true nor as a false positive. false: it is a
+  // false positive (the strict figures are computed either way).
   bool ignore_unlabelled_cones = true;
 };
 
@@ -89,6 +89,10 @@ struct DetectorEvalResult {
   std::array<ClassCounts, autonomy::kConeClasses> confusion{};
   ClassCounts mislocated{}, missed{};
   ClassCounts fp_other_class{}, fp_duplicate{}, fp_mislocated{}, fp_background{};
+  // Truth boxes of cones a nearer cone partly hides (render::ConeLabel::
+  // hidden_by_cone: a gate's rear cone, a cone behind another in a bend), and
+  // how many of them the operating threshold found, per class.
+  ClassCounts hidden{}, hidden_found{};
   double mean_detect_ms = 0.0;  // wall time of detect() per frame (load-dependent)
   int roi_first_row = 0;        // the first row given to the detector (0: whole frame)
 };

@@ -185,8 +185,9 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
 
 // The camera pipeline without the learned detector's error: each frame's
 // ground-truth label boxes (sensors.camera.label_boxes) through the
-// homography to the planner. Seed 1 gave 6.2 cones a frame, 0 false
-// positives, RMSE 0.089 m, all colours right.
+// homography to the planner. Seed 1 gave 6.3 cones a frame, 0 false
+// positives, RMSE 0.064 m (0.090 m with the visible pixels' boxes, before
+// render::LabelBoxRule::Whole), all colours right.
 TEST(CameraScenario, LabelBoxesCompleteFsacWithoutPenalties) {
   sc::Scenario s = library_scenario("camera_cones_test_field");
   s.sensors.camera.label_boxes = true;

@@ -48,6 +48,7 @@ TEST(CameraDataset, TinyDatasetWritesReadableFiles) {
     EXPECT_TRUE(fs::exists(dir / f)) << f;
   const nlohmann::json m = nlohmann::json::parse(slurp(dir / "manifest.json"));
   EXPECT_EQ(m["seed"], 42);
+  EXPECT_EQ(m["label_boxes"], "whole");
   EXPECT_EQ(m["counts"]["images"], 2);
   EXPECT_EQ(m["counts"]["boxes"], st.boxes);
   ASSERT_EQ(m["images"].size(), 2u);

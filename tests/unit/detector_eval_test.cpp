@@ -189,6 +189,8 @@ TEST(DetectorEval, BookkeepingWithoutDetections) {
     EXPECT_EQ(r.missed[k], r.truth_per_class[k]);
     EXPECT_EQ(r.mislocated[k], 0u);
     for (std::size_t d = 0; d < autonomy::kConeClasses; ++d) EXPECT_EQ(r.confusion[k][d], 0u);
+    EXPECT_LE(r.hidden[k], r.truth_per_class[k]);
+    EXPECT_EQ(r.hidden_found[k], 0u);
     missed += r.missed[k];
   }
   EXPECT_EQ(missed, r.boxes);
@@ -243,6 +245,15 @@ TEST(DetectorEval, ShippedModelOnHeldOutFrames) {
   }
   EXPECT_EQ(found, r.all.found);
   EXPECT_EQ(fp, r.all.detected - r.all.correct);
+  // Cones a nearer cone partly hides: some in these frames, a part of the
+  // truth and of the found boxes of their class.
+  std::size_t hidden = 0;
+  for (std::size_t k = 0; k < autonomy::kConeClasses; ++k) {
+    EXPECT_LE(r.hidden[k], r.truth_per_class[k]);
+    EXPECT_LE(r.hidden_found[k], std::min(r.hidden[k], r.confusion[k][k]));
+    hidden += r.hidden[k];
+  }
+  EXPECT_GT(hidden, 0u);
   // Leaving out detections of cones too small to label only removes false
   // positives: AP can only rise.
   EXPECT_GT(r.ignored, 0u);

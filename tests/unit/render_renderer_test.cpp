@@ -214,10 +214,17 @@ TEST(Labels, MatchProjectedGeometry) {
   for (const ConeLabel& l : labels) {
     EXPECT_EQ(l.cls, static_cast<int>(s.cones[l.cone].color));
     EXPECT_FALSE(l.truncated);
-    EXPECT_NEAR(l.box.left, l.projected.left, 1.0);
-    EXPECT_NEAR(l.box.right, l.projected.right, 1.0);
-    EXPECT_NEAR(l.box.top, l.projected.top, 1.0);
-    EXPECT_NEAR(l.box.bottom, l.projected.bottom, 1.0);
+    // The visible pixels land where the camera model projects the mesh.
+    EXPECT_NEAR(l.visible.left, l.projected.left, 1.0);
+    EXPECT_NEAR(l.visible.right, l.projected.right, 1.0);
+    EXPECT_NEAR(l.visible.top, l.projected.top, 1.0);
+    EXPECT_NEAR(l.visible.bottom, l.projected.bottom, 1.0);
+    // No cone hides another: the label box is the projected one (the default rule).
+    EXPECT_FALSE(l.hidden_by_cone);
+    EXPECT_EQ(l.box.left, l.projected.left);
+    EXPECT_EQ(l.box.right, l.projected.right);
+    EXPECT_EQ(l.box.top, l.projected.top);
+    EXPECT_EQ(l.box.bottom, l.projected.bottom);
     EXPECT_DOUBLE_EQ(l.contact_px.x(), 0.5 * (l.box.left + l.box.right));
     EXPECT_DOUBLE_EQ(l.contact_px.y(), l.box.bottom);
     // The contact point lies a little below the base centre's pixel (the
@@ -263,11 +270,56 @@ TEST(Labels, OcclusionRemovesAHiddenCone) {
   r.render_ids(s, kCar, ids);
   labels = render::label_cones(s, r.camera(), kCar, ids);
   ASSERT_EQ(labels.size(), 2u);
+  // The rear cone is hidden by a nearer one, so its label keeps the box of
+  // what shows; the front cone, with farther pixels inside its box, is not.
+  EXPECT_FALSE(labels[0].hidden_by_cone);
+  EXPECT_TRUE(labels[1].hidden_by_cone);
   EXPECT_LT(labels[1].box.width(), labels[1].projected.width() - 1.0);
+  EXPECT_EQ(labels[1].box.left, labels[1].visible.left);
+  EXPECT_EQ(labels[1].box.right, labels[1].visible.right);
   // A minimum pixel count above what is left drops it.
   render::LabelConfig strict;
   strict.min_visible_px = labels[1].visible_px + 1;
   EXPECT_EQ(render::label_cones(s, r.camera(), kCar, ids, strict).size(), 1u);
+}
+
+TEST(Labels, BoxRules) {
+  // Cones from 8 to 28 m: by the visible pixels, a far cone's box shrinks
+  // where its base plate (under a pixel tall out there) falls between pixel
+  // centres; the whole rule gives every unhidden cone its projected box.
+  OsMesaRenderer r(quiet());
+  Scene s;
+  s.look.noise_sigma_dn = 0.0;
+  for (int i = 0; i < 6; ++i) {
+    SceneCone c;
+    c.x_m = 8.0 + 4.0 * i;
+    c.y_m = (i % 2 ? 1.0 : -1.0) * (1.5 + 0.1 * i);
+    c.color = i % 3 == 0 ? ConeColor::BigOrange : ConeColor::Blue;
+    s.cones.push_back(c);
+  }
+  IdImage ids;
+  ASSERT_TRUE(r.render_ids(s, kCar, ids));
+  render::LabelConfig visible;
+  visible.boxes = render::LabelBoxRule::Visible;
+  const auto whole = render::label_cones(s, r.camera(), kCar, ids);
+  const auto vis = render::label_cones(s, r.camera(), kCar, ids, visible);
+  ASSERT_EQ(whole.size(), s.cones.size());
+  ASSERT_EQ(vis.size(), whole.size());
+  double worst = 0.0;  // the visible box's largest shortfall in width [px]
+  for (std::size_t i = 0; i < whole.size(); ++i) {
+    EXPECT_FALSE(whole[i].hidden_by_cone);
+    EXPECT_EQ(whole[i].box.left, whole[i].projected.left);
+    EXPECT_EQ(whole[i].box.right, whole[i].projected.right);
+    EXPECT_EQ(vis[i].box.left, vis[i].visible.left);
+    EXPECT_EQ(vis[i].box.bottom, vis[i].visible.bottom);
+    EXPECT_DOUBLE_EQ(whole[i].contact_px.y(), whole[i].projected.bottom);
+    EXPECT_DOUBLE_EQ(vis[i].contact_px.y(), vis[i].visible.bottom);
+    worst = std::max(worst, whole[i].projected.width() - vis[i].visible.width());
+  }
+  EXPECT_GT(worst, 1.0);
+  EXPECT_EQ(render::parse_label_box_rule("visible"), render::LabelBoxRule::Visible);
+  EXPECT_EQ(render::parse_label_box_rule("whole"), render::LabelBoxRule::Whole);
+  EXPECT_THROW(render::parse_label_box_rule("amodal"), std::invalid_argument);
 }
 
 TEST(Labels, KnockedOverConeLiesOnTheGround) {
