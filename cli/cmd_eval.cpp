@@ -347,11 +347,7 @@ int eval_detector(int argc, char** argv) {
       else
         throw std::runtime_error("--precision must be auto, f32 or bf16, got '" + v + "'");
     } else if (k == "--boxes") {
-      try {
-        cfg.frames.labels.boxes = render::parse_label_box_rule(v);
-      } catch (const std::invalid_argument& e) {
-        throw std::runtime_error(std::string("--boxes: ") + e.what());
-      }
+      cfg.frames.labels.boxes = render::parse_label_box_rule(v);
     } else if (k == "--scheme") {
       if (v == "fsac")
         cfg.frames.scheme = tracks::ColorScheme::FSAC;

@@ -56,14 +56,6 @@ const char* kDatasetHelp =
     "  --near-start M         every pose within M m before the start line, the start gate's\n"
     "                         big orange cones ahead (default 0: anywhere on the lap)\n";
 
-render::LabelBoxRule parse_box_rule(const std::string& v) {
-  try {
-    return render::parse_label_box_rule(v);
-  } catch (const std::invalid_argument& e) {
-    throw std::runtime_error(std::string("--boxes: ") + e.what());
-  }
-}
-
 tracks::ColorScheme parse_scheme(const std::string& v) {
   if (v == "fsac") return tracks::ColorScheme::FSAC;
   if (v == "fsg") return tracks::ColorScheme::FSG;
@@ -174,7 +166,7 @@ int cmd_dataset_camera(int argc, char** argv) {
       else if (k == "--min-visible-px")
         cfg.labels.min_visible_px = checked_int(k, a.value(), 1, 1000000);
       else if (k == "--boxes")
-        cfg.labels.boxes = parse_box_rule(a.value());
+        cfg.labels.boxes = render::parse_label_box_rule(a.value());
       else if (k == "--png-compression")
         cfg.png_compression = checked_int(k, a.value(), 0, 9);
       else if (k == "--near-start")

@@ -24,7 +24,8 @@ const char* label_box_rule_name(LabelBoxRule r) {
 LabelBoxRule parse_label_box_rule(const std::string& name) {
   if (name == "visible") return LabelBoxRule::Visible;
   if (name == "whole") return LabelBoxRule::Whole;
-  throw std::invalid_argument("label boxes must be 'visible' or 'whole', got '" + name + "'");
+  throw std::invalid_argument("label boxes (--boxes) must be 'whole' or 'visible', got '" + name +
+                              "'");
 }
 
 bool projected_box(const SceneCone& cone, const CameraModel& camera, const tracks::Pose2& car,

@@ -36,6 +36,10 @@ expect 0 "dataset colour in this process" -- "$shark" dataset colour --tracks 2 
 expect 0 "dataset colour in 2 worker processes" -- "$shark" dataset colour --tracks 2 --samples-per-track 5 --scan-every 3 --jobs 2 --out "$tmp/d2"
 cmp -s "$tmp/d1/colour.bin" "$tmp/d2/colour.bin" || { echo "FAIL: dataset colour --jobs 2 gave other bytes than --jobs 1"; fails=$((fails + 1)); }
 expect 2 "dataset colour --jobs 0" -- "$shark" dataset colour --tracks 2 --jobs 0 --out "$tmp/d3"
+expect 0 "dataset camera, visible-pixel boxes" -- "$shark" dataset camera --tracks 1 --frames-per-track 1 --boxes visible --out "$tmp/c1"
+grep -q '"label_boxes": "visible"' "$tmp/c1/manifest.json" || { echo "FAIL: dataset camera --boxes visible not in the manifest"; fails=$((fails + 1)); }
+expect 2 "dataset camera, an unknown box rule" -- "$shark" dataset camera --tracks 1 --frames-per-track 1 --boxes amodal --out "$tmp/c2"
+grep -q "must be 'whole' or 'visible', got 'amodal'" "$tmp/out" || { echo "FAIL: --boxes amodal: no clear error"; fails=$((fails + 1)); }
 for verb in "run" "compare" "track" "track generate" "track check" "track render" "track convert"; do
   expect 0 "shark $verb --help" -- "$shark" $verb --help
 done
