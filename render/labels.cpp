@@ -72,6 +72,9 @@ std::vector<ConeLabel> label_cones(const Scene& scene, const CameraModel& camera
   const Eigen::Isometry3d c2w = camera.world_to_camera(car).inverse();
   const double cam_x = c2w.translation().x(), cam_y = c2w.translation().y();
   const double w = camera.width(), h = camera.height();
+  std::vector<double> range(scene.cones.size());  // camera to each cone's base centre [m]
+  for (std::size_t i = 0; i < range.size(); ++i)
+    range[i] = std::hypot(scene.cones[i].x_m - cam_x, scene.cones[i].y_m - cam_y);
   std::vector<ConeLabel> out;
   for (std::size_t i = 0; i < acc.size(); ++i) {
     const Acc& a = acc[i];
@@ -83,7 +86,7 @@ std::vector<ConeLabel> label_cones(const Scene& scene, const CameraModel& camera
     l.cls = static_cast<int>(cone.color);
     l.visible_px = a.n;
     l.visible = {a.umin - 0.5, a.vmin - 0.5, a.umax + 0.5, a.vmax + 0.5};
-    l.range_m = std::hypot(cone.x_m - cam_x, cone.y_m - cam_y);
+    l.range_m = range[i];
     if (l.range_m > cfg.max_range_m) continue;
     const auto g = camera.project_world(Eigen::Vector3d(cone.x_m, cone.y_m, 0.0), car);
     if (g) l.ground_px = *g;
@@ -109,8 +112,7 @@ std::vector<ConeLabel> label_cones(const Scene& scene, const CameraModel& camera
       for (int u = u0; u <= u1; ++u) {
         const std::uint32_t id = row[u];
         if (id == 0 || id > acc.size() || id - 1 == l.cone) continue;
-        const SceneCone& o = scene.cones[id - 1];
-        if (std::hypot(o.x_m - cam_x, o.y_m - cam_y) < l.range_m) {
+        if (range[id - 1] < l.range_m) {
           l.hidden_by_cone = true;
           break;
         }
