@@ -8,6 +8,7 @@
 #include <immintrin.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -243,6 +244,160 @@ void rgba_to_rgb(const std::uint8_t* src, std::size_t n, std::uint8_t* dst) {
   std::memcpy(dst + 3 * (n - 1), src + 4 * (n - 1), 3);
 }
 
+// The sky's grid: kSkyGx x kSkyGy cells over the screen (the sky program's
+// vertices), the colour worked out per vertex and interpolated over each
+// cell's two triangles.
+constexpr int kSkyGx = 16, kSkyGy = 12;
+
+// What the sky program gets: the view and the sky's colours.
+struct SkyParams {
+  float ray[4];  // u_ray: proj(0, 2), 1 / proj(0, 0), proj(1, 2), 1 / proj(1, 1)
+  float e2w[9];  // u_eye_to_world, column-major
+  float horizon[3], zenith[3], sun_dir[3], glow[3];
+};
+
+// kSkyVs's colour at the NDC point (x, y), in float as the shader has it.
+std::array<float, 3> sky_vertex_colour(const SkyParams& p, float x, float y) {
+  const float ex = (x + p.ray[0]) * p.ray[1], ey = (y + p.ray[2]) * p.ray[3], ez = -1.0f;
+  float d[3];
+  for (int r = 0; r < 3; ++r) d[r] = p.e2w[r] * ex + p.e2w[3 + r] * ey + p.e2w[6 + r] * ez;
+  const float inv = 1.0f / std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  for (float& v : d) v *= inv;
+  const float e = std::sqrt(std::max(d[2], 0.0f));
+  const float sd = std::max(d[0] * p.sun_dir[0] + d[1] * p.sun_dir[1] + d[2] * p.sun_dir[2], 0.0f);
+  const float s2 = sd * sd, s4 = s2 * s2, g = s4 * s4;
+  std::array<float, 3> c{};
+  for (int k = 0; k < 3; ++k)
+    c[static_cast<std::size_t>(k)] = p.horizon[k] * (1.0f - e) + p.zenith[k] * e + p.glow[k] * g;
+  return c;
+}
+
+// Pixels [u0, u1) of an RGBA row set to the colour a + s b (per channel,
+// s = gx[u] - i the pixel centre's place in its grid cell), clamped to 0..1,
+// scaled to 0..255 and rounded. Four pixels a step (SSE2, baseline x86-64).
+void sky_segment(const float* gx, float i, const float a[3], const float b[3], int u0, int u1,
+                 std::uint8_t* row) {
+  const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f), k255 = _mm_set1_ps(255.0f);
+  const __m128 half = _mm_set1_ps(0.5f), vi = _mm_set1_ps(i);
+  const __m128 ar = _mm_set1_ps(a[0]), ag = _mm_set1_ps(a[1]), ab = _mm_set1_ps(a[2]);
+  const __m128 br = _mm_set1_ps(b[0]), bg = _mm_set1_ps(b[1]), bb = _mm_set1_ps(b[2]);
+  const __m128i alpha = _mm_set1_epi32(static_cast<int>(0xFF000000u));
+  auto unorm = [&](__m128 av, __m128 bv, __m128 sv) {
+    const __m128 c = _mm_min_ps(_mm_max_ps(_mm_add_ps(av, _mm_mul_ps(sv, bv)), zero), one);
+    return _mm_cvttps_epi32(_mm_add_ps(_mm_mul_ps(c, k255), half));
+  };
+  auto four = [&](int u) {
+    const __m128 sv = _mm_sub_ps(_mm_loadu_ps(gx + u), vi);
+    return _mm_or_si128(_mm_or_si128(unorm(ar, br, sv), _mm_slli_epi32(unorm(ag, bg, sv), 8)),
+                        _mm_or_si128(_mm_slli_epi32(unorm(ab, bb, sv), 16), alpha));
+  };
+  int u = u0;
+  for (; u + 4 <= u1; u += 4) _mm_storeu_si128(reinterpret_cast<__m128i*>(row + 4 * u), four(u));
+  if (u < u1) {  // gx has spare entries past the row
+    alignas(16) std::uint32_t tmp[4];
+    _mm_store_si128(reinterpret_cast<__m128i*>(tmp), four(u));
+    std::memcpy(row + 4 * u, tmp, 4 * static_cast<std::size_t>(u1 - u));
+  }
+}
+
+// sky_segment eight pixels a step (AVX2, chosen at run time; the same
+// operations lane by lane, so the same bytes).
+[[gnu::target("avx2"), gnu::always_inline]] inline __m256i sky_unorm_avx2(__m256 a, __m256 b,
+                                                                          __m256 s) {
+  const __m256 c =
+      _mm256_min_ps(_mm256_max_ps(_mm256_add_ps(a, _mm256_mul_ps(s, b)), _mm256_setzero_ps()),
+                    _mm256_set1_ps(1.0f));
+  return _mm256_cvttps_epi32(
+      _mm256_add_ps(_mm256_mul_ps(c, _mm256_set1_ps(255.0f)), _mm256_set1_ps(0.5f)));
+}
+[[gnu::target("avx2"), gnu::always_inline]] inline __m256i sky_eight_avx2(const float* gx,
+                                                                          __m256 vi,
+                                                                          const __m256 a[3],
+                                                                          const __m256 b[3]) {
+  const __m256 sv = _mm256_sub_ps(_mm256_loadu_ps(gx), vi);
+  return _mm256_or_si256(_mm256_or_si256(sky_unorm_avx2(a[0], b[0], sv),
+                                         _mm256_slli_epi32(sky_unorm_avx2(a[1], b[1], sv), 8)),
+                         _mm256_or_si256(_mm256_slli_epi32(sky_unorm_avx2(a[2], b[2], sv), 16),
+                                         _mm256_set1_epi32(static_cast<int>(0xFF000000u))));
+}
+[[gnu::target("avx2")]] void sky_segment_avx2(const float* gx, float i, const float a[3],
+                                              const float b[3], int u0, int u1, std::uint8_t* row) {
+  const __m256 vi = _mm256_set1_ps(i);
+  const __m256 av[3] = {_mm256_set1_ps(a[0]), _mm256_set1_ps(a[1]), _mm256_set1_ps(a[2])};
+  const __m256 bv[3] = {_mm256_set1_ps(b[0]), _mm256_set1_ps(b[1]), _mm256_set1_ps(b[2])};
+  int u = u0;
+  for (; u + 8 <= u1; u += 8)
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + 4 * u),
+                        sky_eight_avx2(gx + u, vi, av, bv));
+  if (u < u1) {  // gx has 7 spare entries past the row
+    const __m256i keep =
+        _mm256_cmpgt_epi32(_mm256_set1_epi32(u1 - u), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    _mm256_maskstore_epi32(reinterpret_cast<int*>(row + 4 * u), keep,
+                           sky_eight_avx2(gx + u, vi, av, bv));
+  }
+}
+
+// Rows [0, rows) of the w x h RGBA canvas (row 0 at the top) filled with the
+// sky as the sky program draws it there: per pixel centre, the colour
+// interpolated in the grid cell's triangle (the lower-right one when the
+// centre is right of the cell's diagonal), clamped, scaled to 0..255 and
+// rounded. use_avx2: eight pixels a step where the CPU has AVX2.
+void fill_sky_rows(const SkyParams& p, int w, int h, int rows, bool use_avx2,
+                   std::uint8_t* canvas) {
+  if (rows <= 0) return;
+  const float kx = static_cast<float>(kSkyGx) / static_cast<float>(w);
+  const float ky = static_cast<float>(kSkyGy) / static_cast<float>(h);
+  // Vertex colours of the grid rows the filled rows touch (j counts from the
+  // bottom, as NDC y).
+  std::array<std::array<float, 3>, (kSkyGx + 1) * (kSkyGy + 1)> col{};
+  auto at = [&col](int i, int j) -> const std::array<float, 3>& {
+    return col[static_cast<std::size_t>(j * (kSkyGx + 1) + i)];
+  };
+  const int j_lo =
+      std::max(0, static_cast<int>(std::floor((static_cast<float>(h - rows) + 0.5f) * ky)) - 1);
+  for (int j = j_lo; j <= kSkyGy; ++j)
+    for (int i = 0; i <= kSkyGx; ++i)
+      col[static_cast<std::size_t>(j * (kSkyGx + 1) + i)] =
+          sky_vertex_colour(p, -1.0f + 2.0f * static_cast<float>(i) / kSkyGx,
+                            -1.0f + 2.0f * static_cast<float>(j) / kSkyGy);
+  // The pixel centres' grid x, and where each cell's pixels begin.
+  std::vector<float> gx(static_cast<std::size_t>(w) + 7, 0.0f);
+  for (int u = 0; u < w; ++u) gx[static_cast<std::size_t>(u)] = (static_cast<float>(u) + 0.5f) * kx;
+  std::array<int, kSkyGx + 1> start{};
+  for (int i = 0, u = 0; i <= kSkyGx; ++i) {
+    while (u < w && gx[static_cast<std::size_t>(u)] < static_cast<float>(i)) ++u;
+    start[static_cast<std::size_t>(i)] = i == kSkyGx ? w : u;
+  }
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  const auto segment = avx2 && use_avx2 ? sky_segment_avx2 : sky_segment;
+  for (int v = 0; v < rows; ++v) {
+    const float gy = (static_cast<float>(h - v) - 0.5f) * ky;  // the row's centres' grid y
+    const int j = std::clamp(static_cast<int>(std::floor(gy)), 0, kSkyGy - 1);
+    const float t = gy - static_cast<float>(j);
+    std::uint8_t* row = canvas + static_cast<std::size_t>(v) * static_cast<std::size_t>(w) * 4;
+    for (int i = 0; i < kSkyGx; ++i) {
+      const auto &c00 = at(i, j), &c10 = at(i + 1, j), &c01 = at(i, j + 1), &c11 = at(i + 1, j + 1);
+      float a0[3], b0[3], a1[3], b1[3];
+      for (std::size_t k = 0; k < 3; ++k) {
+        a0[k] = c00[k] + t * (c01[k] - c00[k]);  // upper left: c00 + t (c01 - c00) + s (c11 - c01)
+        b0[k] = c11[k] - c01[k];
+        a1[k] = c00[k] + t * (c11[k] - c10[k]);  // lower right: c00 + s (c10 - c00) + t (c11 - c10)
+        b1[k] = c10[k] - c00[k];
+      }
+      const int u0 = start[static_cast<std::size_t>(i)],
+                u1 = start[static_cast<std::size_t>(i) + 1];
+      const float fi = static_cast<float>(i);
+      // The first centre right of the diagonal (s > t): from the closed
+      // form, then settled by the test itself.
+      int us = std::clamp(static_cast<int>(std::ceil((fi + t) / kx - 0.5f)), u0, u1);
+      while (us > u0 && !(gx[static_cast<std::size_t>(us) - 1] - fi <= t)) --us;
+      while (us < u1 && gx[static_cast<std::size_t>(us)] - fi <= t) ++us;
+      segment(gx.data(), fi, a0, b0, u0, us, row);
+      segment(gx.data(), fi, a1, b1, us, u1, row);
+    }
+  }
+}
+
 // dst[j] += lround(k z[j]), clamped to 0..255. lround(k q) over the 256 int8
 // values q is computed as sign(q) ((|q| mul + 2^15) >> 16) with an integer
 // `mul` checked against lround for every q, so the pixels are those of the
@@ -341,6 +496,7 @@ struct OsMesaRenderer::Impl {
   std::vector<std::uint32_t> vuv_frame;       // the cull() call that last set vuv[2k..2k+1]
   std::uint32_t frame_no = 0;
   bool pixel_cull = true;
+  SkyFill sky_fill = SkyFill::Cpu;
   std::vector<float> faces;  // per triangle: centroid xyz, unit normal xyz (world)
   // The frame's triangles: the cones in view less their surely back-facing
   // triangles; in frame_ibo.
@@ -456,6 +612,7 @@ OsMesaRenderer::~OsMesaRenderer() {
 std::size_t OsMesaRenderer::cone_triangles() const { return impl_->triangles_near; }
 std::size_t OsMesaRenderer::drawn_cone_triangles() const { return impl_->drawn; }
 void OsMesaRenderer::set_pixel_cull(bool on) { impl_->pixel_cull = on; }
+void OsMesaRenderer::set_sky_fill(SkyFill how) { impl_->sky_fill = how; }
 
 namespace {
 
@@ -479,6 +636,30 @@ FrameGl frame_matrices(const CameraModel& cam, const tracks::Pose2& car, int cw,
   f.eye_to_world = f.w2c.linear().transpose() * optical_to_eye.topLeftCorner<3, 3>();
   f.cam_pos = f.w2c.inverse().translation();
   return f;
+}
+
+// The number of top rows of the cw x ch canvas that show sky alone: every
+// pixel centre's ray rises (the horizontal, with a margin, above each end of
+// the row), and the camera is above the tallest thing in the scene (a
+// standing cone; the ground and its markers lie at z = 0), so no ray of those
+// rows meets anything. 0 when the camera is not that high.
+int sky_only_rows(const FrameGl& f, const Scene& scene, int cw, int ch) {
+  double top = 0.0;
+  for (const SceneCone& c : scene.cones) top = std::max(top, cone_dims(c.color).height_m);
+  if (!(f.cam_pos.z() > top + 0.05)) return 0;
+  auto rises = [&](double x, double y) {
+    const Eigen::Vector3d eye((x + f.proj(0, 2)) / f.proj(0, 0), (y + f.proj(1, 2)) / f.proj(1, 1),
+                              -1.0);
+    const Eigen::Vector3d d = f.eye_to_world * eye;
+    return d.z() > 1e-6 * d.norm();
+  };
+  int rows = 0;
+  while (rows < ch) {
+    const double y = 1.0 - 2.0 * (rows + 0.5) / ch;
+    if (!rises(-1.0 + 1.0 / cw, y) || !rises(1.0 - 1.0 / cw, y)) break;
+    ++rows;
+  }
+  return rows;
 }
 
 void uniform3(GLuint prog, const char* name, const Eigen::Vector3d& v) {
@@ -699,6 +880,14 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   const Eigen::Vector3d amb = Eigen::Vector3d::Constant(a.ambient * light);
   auto rgb = [](const Rgb& c, double k) { return Eigen::Vector3d(c[0] * k, c[1] * k, c[2] * k); };
 
+  // The top rows whose every pixel centre looks above the horizontal (the
+  // camera above everything the scene holds) are sky alone: filled on the
+  // CPU after the frame, as the sky program would draw them (within 1 DN);
+  // GL draws the sky's cells below them only. Under callgrind llvmpipe spent
+  // ~4.6 M of a frame's ~26 M instructions on those rows, the fill ~1.3 M.
+  const int cpu_sky =
+      m.map1.empty() && m.sky_fill != SkyFill::Gl ? sky_only_rows(f, scene, m.cw, m.ch) : 0;
+  SkyParams sky{};
   // Sky: first, at the far plane, without the depth test (it cost a quarter
   // of the sky's time when the sky came last behind it); the depth buffer is
   // cleared to the sky's depth, so what lies beyond it (the far ground at
@@ -710,22 +899,33 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   glDepthMask(GL_FALSE);
   glUseProgram(m.sky_prog);
   {
-    glUniform4f(glGetUniformLocation(m.sky_prog, "u_ray"), static_cast<float>(f.proj(0, 2)),
-                static_cast<float>(1.0 / f.proj(0, 0)), static_cast<float>(f.proj(1, 2)),
-                static_cast<float>(1.0 / f.proj(1, 1)));
+    sky.ray[0] = static_cast<float>(f.proj(0, 2));
+    sky.ray[1] = static_cast<float>(1.0 / f.proj(0, 0));
+    sky.ray[2] = static_cast<float>(f.proj(1, 2));
+    sky.ray[3] = static_cast<float>(1.0 / f.proj(1, 1));
     const Eigen::Matrix3f e2w = f.eye_to_world.cast<float>();
-    glUniformMatrix3fv(glGetUniformLocation(m.sky_prog, "u_eye_to_world"), 1, GL_FALSE, e2w.data());
-    uniform3(m.sky_prog, "u_horizon", rgb(a.sky_horizon_rgb, light));
-    uniform3(m.sky_prog, "u_zenith", rgb(a.sky_zenith_rgb, light));
-    uniform3(m.sky_prog, "u_sun_dir", sun_dir);
-    uniform3(m.sky_prog, "u_glow", rgb(a.sun_rgb, 0.3 * a.sun_intensity * light));
+    std::copy(e2w.data(), e2w.data() + 9, sky.e2w);
+    auto put = [](float* dst, const Eigen::Vector3d& v) {
+      for (int k = 0; k < 3; ++k) dst[k] = static_cast<float>(v[k]);
+    };
+    put(sky.horizon, rgb(a.sky_horizon_rgb, light));
+    put(sky.zenith, rgb(a.sky_zenith_rgb, light));
+    put(sky.sun_dir, sun_dir);
+    put(sky.glow, rgb(a.sun_rgb, 0.3 * a.sun_intensity * light));
+    glUniform4f(glGetUniformLocation(m.sky_prog, "u_ray"), sky.ray[0], sky.ray[1], sky.ray[2],
+                sky.ray[3]);
+    glUniformMatrix3fv(glGetUniformLocation(m.sky_prog, "u_eye_to_world"), 1, GL_FALSE, sky.e2w);
+    glUniform3fv(glGetUniformLocation(m.sky_prog, "u_horizon"), 1, sky.horizon);
+    glUniform3fv(glGetUniformLocation(m.sky_prog, "u_zenith"), 1, sky.zenith);
+    glUniform3fv(glGetUniformLocation(m.sky_prog, "u_sun_dir"), 1, sky.sun_dir);
+    glUniform3fv(glGetUniformLocation(m.sky_prog, "u_glow"), 1, sky.glow);
     // The grid's cells whose four corner rays all meet the ground square
     // well inside it and short of the far plane are covered by the ground
     // (the ground under a convex cell is convex), which overwrites every
     // sky fragment there: they are left out (same pixels, the sky was a
     // quarter of the frame's time). The triangles of the other cells are the
     // strip's, vertex order included.
-    constexpr int kGx = 16, kGy = 12;
+    constexpr int kGx = kSkyGx, kGy = kSkyGy;
     const Eigen::Matrix4d inv = f.mvp.inverse();
     const double gx = std::round(f.cam_pos.x()), gy = std::round(f.cam_pos.y());
     // Eye depth t has NDC depth (f + n) / (f - n) - 2 f n / ((f - n) t).
@@ -754,6 +954,7 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
       const float y0 = -1.0f + 2.0f * j / kGy, y1 = -1.0f + 2.0f * (j + 1) / kGy;
       for (int i = 0; i < kGx; ++i) {
         if (hit[j][i] && hit[j][i + 1] && hit[j + 1][i] && hit[j + 1][i + 1]) continue;
+        if (j * m.ch >= (m.ch - cpu_sky) * kGy) continue;  // within the rows filled on the CPU
         const float x0 = -1.0f + 2.0f * i / kGx, x1 = -1.0f + 2.0f * (i + 1) / kGx;
         // The strip's triangles 2i and 2i + 1 (counter-clockwise: not culled).
         glVertex2f(x0, y1);
@@ -838,6 +1039,7 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
 
   glUseProgram(0);
   glFinish();
+  fill_sky_rows(sky, m.cw, m.ch, cpu_sky, m.sky_fill == SkyFill::Cpu, m.canvas.data());
 
   m.to_rgba(false);
   const int w = camera_.width(), h = camera_.height();

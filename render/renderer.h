@@ -87,6 +87,14 @@ class OsMesaRenderer final : public Renderer {
   // Leave out cone triangles that cover no pixel centre (on by default; the
   // pixels are the same either way: for tests and benchmarks).
   void set_pixel_cull(bool on);
+  // Where the top rows that show sky alone come from (every pixel centre's
+  // ray rising, the camera above every cone, no lens distortion): Cpu (the
+  // default) works them out on the CPU, as the sky program would, and GL
+  // draws only the rows below; CpuBaseline the same four pixels a step
+  // without AVX2 (the bytes of Cpu); Gl draws the whole sky. For tests and
+  // benchmarks.
+  enum class SkyFill { Cpu, CpuBaseline, Gl };
+  void set_sky_fill(SkyFill how);
 
  private:
   struct Impl;

@@ -369,6 +369,96 @@ TEST(OsMesaRenderer, DistortedCameraAgreesWithTheModel) {
 // pixel, colour or id: generated tracks (tilted and knocked-over cones among
 // them) from poses along the centerline, with and without lens distortion
 // (a canvas larger than the image).
+// The top rows that show sky alone are worked out on the CPU: within 1 DN of
+// the sky program's pixels (the same formula in float; llvmpipe's arithmetic
+// differs by an ulp now and then), only above the horizon, the same bytes
+// with and without AVX2; and the whole frame from GL where the camera is
+// not above every cone or its lens distorts.
+TEST(OsMesaRenderer, CpuSkyMatchesTheSkyProgram) {
+  struct Case {
+    const char* what;
+    CameraConfig cam;
+    bool cpu;  // the CPU fills some rows
+  };
+  std::vector<Case> cases;
+  cases.push_back({"default mount", quiet(), true});
+  CameraConfig rolled = quiet();
+  rolled.mount.roll_rad = 0.15;
+  rolled.mount.pitch_rad = 0.02;
+  cases.push_back({"rolled", rolled, true});
+  CameraConfig low = quiet();
+  low.mount.z_m = 0.4;  // below a big cone's top (0.505 m)
+  cases.push_back({"below the cone tops", low, false});
+  CameraConfig lens = quiet();
+  lens.k1 = -0.1;
+  cases.push_back({"distorted", lens, false});
+  const render::AppearanceRanges ranges;
+  Rng rng(21);
+  for (const Case& c : cases) {
+    OsMesaRenderer cpu(c.cam), base(c.cam), gl(c.cam);
+    base.set_sky_fill(OsMesaRenderer::SkyFill::CpuBaseline);
+    gl.set_sky_fill(OsMesaRenderer::SkyFill::Gl);
+    const tracks::Track track = tracks::generate_track(4);
+    Scene s;
+    s.cones = render::cones_from_track(track);
+    std::size_t differ = 0, values = 0;
+    for (int k = 0; k < 6; ++k) {
+      s.look = render::draw_appearance(ranges, rng);
+      s.look.noise_sigma_dn = 0.0;
+      // Half the frames look into the sun (low, ahead): the glow varies
+      // fastest there.
+      const auto& p = track.centerline[static_cast<std::size_t>(k) * track.centerline.size() / 6];
+      if (k % 2 == 0) {
+        s.look.sun_azimuth_rad = p.heading_rad + 0.1;
+        s.look.sun_elevation_rad = 0.2;
+      }
+      const tracks::Pose2 car{p.x_m, p.y_m, p.heading_rad};
+      const auto a = cpu.render(s, car, 0.0);
+      const auto b = base.render(s, car, 0.0);
+      const auto g = gl.render(s, car, 0.0);
+      ASSERT_EQ(a.rgb, b.rgb) << c.what << " frame " << k;
+      if (!c.cpu) {
+        ASSERT_EQ(a.rgb, g.rgb) << c.what << " frame " << k;
+        continue;
+      }
+      // Row v's horizon: where a far point at the camera's height projects.
+      const render::CameraModel& model = cpu.camera();
+      const Eigen::Isometry3d c2w = model.world_to_camera(car).inverse();
+      const Eigen::Vector3d eye = c2w.translation();
+      const Eigen::Vector3d fwd = c2w.linear().col(2);
+      const Eigen::Vector3d lft = Eigen::Vector3d(-fwd.y(), fwd.x(), 0.0).normalized();
+      const Eigen::Vector3d flat = Eigen::Vector3d(fwd.x(), fwd.y(), 0.0).normalized();
+      const auto h0 = model.project_world(eye + 1e4 * flat + 1e4 * std::tan(0.4) * lft, car);
+      const auto h1 = model.project_world(eye + 1e4 * flat - 1e4 * std::tan(0.4) * lft, car);
+      ASSERT_TRUE(h0 && h1);
+      bool some_sky = false;
+      for (int v = 0; v < a.height; ++v)
+        for (int u = 0; u < a.width; ++u) {
+          // The horizon's row at column u (a line through h0 and h1).
+          const double hv = h0->y() + (h1->y() - h0->y()) * (u - h0->x()) / (h1->x() - h0->x());
+          for (int ch = 0; ch < 3; ++ch) {
+            const std::size_t i = (static_cast<std::size_t>(v) * a.width + u) * 3 + ch;
+            const int d = std::abs(int(a.rgb[i]) - int(g.rgb[i]));
+            ASSERT_LE(d, 1) << c.what << " frame " << k << " pixel " << u << "," << v;
+            if (v > hv + 1.0) {
+              ASSERT_EQ(d, 0) << c.what << " frame " << k << " below the horizon " << u << "," << v;
+            } else if (v < hv - 1.0) {
+              ++values;
+              differ += d != 0;
+              some_sky = true;
+            }
+          }
+        }
+      EXPECT_TRUE(some_sky) << c.what;
+    }
+    // Measured: 23 values in 2.4 M over the six frames (1e-5); allowed 1e-4.
+    if (c.cpu) {
+      EXPECT_GT(values, 0u);
+      EXPECT_LE(static_cast<double>(differ), 1e-4 * static_cast<double>(values)) << c.what;
+    }
+  }
+}
+
 TEST(OsMesaRenderer, PixelCullKeepsEveryPixel) {
   for (const bool distorted : {false, true}) {
     CameraConfig c;
