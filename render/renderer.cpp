@@ -933,28 +933,55 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     static_assert(kSkyCullNdc < kSkyNdc);
     const double max_depth =
         std::min(0.95 * zf, 2.0 * zf * zn / ((zf + zn) - kSkyCullNdc * (zf - zn)));
+    // The ray through the NDC point (x, y) meets the ground well inside its
+    // square and short of the sky's depth.
+    auto meets_ground = [&](double x, double y) {
+      const Eigen::Vector4d pn = inv * Eigen::Vector4d(x, y, -1.0, 1.0);
+      const Eigen::Vector4d pf = inv * Eigen::Vector4d(x, y, 1.0, 1.0);
+      const Eigen::Vector3d a = pn.head<3>() / pn.w(), b = pf.head<3>() / pf.w();
+      const double dz = b.z() - a.z();
+      if (!(a.z() > 0.0 && dz < 0.0)) return false;
+      const Eigen::Vector3d g = a + (-a.z() / dz) * (b - a);
+      return (f.w2c * g).z() < max_depth && std::abs(g.x() - gx) < kSkyCullHalfM &&
+             std::abs(g.y() - gy) < kSkyCullHalfM;
+    };
     bool hit[kGy + 1][kGx + 1];
     for (int j = 0; j <= kGy; ++j)
-      for (int i = 0; i <= kGx; ++i) {
-        const double x = -1.0 + 2.0 * i / kGx, y = -1.0 + 2.0 * j / kGy;
-        const Eigen::Vector4d pn = inv * Eigen::Vector4d(x, y, -1.0, 1.0);
-        const Eigen::Vector4d pf = inv * Eigen::Vector4d(x, y, 1.0, 1.0);
-        const Eigen::Vector3d a = pn.head<3>() / pn.w(), b = pf.head<3>() / pf.w();
-        const double dz = b.z() - a.z();
-        bool on = a.z() > 0.0 && dz < 0.0;
-        if (on) {
-          const Eigen::Vector3d g = a + (-a.z() / dz) * (b - a);
-          on = (f.w2c * g).z() < max_depth && std::abs(g.x() - gx) < kSkyCullHalfM &&
-               std::abs(g.y() - gy) < kSkyCullHalfM;
+      for (int i = 0; i <= kGx; ++i)
+        hit[j][i] = meets_ground(-1.0 + 2.0 * i / kGx, -1.0 + 2.0 * j / kGy);
+    // With the top rows filled on the CPU, GL draws the sky cells only in the
+    // rows from there down to the first row the ground covers wholly (its
+    // end pixels' rays meet the ground so: a row maps to a segment on the
+    // ground, along which the distance and the depth are largest at an end,
+    // and the square is convex), and every row below it (checked): a
+    // scissor, so the triangles and their pixels are those of the whole
+    // sky. Below the horizon that is the row or so before the ground's far
+    // edge.
+    int sky_end = m.ch;  // image rows [cpu_sky, sky_end) get GL's sky
+    if (cpu_sky > 0) {
+      auto covered = [&](int v) {
+        const double y = 1.0 - 2.0 * (v + 0.5) / m.ch, x = 1.0 - 1.0 / m.cw;
+        return meets_ground(-x, y) && meets_ground(x, y);
+      };
+      int v = cpu_sky;
+      while (v < m.ch && !covered(v)) ++v;
+      sky_end = v;
+      for (; v < m.ch; ++v)
+        if (!covered(v)) {
+          sky_end = m.ch;
+          break;
         }
-        hit[j][i] = on;
-      }
+      glEnable(GL_SCISSOR_TEST);
+      glScissor(0, m.ch - sky_end, m.cw, sky_end - cpu_sky);  // window y counts from the bottom
+    }
     glBegin(GL_TRIANGLES);
     for (int j = 0; j < kGy; ++j) {
       const float y0 = -1.0f + 2.0f * j / kGy, y1 = -1.0f + 2.0f * (j + 1) / kGy;
+      // The cell row's image rows [top, bottom): none in the scissor, no draw.
+      const int top = m.ch - (j + 1) * m.ch / kGy, bottom = m.ch - j * m.ch / kGy;
+      if (cpu_sky > 0 && (bottom <= cpu_sky || top >= sky_end)) continue;
       for (int i = 0; i < kGx; ++i) {
         if (hit[j][i] && hit[j][i + 1] && hit[j + 1][i] && hit[j + 1][i + 1]) continue;
-        if (j * m.ch >= (m.ch - cpu_sky) * kGy) continue;  // within the rows filled on the CPU
         const float x0 = -1.0f + 2.0f * i / kGx, x1 = -1.0f + 2.0f * (i + 1) / kGx;
         // The strip's triangles 2i and 2i + 1 (counter-clockwise: not culled).
         glVertex2f(x0, y1);
@@ -966,6 +993,7 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
       }
     }
     glEnd();
+    glDisable(GL_SCISSOR_TEST);
   }
   // Ground and sky cover every pixel: colour needs no clearing. The ground
   // shows where it is strictly nearer than the sky (the sky, drawn last
