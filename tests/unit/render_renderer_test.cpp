@@ -386,6 +386,9 @@ TEST(OsMesaRenderer, CpuSkyMatchesTheSkyProgram) {
   rolled.mount.roll_rad = 0.15;
   rolled.mount.pitch_rad = 0.02;
   cases.push_back({"rolled", rolled, true});
+  CameraConfig up = quiet();
+  up.mount.pitch_rad = -0.6;  // looking 34 deg up: every row above the horizon
+  cases.push_back({"looking up", up, true});
   CameraConfig low = quiet();
   low.mount.z_m = 0.4;  // below a big cone's top (0.505 m)
   cases.push_back({"below the cone tops", low, false});
