@@ -31,7 +31,16 @@ autonomy:
     lidar_odometry: {method: icp}
   perception:
     cones: camera
-    camera: {detector_model: ../autonomy/models/cone_detector_full_res.pt}
+    camera:
+      detector_model: ../autonomy/models/cone_detector_full_res.pt
+      # Its boxes are whole cones (render::LabelBoxRule::Whole), so a box's
+      # bottom edge is the plate's nearest corner, h (|cos psi| + |sin psi|)
+      # ahead of its centre for half side h and plate yaw psi against the
+      # ray; over the scenes' uniform yaws that is h 4/pi on average, not the
+      # front edge's h (autonomy/models/README.md: the short bias it left,
+      # position RMSE 0.104-0.108 m on seeds 1-3 against 0.089-0.093 m).
+      small_base_offset_m: 0.1451  # 0.114 x 4/pi
+      big_base_offset_m: 0.1814    # 0.1425 x 4/pi
   # Raw camera boxes go straight to the planner (no map to filter them): a
   # cone must be seen in 2 frames before the path uses it. Single-frame
   # ghosts (a right-side box mid-lane, one among the left boundary's cones)

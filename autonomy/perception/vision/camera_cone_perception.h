@@ -61,6 +61,13 @@ struct CameraPerceptionConfig {
   double pixel_sigma_px = 1.0;          // [px] contact-pixel 1-sigma per axis ...
   double box_sigma_fraction = 0.02;     // ... plus this fraction of the box height
   double min_std_m = 0.05;              // [m] position 1-sigma floor per axis
+  // Contact pixel -> cone centre along the ray. The defaults (half a plate)
+  // suit boxes of the visible pixels (cone_detector.pt's labels), whose
+  // bottom row lies up to a pixel above the plate's lowest point. A
+  // whole-cone box's bottom is the plate's nearest corner, h (|cos psi| +
+  // |sin psi|) ahead of the centre for half side h and plate yaw psi against
+  // the ray: h 4/pi on average over uniform yaws
+  // (scenarios/camera_cones_test_field.yaml, autonomy/models/README.md).
   double small_base_offset_m = 0.114;   // [m] half the small cone's plate (228 mm)
   double big_base_offset_m = 0.1425;    // [m] half the big cone's plate (285 mm)
   double min_colour_probability = 0.5;  // below: colour Unknown
