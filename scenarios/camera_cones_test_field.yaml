@@ -38,7 +38,7 @@ autonomy:
       # ahead of its centre for half side h and plate yaw psi against the
       # ray; over the scenes' uniform yaws that is h 4/pi on average, not the
       # front edge's h (autonomy/models/README.md: the short bias it left,
-      # position RMSE 0.104-0.108 m on seeds 1-3 against 0.089-0.093 m).
+      # position RMSE 0.104-0.108 m on seeds 1-3 against 0.090-0.092 m).
       small_base_offset_m: 0.1451  # 0.114 x 4/pi
       big_base_offset_m: 0.1814    # 0.1425 x 4/pi
   # Raw camera boxes go straight to the planner (no map to filter them): a
