@@ -350,16 +350,15 @@ void fill_sky_rows(const SkyParams& p, int w, int h, int rows, bool use_avx2,
   // Vertex colours of the grid rows the filled rows touch (j counts from the
   // bottom, as NDC y).
   std::array<std::array<float, 3>, (kSkyGx + 1) * (kSkyGy + 1)> col{};
-  auto at = [&col](int i, int j) -> const std::array<float, 3>& {
+  auto at = [&col](int i, int j) -> std::array<float, 3>& {
     return col[static_cast<std::size_t>(j * (kSkyGx + 1) + i)];
   };
   const int j_lo =
       std::max(0, static_cast<int>(std::floor((static_cast<float>(h - rows) + 0.5f) * ky)) - 1);
   for (int j = j_lo; j <= kSkyGy; ++j)
     for (int i = 0; i <= kSkyGx; ++i)
-      col[static_cast<std::size_t>(j * (kSkyGx + 1) + i)] =
-          sky_vertex_colour(p, -1.0f + 2.0f * static_cast<float>(i) / kSkyGx,
-                            -1.0f + 2.0f * static_cast<float>(j) / kSkyGy);
+      at(i, j) = sky_vertex_colour(p, -1.0f + 2.0f * static_cast<float>(i) / kSkyGx,
+                                   -1.0f + 2.0f * static_cast<float>(j) / kSkyGy);
   // The pixel centres' grid x, and where each cell's pixels begin.
   std::vector<float> gx(static_cast<std::size_t>(w) + 7, 0.0f);
   for (int u = 0; u < w; ++u) gx[static_cast<std::size_t>(u)] = (static_cast<float>(u) + 0.5f) * kx;
@@ -925,7 +924,6 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     // sky fragment there: they are left out (same pixels, the sky was a
     // quarter of the frame's time). The triangles of the other cells are the
     // strip's, vertex order included.
-    constexpr int kGx = kSkyGx, kGy = kSkyGy;
     const Eigen::Matrix4d inv = f.mvp.inverse();
     const double gx = std::round(f.cam_pos.x()), gy = std::round(f.cam_pos.y());
     // Eye depth t has NDC depth (f + n) / (f - n) - 2 f n / ((f - n) t).
@@ -945,10 +943,10 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
       return (f.w2c * g).z() < max_depth && std::abs(g.x() - gx) < kSkyCullHalfM &&
              std::abs(g.y() - gy) < kSkyCullHalfM;
     };
-    bool hit[kGy + 1][kGx + 1];
-    for (int j = 0; j <= kGy; ++j)
-      for (int i = 0; i <= kGx; ++i)
-        hit[j][i] = meets_ground(-1.0 + 2.0 * i / kGx, -1.0 + 2.0 * j / kGy);
+    bool hit[kSkyGy + 1][kSkyGx + 1];
+    for (int j = 0; j <= kSkyGy; ++j)
+      for (int i = 0; i <= kSkyGx; ++i)
+        hit[j][i] = meets_ground(-1.0 + 2.0 * i / kSkyGx, -1.0 + 2.0 * j / kSkyGy);
     // With the top rows filled on the CPU, GL draws the sky cells only in the
     // rows from there down to the first row the ground covers wholly (its
     // end pixels' rays meet the ground so: a row maps to a segment on the
@@ -975,14 +973,14 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
       glScissor(0, m.ch - sky_end, m.cw, sky_end - cpu_sky);  // window y counts from the bottom
     }
     glBegin(GL_TRIANGLES);
-    for (int j = 0; j < kGy; ++j) {
-      const float y0 = -1.0f + 2.0f * j / kGy, y1 = -1.0f + 2.0f * (j + 1) / kGy;
+    for (int j = 0; j < kSkyGy; ++j) {
+      const float y0 = -1.0f + 2.0f * j / kSkyGy, y1 = -1.0f + 2.0f * (j + 1) / kSkyGy;
       // The cell row's image rows [top, bottom): none in the scissor, no draw.
-      const int top = m.ch - (j + 1) * m.ch / kGy, bottom = m.ch - j * m.ch / kGy;
+      const int top = m.ch - (j + 1) * m.ch / kSkyGy, bottom = m.ch - j * m.ch / kSkyGy;
       if (cpu_sky > 0 && (bottom <= cpu_sky || top >= sky_end)) continue;
-      for (int i = 0; i < kGx; ++i) {
+      for (int i = 0; i < kSkyGx; ++i) {
         if (hit[j][i] && hit[j][i + 1] && hit[j + 1][i] && hit[j + 1][i + 1]) continue;
-        const float x0 = -1.0f + 2.0f * i / kGx, x1 = -1.0f + 2.0f * (i + 1) / kGx;
+        const float x0 = -1.0f + 2.0f * i / kSkyGx, x1 = -1.0f + 2.0f * (i + 1) / kSkyGx;
         // The strip's triangles 2i and 2i + 1 (counter-clockwise: not culled).
         glVertex2f(x0, y1);
         glVertex2f(x0, y0);
