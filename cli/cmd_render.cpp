@@ -49,9 +49,11 @@ const char* kDatasetHelp =
     "  --width W --height H   image size (default 640 x 480)\n"
     "  --val-tracks M         the last M tracks go to val.txt (default 0)\n"
     "  --min-visible-px P     fewer visible pixels: no label (default 12)\n"
-    "  --boxes whole|visible  label box: the whole cone's projected box unless a nearer cone\n"
+    "  --boxes whole|visible|amodal\n"
+    "                         label box: the whole cone's projected box unless a nearer cone\n"
     "                         shows inside it, else its visible pixels' box (default\n"
-    "                         whole); visible: always the visible pixels' box\n"
+    "                         whole); visible: always the visible pixels' box; amodal:\n"
+    "                         always the projected box, hidden parts included\n"
     "  --png-compression L    zlib level 0..9 (default 1)\n"
     "  --near-start M         every pose within M m before the start line, the start gate's\n"
     "                         big orange cones ahead (default 0: anywhere on the lap)\n";

@@ -18,14 +18,23 @@ void validate(const LabelConfig& c) {
 }
 
 const char* label_box_rule_name(LabelBoxRule r) {
-  return r == LabelBoxRule::Visible ? "visible" : "whole";
+  switch (r) {
+    case LabelBoxRule::Visible:
+      return "visible";
+    case LabelBoxRule::Whole:
+      return "whole";
+    case LabelBoxRule::Amodal:
+      return "amodal";
+  }
+  return "?";
 }
 
 LabelBoxRule parse_label_box_rule(const std::string& name) {
   if (name == "visible") return LabelBoxRule::Visible;
   if (name == "whole") return LabelBoxRule::Whole;
-  throw std::invalid_argument("label boxes (--boxes) must be 'whole' or 'visible', got '" + name +
-                              "'");
+  if (name == "amodal") return LabelBoxRule::Amodal;
+  throw std::invalid_argument(
+      "label boxes (--boxes) must be 'whole', 'visible' or 'amodal', got '" + name + "'");
 }
 
 bool projected_box(const SceneCone& cone, const CameraModel& camera, const tracks::Pose2& car,
@@ -118,7 +127,9 @@ std::vector<ConeLabel> label_cones(const Scene& scene, const CameraModel& camera
         }
       }
     }
-    l.box = cfg.boxes == LabelBoxRule::Whole && !l.hidden_by_cone ? l.projected : l.visible;
+    const bool whole = cfg.boxes == LabelBoxRule::Amodal ||
+                       (cfg.boxes == LabelBoxRule::Whole && !l.hidden_by_cone);
+    l.box = whole ? l.projected : l.visible;
     l.contact_px = {0.5 * (l.box.left + l.box.right), l.box.bottom};
   }
   return out;

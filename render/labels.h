@@ -44,6 +44,7 @@ namespace shark::render {
 enum class LabelBoxRule {
   Visible,  // the bounding box of the visible pixels
   Whole,    // the projected mesh's box, unless a nearer cone shows inside it: then Visible
+  Amodal,   // the projected mesh's box always, hidden parts included
 };
 
 struct LabelConfig {
@@ -53,7 +54,7 @@ struct LabelConfig {
   double max_range_m = 1000.0;  // [m] no label beyond this camera-to-cone distance
 };
 void validate(const LabelConfig& c);
-// "visible" / "whole"; parse_label_box_rule throws std::invalid_argument on
+// "visible" / "whole" / "amodal"; parse_label_box_rule throws std::invalid_argument on
 // another name.
 const char* label_box_rule_name(LabelBoxRule r);
 LabelBoxRule parse_label_box_rule(const std::string& name);

@@ -229,6 +229,10 @@ CameraDatasetStats write_camera_dataset(const CameraDatasetConfig& cfg, const st
                        ? "box = bounding box of the cone's projected mesh, clipped to the image, "
                          "or of its visible pixels (id pass) where a nearer cone shows inside "
                          "that box"
+                   : cfg.labels.boxes == render::LabelBoxRule::Amodal
+                       ? "box = bounding box of the cone's projected mesh, clipped to the image, "
+                         "hidden parts included (a cone is labelled when its visible pixels "
+                         "reach min_visible_px)"
                        : "box = bounding box of the cone's visible pixels (id pass)") +
            "; contact point = bottom-edge midpoint; YOLO: class cx cy w h normalised, image "
            "edges at 0 and 1"},

@@ -38,8 +38,8 @@ cmp -s "$tmp/d1/colour.bin" "$tmp/d2/colour.bin" || { echo "FAIL: dataset colour
 expect 2 "dataset colour --jobs 0" -- "$shark" dataset colour --tracks 2 --jobs 0 --out "$tmp/d3"
 expect 0 "dataset camera, visible-pixel boxes" -- "$shark" dataset camera --tracks 1 --frames-per-track 1 --boxes visible --out "$tmp/c1"
 grep -q '"label_boxes": "visible"' "$tmp/c1/manifest.json" || { echo "FAIL: dataset camera --boxes visible not in the manifest"; fails=$((fails + 1)); }
-expect 2 "dataset camera, an unknown box rule" -- "$shark" dataset camera --tracks 1 --frames-per-track 1 --boxes amodal --out "$tmp/c2"
-grep -q "must be 'whole' or 'visible', got 'amodal'" "$tmp/out" || { echo "FAIL: --boxes amodal: no clear error"; fails=$((fails + 1)); }
+expect 2 "dataset camera, an unknown box rule" -- "$shark" dataset camera --tracks 1 --frames-per-track 1 --boxes mesh --out "$tmp/c2"
+grep -q "must be 'whole', 'visible' or 'amodal', got 'mesh'" "$tmp/out" || { echo "FAIL: --boxes mesh: no clear error"; fails=$((fails + 1)); }
 for verb in "run" "compare" "track" "track generate" "track check" "track render" "track convert"; do
   expect 0 "shark $verb --help" -- "$shark" $verb --help
 done

@@ -277,6 +277,19 @@ TEST(Labels, OcclusionRemovesAHiddenCone) {
   EXPECT_LT(labels[1].box.width(), labels[1].projected.width() - 1.0);
   EXPECT_EQ(labels[1].box.left, labels[1].visible.left);
   EXPECT_EQ(labels[1].box.right, labels[1].visible.right);
+  // The amodal rule gives it the whole mesh's box, and its contact point is
+  // the projected base's: under the cone's centre, not under the visible part.
+  render::LabelConfig amodal;
+  amodal.boxes = render::LabelBoxRule::Amodal;
+  const auto am = render::label_cones(s, r.camera(), kCar, ids, amodal);
+  ASSERT_EQ(am.size(), 2u);
+  EXPECT_EQ(am[1].box.left, am[1].projected.left);
+  EXPECT_EQ(am[1].box.right, am[1].projected.right);
+  EXPECT_EQ(am[1].box.bottom, am[1].projected.bottom);
+  EXPECT_NEAR(am[1].contact_px.x(), am[1].ground_px.x(), 0.5);
+  EXPECT_GT(std::abs(labels[1].contact_px.x() - labels[1].ground_px.x()), 1.0);
+  EXPECT_EQ(am[0].box.left, labels[0].box.left);  // an unhidden cone: as the whole rule
+  EXPECT_EQ(am[0].box.right, labels[0].box.right);
   // A minimum pixel count above what is left drops it.
   render::LabelConfig strict;
   strict.min_visible_px = labels[1].visible_px + 1;
@@ -319,7 +332,9 @@ TEST(Labels, BoxRules) {
   EXPECT_GT(worst, 1.0);
   EXPECT_EQ(render::parse_label_box_rule("visible"), render::LabelBoxRule::Visible);
   EXPECT_EQ(render::parse_label_box_rule("whole"), render::LabelBoxRule::Whole);
-  EXPECT_THROW(render::parse_label_box_rule("amodal"), std::invalid_argument);
+  EXPECT_EQ(render::parse_label_box_rule("amodal"), render::LabelBoxRule::Amodal);
+  EXPECT_STREQ(render::label_box_rule_name(render::LabelBoxRule::Amodal), "amodal");
+  EXPECT_THROW(render::parse_label_box_rule("mesh"), std::invalid_argument);
 }
 
 TEST(Labels, KnockedOverConeLiesOnTheGround) {
