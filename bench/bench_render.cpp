@@ -33,12 +33,13 @@ struct Setup {
 
 // Frames of the scene; the car creeps along the circle so no two frames are
 // the same view (the cone buffer stays: the cones do not change).
-void frames(benchmark::State& state, bool noise, bool pixel_cull = true,
-            render::OsMesaRenderer::SkyFill sky = render::OsMesaRenderer::SkyFill::Cpu) {
+void frames(
+    benchmark::State& state, bool noise, bool pixel_cull = true,
+    render::OsMesaRenderer::BackgroundFill bg = render::OsMesaRenderer::BackgroundFill::Cpu) {
   Setup s(noise);
   render::OsMesaRenderer r(s.cfg);
   r.set_pixel_cull(pixel_cull);
-  r.set_sky_fill(sky);
+  r.set_background_fill(bg);
   tracks::Pose2 car = s.track.start;
   double t = 0.0;
   r.render(s.scene, car, t);  // llvmpipe compiles its shader variants on first use
@@ -58,10 +59,11 @@ void BM_Render300ConesNoise(benchmark::State& s) { frames(s, true); }
 // Every facing triangle drawn, also those that cover no pixel centre (the
 // same pixels): what the renderer's pixel cull saves.
 void BM_Render300ConesNoPixelCull(benchmark::State& s) { frames(s, false, false); }
-// The whole sky drawn by GL, the rows above the horizon too (within 1 DN of
-// the same pixels): what filling those rows on the CPU saves.
-void BM_Render300ConesGlSky(benchmark::State& s) {
-  frames(s, false, true, render::OsMesaRenderer::SkyFill::Gl);
+// The ground and the sky drawn by GL (the sky within 1 DN of the CPU's, the
+// ground the same but for llvmpipe's texel-edge flips on ~1 % of its
+// pixels): what filling them on the CPU saves.
+void BM_Render300ConesGlBackground(benchmark::State& s) {
+  frames(s, false, true, render::OsMesaRenderer::BackgroundFill::Gl);
 }
 
 // The id pass alone, and id pass + label extraction.
@@ -132,7 +134,7 @@ void BM_EncodePng(benchmark::State& state) {
 BENCHMARK(BM_Render300Cones)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Render300ConesNoise)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Render300ConesNoPixelCull)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_Render300ConesGlSky)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Render300ConesGlBackground)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdPass300Cones)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Labels300Cones)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LabelledFrameNewScene)->Unit(benchmark::kMillisecond);

@@ -66,6 +66,7 @@ uniform vec3 u_amb;
 out vec3 v_col;
 void main() {
   gl_Position = u_mvp * gl_Vertex;
+  gl_ClipDistance[0] = gl_Vertex.z;  // enabled with the CPU's ground: cut at z = 0
   v_col = gl_Color.rgb * (u_amb + u_sun * max(dot(gl_Normal, u_sun_dir), 0.0));
 }
 )";
@@ -291,12 +292,23 @@ void sky_segment(const float* gx, float i, const float a[3], const float b[3], i
     return _mm_or_si128(_mm_or_si128(unorm(ar, br, sv), _mm_slli_epi32(unorm(ag, bg, sv), 8)),
                         _mm_or_si128(_mm_slli_epi32(unorm(ab, bb, sv), 16), alpha));
   };
+  // Only where nothing is drawn yet (alpha 0): the sky lies behind everything.
+  auto blend = [&](__m128i old, __m128i sky) {
+    const __m128i empty = _mm_cmpeq_epi32(_mm_and_si128(old, alpha), _mm_setzero_si128());
+    return _mm_or_si128(_mm_and_si128(empty, sky), _mm_andnot_si128(empty, old));
+  };
   int u = u0;
-  for (; u + 4 <= u1; u += 4) _mm_storeu_si128(reinterpret_cast<__m128i*>(row + 4 * u), four(u));
+  for (; u + 4 <= u1; u += 4) {
+    __m128i* at = reinterpret_cast<__m128i*>(row + 4 * u);
+    _mm_storeu_si128(at, blend(_mm_loadu_si128(at), four(u)));
+  }
   if (u < u1) {  // gx has spare entries past the row
-    alignas(16) std::uint32_t tmp[4];
-    _mm_store_si128(reinterpret_cast<__m128i*>(tmp), four(u));
-    std::memcpy(row + 4 * u, tmp, 4 * static_cast<std::size_t>(u1 - u));
+    alignas(16) std::uint32_t tmp[4] = {0, 0, 0, 0};
+    const std::size_t bytes = 4 * static_cast<std::size_t>(u1 - u);
+    std::memcpy(tmp, row + 4 * u, bytes);
+    const __m128i old = _mm_load_si128(reinterpret_cast<const __m128i*>(tmp));
+    _mm_store_si128(reinterpret_cast<__m128i*>(tmp), blend(old, four(u)));
+    std::memcpy(row + 4 * u, tmp, bytes);
   }
 }
 
@@ -320,30 +332,44 @@ void sky_segment(const float* gx, float i, const float a[3], const float b[3], i
                          _mm256_or_si256(_mm256_slli_epi32(sky_unorm_avx2(a[2], b[2], sv), 16),
                                          _mm256_set1_epi32(static_cast<int>(0xFF000000u))));
 }
+// `fresh` where `old` has alpha 0 (nothing drawn there yet), else `old`.
+[[gnu::target("avx2"), gnu::always_inline]] inline __m256i blend_empty_avx2(__m256i old,
+                                                                            __m256i fresh) {
+  const __m256i alpha = _mm256_set1_epi32(static_cast<int>(0xFF000000u));
+  return _mm256_blendv_epi8(
+      old, fresh, _mm256_cmpeq_epi32(_mm256_and_si256(old, alpha), _mm256_setzero_si256()));
+}
 [[gnu::target("avx2")]] void sky_segment_avx2(const float* gx, float i, const float a[3],
                                               const float b[3], int u0, int u1, std::uint8_t* row) {
   const __m256 vi = _mm256_set1_ps(i);
   const __m256 av[3] = {_mm256_set1_ps(a[0]), _mm256_set1_ps(a[1]), _mm256_set1_ps(a[2])};
   const __m256 bv[3] = {_mm256_set1_ps(b[0]), _mm256_set1_ps(b[1]), _mm256_set1_ps(b[2])};
   int u = u0;
-  for (; u + 8 <= u1; u += 8)
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + 4 * u),
-                        sky_eight_avx2(gx + u, vi, av, bv));
+  for (; u + 8 <= u1; u += 8) {
+    __m256i* at = reinterpret_cast<__m256i*>(row + 4 * u);
+    _mm256_storeu_si256(
+        at, blend_empty_avx2(_mm256_loadu_si256(at), sky_eight_avx2(gx + u, vi, av, bv)));
+  }
   if (u < u1) {  // gx has 7 spare entries past the row
     const __m256i keep =
         _mm256_cmpgt_epi32(_mm256_set1_epi32(u1 - u), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
-    _mm256_maskstore_epi32(reinterpret_cast<int*>(row + 4 * u), keep,
-                           sky_eight_avx2(gx + u, vi, av, bv));
+    int* at = reinterpret_cast<int*>(row + 4 * u);
+    _mm256_maskstore_epi32(
+        at, keep,
+        blend_empty_avx2(_mm256_maskload_epi32(at, keep), sky_eight_avx2(gx + u, vi, av, bv)));
   }
 }
 
-// Rows [0, rows) of the w x h RGBA canvas (row 0 at the top) filled with the
-// sky as the sky program draws it there: per pixel centre, the colour
-// interpolated in the grid cell's triangle (the lower-right one when the
-// centre is right of the cell's diagonal), clamped, scaled to 0..255 and
-// rounded. use_avx2: eight pixels a step where the CPU has AVX2.
-void fill_sky_rows(const SkyParams& p, int w, int h, int rows, bool use_avx2,
-                   std::uint8_t* canvas) {
+// The pixels of the w x h RGBA canvas (row 0 at the top) that nothing covers
+// yet (alpha 0), in the rows v with need[v], filled with the sky as the sky
+// program draws it there: per pixel centre, the colour interpolated in the
+// grid cell's triangle (the lower-right one when the centre is right of the
+// cell's diagonal), clamped, scaled to 0..255 and rounded. use_avx2: eight
+// pixels a step where the CPU has AVX2.
+void fill_sky(const SkyParams& p, int w, int h, const std::vector<std::uint8_t>& need,
+              bool use_avx2, std::uint8_t* canvas) {
+  int rows = h;  // rows [0, rows) hold every row in need
+  while (rows > 0 && !need[static_cast<std::size_t>(rows) - 1]) --rows;
   if (rows <= 0) return;
   const float kx = static_cast<float>(kSkyGx) / static_cast<float>(w);
   const float ky = static_cast<float>(kSkyGy) / static_cast<float>(h);
@@ -370,6 +396,7 @@ void fill_sky_rows(const SkyParams& p, int w, int h, int rows, bool use_avx2,
   static const bool avx2 = __builtin_cpu_supports("avx2");
   const auto segment = avx2 && use_avx2 ? sky_segment_avx2 : sky_segment;
   for (int v = 0; v < rows; ++v) {
+    if (!need[static_cast<std::size_t>(v)]) continue;
     const float gy = (static_cast<float>(h - v) - 0.5f) * ky;  // the row's centres' grid y
     const int j = std::clamp(static_cast<int>(std::floor(gy)), 0, kSkyGy - 1);
     const float t = gy - static_cast<float>(j);
@@ -396,6 +423,155 @@ void fill_sky_rows(const SkyParams& p, int w, int h, int rows, bool use_avx2,
     }
   }
 }
+
+// floor and ceil of a float well inside the int range, exact, without the
+// libm calls that a build for baseline x86-64 (no SSE4.1 rounding) makes.
+int floor_int(float x) {
+  const int i = static_cast<int>(x);  // towards zero
+  return x < static_cast<float>(i) ? i - 1 : i;
+}
+int ceil_int(float x) {
+  const int i = static_cast<int>(x);
+  return x > static_cast<float>(i) ? i + 1 : i;
+}
+
+// The textured ground as the ground program draws it, worked out on the CPU
+// (OsMesaRenderer::BackgroundFill::Cpu). Canvas pixel (u, v)'s ray through
+// its centre is d0 + u du + v dv (world, the eye-space ray (x, y, -1)) from
+// the camera at `cam`; it meets the ground z = 0 at cam + s d, s = -cam_z /
+// d_z, which is also the hit's eye depth. The ground shows there when d_z < 0,
+// s < sky_depth (GL draws the sky at that depth, kSkyNdc, and the ground
+// where it is nearer) and the hit lies inside the ground square (half side
+// kGroundHalfM around (gx, gy)). Its texel: (tu, tv) = kTexSize (R (x, y)
+// scale + off), the nearest texel with wrap-around (GL_NEAREST, GL_REPEAT),
+// and its colour lut[texel value] (the program's formula in float, rounded).
+struct GroundParams {
+  Eigen::Vector3d cam, d0, du, dv;
+  double gx = 0.0, gy = 0.0, sky_depth = 0.0;
+  double ku = 0.0, kv = 0.0;      // the camera's own (tu, tv), reduced to [0, kTexSize)
+  double mu[2] = {}, mv[2] = {};  // (tu, tv) per metre of world (x, y)
+  std::array<std::uint32_t, 256> lut{};
+  const std::uint8_t* tex = nullptr;  // kTexSize^2 texels and 3 spare bytes (gathers read 4)
+};
+
+// Row v's ground in float, per pixel u: dz = dz0 + u dz1 (the ray's d_z),
+// tu = ku + (nu0 + u nu1) / dz, tv likewise (nu / dz = s (tu, tv) per metre
+// of the ray).
+struct GroundRow {
+  float dz0, dz1, nu0, nu1, nv0, nv1, ku, kv;
+};
+
+GroundRow ground_row(const GroundParams& g, int v) {
+  const Eigen::Vector3d r = g.d0 + static_cast<double>(v) * g.dv;
+  const double cz = g.cam.z();
+  auto f = [](double x) { return static_cast<float>(x); };
+  return {f(r.z()),
+          f(g.du.z()),
+          f(-cz * (g.mu[0] * r.x() + g.mu[1] * r.y())),
+          f(-cz * (g.mu[0] * g.du.x() + g.mu[1] * g.du.y())),
+          f(-cz * (g.mv[0] * r.x() + g.mv[1] * r.y())),
+          f(-cz * (g.mv[0] * g.du.x() + g.mv[1] * g.du.y())),
+          f(g.ku),
+          f(g.kv)};
+}
+
+// The pixels [ua, ub) of row v where the ground shows. They are one span:
+// the row's rays lie in a plane, which meets the ground in a line, and each
+// condition is a half-line or a segment of it. Each condition is linear in
+// u once multiplied by d_z < 0; the span from those is settled by the exact
+// test at its ends.
+void ground_span(const GroundParams& g, int w, int v, int& ua, int& ub) {
+  ua = ub = 0;
+  const double cz = g.cam.z();
+  if (!(cz > 0.0)) return;  // under the ground: it is seen from below, culled
+  const Eigen::Vector3d r = g.d0 + static_cast<double>(v) * g.dv;
+  auto shows = [&](int u) {
+    const Eigen::Vector3d d = r + static_cast<double>(u) * g.du;
+    if (!(d.z() < 0.0)) return false;
+    const double s = -cz / d.z();
+    return s < g.sky_depth && std::abs(g.cam.x() + s * d.x() - g.gx) < kGroundHalfM &&
+           std::abs(g.cam.y() + s * d.y() - g.gy) < kGroundHalfM;
+  };
+  double lo = 0.0, hi = w - 1.0;
+  auto below = [&](double a, double b) {  // a + b u < 0
+    if (b > 0.0)
+      hi = std::min(hi, -a / b);
+    else if (b < 0.0)
+      lo = std::max(lo, -a / b);
+    else if (!(a < 0.0))
+      lo = w;  // never
+  };
+  const double H = kGroundHalfM;
+  const double ex = g.cam.x() - g.gx, ey = g.cam.y() - g.gy;
+  below(r.z(), g.du.z());                                   // d_z < 0
+  below(g.sky_depth * r.z() + cz, g.sky_depth * g.du.z());  // s < sky_depth
+  // x - gx < H  <=>  (ex - H) d_z - cz d_x > 0, and x - gx > -H likewise.
+  below(-((ex - H) * r.z() - cz * r.x()), -((ex - H) * g.du.z() - cz * g.du.x()));
+  below((ex + H) * r.z() - cz * r.x(), (ex + H) * g.du.z() - cz * g.du.x());
+  below(-((ey - H) * r.z() - cz * r.y()), -((ey - H) * g.du.z() - cz * g.du.y()));
+  below((ey + H) * r.z() - cz * r.y(), (ey + H) * g.du.z() - cz * g.du.y());
+  if (!(lo <= hi + 2.0)) return;
+  ua = std::clamp(static_cast<int>(std::floor(lo)), 0, w);
+  ub = std::clamp(static_cast<int>(std::ceil(hi)) + 1, ua, w);
+  while (ua < ub && !shows(ua)) ++ua;
+  while (ub > ua && !shows(ub - 1)) --ub;
+  if (ua == ub) return;
+  while (ua > 0 && shows(ua - 1)) --ua;
+  while (ub < w && shows(ub)) ++ub;
+}
+
+// Pixels [ua, ub) of a row set to the ground where nothing is drawn yet
+// (alpha 0), one at a time.
+void ground_segment(const GroundParams& g, const GroundRow& k, int ua, int ub, std::uint32_t* row) {
+  for (int u = ua; u < ub; ++u) {
+    if (row[u] >> 24) continue;
+    const float uf = static_cast<float>(u);
+    const float dz = k.dz0 + uf * k.dz1;
+    const float inv = 1.0f / dz;
+    const float tu = k.ku + (k.nu0 + uf * k.nu1) * inv;
+    const float tv = k.kv + (k.nv0 + uf * k.nv1) * inv;
+    const int iu = floor_int(tu) & (kTexSize - 1), iv = floor_int(tv) & (kTexSize - 1);
+    row[u] = g.lut[g.tex[static_cast<std::size_t>(iv) * kTexSize + static_cast<std::size_t>(iu)]];
+  }
+}
+
+// ground_segment eight pixels a step (AVX2, chosen at run time; the same
+// float operations lane by lane, so the same bytes).
+[[gnu::target("avx2")]] void ground_segment_avx2(const GroundParams& g, const GroundRow& k, int ua,
+                                                 int ub, std::uint32_t* row) {
+  const __m256 lane = _mm256_setr_ps(0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f);
+  const __m256 dz0 = _mm256_set1_ps(k.dz0), dz1 = _mm256_set1_ps(k.dz1);
+  const __m256 nu0 = _mm256_set1_ps(k.nu0), nu1 = _mm256_set1_ps(k.nu1);
+  const __m256 nv0 = _mm256_set1_ps(k.nv0), nv1 = _mm256_set1_ps(k.nv1);
+  const __m256 ku = _mm256_set1_ps(k.ku), kv = _mm256_set1_ps(k.kv), one = _mm256_set1_ps(1.0f);
+  const __m256i mask = _mm256_set1_epi32(kTexSize - 1), byte = _mm256_set1_epi32(0xFF);
+  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const int* tex = reinterpret_cast<const int*>(g.tex);
+  const int* lut = reinterpret_cast<const int*>(g.lut.data());
+  for (int u = ua; u < ub; u += 8) {
+    const __m256 uf = _mm256_add_ps(_mm256_set1_ps(static_cast<float>(u)), lane);
+    const __m256 dz = _mm256_add_ps(dz0, _mm256_mul_ps(uf, dz1));
+    const __m256 inv = _mm256_div_ps(one, dz);
+    const __m256 tu =
+        _mm256_add_ps(ku, _mm256_mul_ps(_mm256_add_ps(nu0, _mm256_mul_ps(uf, nu1)), inv));
+    const __m256 tv =
+        _mm256_add_ps(kv, _mm256_mul_ps(_mm256_add_ps(nv0, _mm256_mul_ps(uf, nv1)), inv));
+    const __m256i iu = _mm256_and_si256(_mm256_cvttps_epi32(_mm256_floor_ps(tu)), mask);
+    const __m256i iv = _mm256_and_si256(_mm256_cvttps_epi32(_mm256_floor_ps(tv)), mask);
+    const __m256i idx = _mm256_or_si256(_mm256_slli_epi32(iv, 9), iu);  // kTexSize = 512
+    const __m256i t = _mm256_and_si256(_mm256_i32gather_epi32(tex, idx, 1), byte);
+    const __m256i col = _mm256_i32gather_epi32(lut, t, 4);
+    int* at = reinterpret_cast<int*>(row + u);
+    if (u + 8 <= ub) {
+      __m256i* p = reinterpret_cast<__m256i*>(at);
+      _mm256_storeu_si256(p, blend_empty_avx2(_mm256_loadu_si256(p), col));
+    } else {
+      const __m256i keep = _mm256_cmpgt_epi32(_mm256_set1_epi32(ub - u), lanes);
+      _mm256_maskstore_epi32(at, keep, blend_empty_avx2(_mm256_maskload_epi32(at, keep), col));
+    }
+  }
+}
+static_assert(kTexSize == 512, "ground_segment_avx2 packs the texel index as (iv << 9) | iu");
 
 // dst[j] += lround(k z[j]), clamped to 0..255. lround(k q) over the 256 int8
 // values q is computed as sign(q) ((|q| mul + 2^15) >> 16) with an integer
@@ -435,17 +611,6 @@ void add_noise(const std::int8_t* z, double k, std::uint8_t* dst, std::size_t co
     const std::int32_t v = dst[j] + (q < 0 ? -r : r);
     dst[j] = static_cast<std::uint8_t>(v < 0 ? 0 : (v > 255 ? 255 : v));
   }
-}
-
-// floor and ceil of a float well inside the int range, exact, without the
-// libm calls that a build for baseline x86-64 (no SSE4.1 rounding) makes.
-int floor_int(float x) {
-  const int i = static_cast<int>(x);  // towards zero
-  return x < static_cast<float>(i) ? i - 1 : i;
-}
-int ceil_int(float x) {
-  const int i = static_cast<int>(x);
-  return x > static_cast<float>(i) ? i + 1 : i;
 }
 
 void set_mat4(GLint loc, const Eigen::Matrix4d& m) {
@@ -495,8 +660,10 @@ struct OsMesaRenderer::Impl {
   std::vector<std::uint32_t> vuv_frame;       // the cull() call that last set vuv[2k..2k+1]
   std::uint32_t frame_no = 0;
   bool pixel_cull = true;
-  SkyFill sky_fill = SkyFill::Cpu;
-  std::vector<float> faces;  // per triangle: centroid xyz, unit normal xyz (world)
+  BackgroundFill background = BackgroundFill::Cpu;
+  std::vector<std::uint8_t> tex_cpu;   // the ground texture, kTexSize^2 and 3 spare bytes
+  std::vector<std::uint8_t> sky_rows;  // this frame: rows with pixels for the sky
+  std::vector<float> faces;            // per triangle: centroid xyz, unit normal xyz (world)
   // The frame's triangles: the cones in view less their surely back-facing
   // triangles; in frame_ibo.
   std::vector<std::uint32_t> frame_idx;
@@ -584,6 +751,8 @@ OsMesaRenderer::OsMesaRenderer(const CameraConfig& cfg) : camera_(cfg), impl_(ne
   glGenBuffers(1, &m.frame_ibo);
   glGenTextures(1, &m.tex);
   const std::vector<std::uint8_t> tex = ground_texture();
+  m.tex_cpu = tex;
+  m.tex_cpu.resize(tex.size() + 3, 0);
   glBindTexture(GL_TEXTURE_2D, m.tex);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   glTexImage2D(GL_TEXTURE_2D, 0, GL_R8, kTexSize, kTexSize, 0, GL_RED, GL_UNSIGNED_BYTE,
@@ -611,7 +780,7 @@ OsMesaRenderer::~OsMesaRenderer() {
 std::size_t OsMesaRenderer::cone_triangles() const { return impl_->triangles_near; }
 std::size_t OsMesaRenderer::drawn_cone_triangles() const { return impl_->drawn; }
 void OsMesaRenderer::set_pixel_cull(bool on) { impl_->pixel_cull = on; }
-void OsMesaRenderer::set_sky_fill(SkyFill how) { impl_->sky_fill = how; }
+void OsMesaRenderer::set_background_fill(BackgroundFill how) { impl_->background = how; }
 
 namespace {
 
@@ -635,30 +804,6 @@ FrameGl frame_matrices(const CameraModel& cam, const tracks::Pose2& car, int cw,
   f.eye_to_world = f.w2c.linear().transpose() * optical_to_eye.topLeftCorner<3, 3>();
   f.cam_pos = f.w2c.inverse().translation();
   return f;
-}
-
-// The number of top rows of the cw x ch canvas that show sky alone: every
-// pixel centre's ray rises (the horizontal, with a margin, above each end of
-// the row), and the camera is above the tallest thing in the scene (a
-// standing cone; the ground and its markers lie at z = 0), so no ray of those
-// rows meets anything. 0 when the camera is not that high.
-int sky_only_rows(const FrameGl& f, const Scene& scene, int cw, int ch) {
-  double top = 0.0;
-  for (const SceneCone& c : scene.cones) top = std::max(top, cone_dims(c.color).height_m);
-  if (!(f.cam_pos.z() > top + 0.05)) return 0;
-  auto rises = [&](double x, double y) {
-    const Eigen::Vector3d eye((x + f.proj(0, 2)) / f.proj(0, 0), (y + f.proj(1, 2)) / f.proj(1, 1),
-                              -1.0);
-    const Eigen::Vector3d d = f.eye_to_world * eye;
-    return d.z() > 1e-6 * d.norm();
-  };
-  int rows = 0;
-  while (rows < ch) {
-    const double y = 1.0 - 2.0 * (rows + 0.5) / ch;
-    if (!rises(-1.0 + 1.0 / cw, y) || !rises(1.0 - 1.0 / cw, y)) break;
-    ++rows;
-  }
-  return rows;
 }
 
 void uniform3(GLuint prog, const char* name, const Eigen::Vector3d& v) {
@@ -879,29 +1024,13 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   const Eigen::Vector3d amb = Eigen::Vector3d::Constant(a.ambient * light);
   auto rgb = [](const Rgb& c, double k) { return Eigen::Vector3d(c[0] * k, c[1] * k, c[2] * k); };
 
-  // The top rows whose every pixel centre looks above the horizontal (the
-  // camera above everything the scene holds) are sky alone: filled on the
-  // CPU after the frame, as the sky program would draw them (within 1 DN);
-  // GL draws the sky's cells below them only. Under callgrind llvmpipe spent
-  // ~4.6 M of a frame's ~26 M instructions on those rows, the fill ~1.3 M.
-  const int cpu_sky =
-      m.map1.empty() && m.sky_fill != SkyFill::Gl ? sky_only_rows(f, scene, m.cw, m.ch) : 0;
+  // The sky's parameters (the sky program's uniforms).
   SkyParams sky{};
-  // Sky: first, at the far plane, without the depth test (it cost a quarter
-  // of the sky's time when the sky came last behind it); the depth buffer is
-  // cleared to the sky's depth, so what lies beyond it (the far ground at
-  // the horizon) stays sky, as before.
-  glClearDepth(0.5 * kSkyNdc + 0.5);
-  glClear(GL_DEPTH_BUFFER_BIT);
-  glClearDepth(1.0);  // the id pass clears to the far plane
-  glDisable(GL_DEPTH_TEST);
-  glDepthMask(GL_FALSE);
-  glUseProgram(m.sky_prog);
+  sky.ray[0] = static_cast<float>(f.proj(0, 2));
+  sky.ray[1] = static_cast<float>(1.0 / f.proj(0, 0));
+  sky.ray[2] = static_cast<float>(f.proj(1, 2));
+  sky.ray[3] = static_cast<float>(1.0 / f.proj(1, 1));
   {
-    sky.ray[0] = static_cast<float>(f.proj(0, 2));
-    sky.ray[1] = static_cast<float>(1.0 / f.proj(0, 0));
-    sky.ray[2] = static_cast<float>(f.proj(1, 2));
-    sky.ray[3] = static_cast<float>(1.0 / f.proj(1, 1));
     const Eigen::Matrix3f e2w = f.eye_to_world.cast<float>();
     std::copy(e2w.data(), e2w.data() + 9, sky.e2w);
     auto put = [](float* dst, const Eigen::Vector3d& v) {
@@ -911,6 +1040,43 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     put(sky.zenith, rgb(a.sky_zenith_rgb, light));
     put(sky.sun_dir, sun_dir);
     put(sky.glow, rgb(a.sun_rgb, 0.3 * a.sun_intensity * light));
+  }
+  // The ground's (the ground program's uniforms): the texture turned and
+  // shifted by the appearance's seed (rotation first, then the u and v
+  // offsets), scaled, and lit by the ambient light and the sun.
+  Rng place(a.ground_seed);
+  const double tex_rot = place.uniform(-kPi, kPi);
+  const float tex_off_u = static_cast<float>(place.uniform());
+  const float tex_off_v = static_cast<float>(place.uniform());
+  const float tex_c = static_cast<float>(std::cos(tex_rot)),
+              tex_s = static_cast<float>(std::sin(tex_rot));
+  const float tex_scale = static_cast<float>(1.0 / a.ground_texture_m);
+  const Eigen::Vector3d lit =
+      rgb(a.ground_rgb, 1.0).cwiseProduct(amb + std::max(0.0, sun_dir.z()) * sun);
+  const float contrast = static_cast<float>(a.ground_contrast);
+  const bool cpu_background = m.background != BackgroundFill::Gl;
+
+  if (cpu_background) {
+    // GL draws what stands on the ground (markers, cones) on an empty
+    // canvas (alpha 0); the CPU fills the rest with the ground and the sky
+    // after the frame. Cones are clipped at z = 0, which the ground's depth
+    // did (parts of fallen cones below it).
+    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glEnable(GL_DEPTH_TEST);
+    glDepthMask(GL_TRUE);
+    glDepthFunc(GL_LEQUAL);
+  } else {
+    // Sky: first, at the far plane, without the depth test (it cost a
+    // quarter of the sky's time when the sky came last behind it); the depth
+    // buffer is cleared to the sky's depth, so what lies beyond it (the far
+    // ground at the horizon) stays sky.
+    glClearDepth(0.5 * kSkyNdc + 0.5);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    glClearDepth(1.0);  // the id pass and the CPU background clear to the far plane
+    glDisable(GL_DEPTH_TEST);
+    glDepthMask(GL_FALSE);
+    glUseProgram(m.sky_prog);
     glUniform4f(glGetUniformLocation(m.sky_prog, "u_ray"), sky.ray[0], sky.ray[1], sky.ray[2],
                 sky.ray[3]);
     glUniformMatrix3fv(glGetUniformLocation(m.sky_prog, "u_eye_to_world"), 1, GL_FALSE, sky.e2w);
@@ -936,10 +1102,10 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     auto meets_ground = [&](double x, double y) {
       const Eigen::Vector4d pn = inv * Eigen::Vector4d(x, y, -1.0, 1.0);
       const Eigen::Vector4d pf = inv * Eigen::Vector4d(x, y, 1.0, 1.0);
-      const Eigen::Vector3d a = pn.head<3>() / pn.w(), b = pf.head<3>() / pf.w();
-      const double dz = b.z() - a.z();
-      if (!(a.z() > 0.0 && dz < 0.0)) return false;
-      const Eigen::Vector3d g = a + (-a.z() / dz) * (b - a);
+      const Eigen::Vector3d p0 = pn.head<3>() / pn.w(), p1 = pf.head<3>() / pf.w();
+      const double dz = p1.z() - p0.z();
+      if (!(p0.z() > 0.0 && dz < 0.0)) return false;
+      const Eigen::Vector3d g = p0 + (-p0.z() / dz) * (p1 - p0);
       return (f.w2c * g).z() < max_depth && std::abs(g.x() - gx) < kSkyCullHalfM &&
              std::abs(g.y() - gy) < kSkyCullHalfM;
     };
@@ -947,37 +1113,9 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     for (int j = 0; j <= kSkyGy; ++j)
       for (int i = 0; i <= kSkyGx; ++i)
         hit[j][i] = meets_ground(-1.0 + 2.0 * i / kSkyGx, -1.0 + 2.0 * j / kSkyGy);
-    // With the top rows filled on the CPU, GL draws the sky cells only in the
-    // rows from there down to the first row the ground covers wholly (its
-    // end pixels' rays meet the ground so: a row maps to a segment on the
-    // ground, along which the distance and the depth are largest at an end,
-    // and the square is convex), and every row below it (checked): a
-    // scissor, so the triangles and their pixels are those of the whole
-    // sky. Below the horizon that is the row or so before the ground's far
-    // edge.
-    int sky_end = m.ch;  // image rows [cpu_sky, sky_end) get GL's sky
-    if (cpu_sky > 0) {
-      auto covered = [&](int v) {
-        const double y = 1.0 - 2.0 * (v + 0.5) / m.ch, x = 1.0 - 1.0 / m.cw;
-        return meets_ground(-x, y) && meets_ground(x, y);
-      };
-      int v = cpu_sky;
-      while (v < m.ch && !covered(v)) ++v;
-      sky_end = v;
-      for (; v < m.ch; ++v)
-        if (!covered(v)) {
-          sky_end = m.ch;
-          break;
-        }
-      glEnable(GL_SCISSOR_TEST);
-      glScissor(0, m.ch - sky_end, m.cw, sky_end - cpu_sky);  // window y counts from the bottom
-    }
     glBegin(GL_TRIANGLES);
     for (int j = 0; j < kSkyGy; ++j) {
       const float y0 = -1.0f + 2.0f * j / kSkyGy, y1 = -1.0f + 2.0f * (j + 1) / kSkyGy;
-      // The cell row's image rows [top, bottom): none in the scissor, no draw.
-      const int top = m.ch - (j + 1) * m.ch / kSkyGy, bottom = m.ch - j * m.ch / kSkyGy;
-      if (cpu_sky > 0 && (bottom <= cpu_sky || top >= sky_end)) continue;
       for (int i = 0; i < kSkyGx; ++i) {
         if (hit[j][i] && hit[j][i + 1] && hit[j + 1][i] && hit[j + 1][i + 1]) continue;
         const float x0 = -1.0f + 2.0f * i / kSkyGx, x1 = -1.0f + 2.0f * (i + 1) / kSkyGx;
@@ -991,39 +1129,25 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
       }
     }
     glEnd();
-    glDisable(GL_SCISSOR_TEST);
-  }
-  // Ground and sky cover every pixel: colour needs no clearing. The ground
-  // shows where it is strictly nearer than the sky (the sky, drawn last
-  // with GL_LEQUAL, won ties).
-  glEnable(GL_DEPTH_TEST);
-  glDepthMask(GL_TRUE);
-  glDepthFunc(GL_LESS);
-
-  // Ground.
-  glUseProgram(m.ground_prog);
-  {
-    Rng place(a.ground_seed);
-    const double rot = place.uniform(-kPi, kPi);
-    const float c = static_cast<float>(std::cos(rot)), s = static_cast<float>(std::sin(rot));
-    const float r[4] = {c, s, -s, c};  // column-major
+    // Ground and sky cover every pixel: colour needs no clearing. The ground
+    // shows where it is strictly nearer than the sky.
+    glEnable(GL_DEPTH_TEST);
+    glDepthMask(GL_TRUE);
+    glDepthFunc(GL_LESS);
+    glUseProgram(m.ground_prog);
+    const float r[4] = {tex_c, tex_s, -tex_s, tex_c};  // column-major
     glUniformMatrix2fv(glGetUniformLocation(m.ground_prog, "u_tex_rot"), 1, GL_FALSE, r);
-    glUniform2f(glGetUniformLocation(m.ground_prog, "u_tex_off"),
-                static_cast<float>(place.uniform()), static_cast<float>(place.uniform()));
-    glUniform1f(glGetUniformLocation(m.ground_prog, "u_tex_scale"),
-                static_cast<float>(1.0 / a.ground_texture_m));
-    const Eigen::Vector3d lit =
-        rgb(a.ground_rgb, 1.0).cwiseProduct(amb + std::max(0.0, sun_dir.z()) * sun);
+    glUniform2f(glGetUniformLocation(m.ground_prog, "u_tex_off"), tex_off_u, tex_off_v);
+    glUniform1f(glGetUniformLocation(m.ground_prog, "u_tex_scale"), tex_scale);
     uniform3(m.ground_prog, "u_lit", lit);
-    glUniform1f(glGetUniformLocation(m.ground_prog, "u_contrast"),
-                static_cast<float>(a.ground_contrast));
+    glUniform1f(glGetUniformLocation(m.ground_prog, "u_contrast"), contrast);
     glUniform1i(glGetUniformLocation(m.ground_prog, "u_tex"), 0);
     set_mat4(glGetUniformLocation(m.ground_prog, "u_mvp"), f.mvp);
     glActiveTexture(GL_TEXTURE0);
     glBindTexture(GL_TEXTURE_2D, m.tex);
     m.draw_ground(f.cam_pos);
+    glDepthFunc(GL_LEQUAL);
   }
-  glDepthFunc(GL_LEQUAL);
 
   // The lit program (markers and cones): the view and the sun.
   auto use_lit = [&] {
@@ -1058,14 +1182,73 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   m.cull(camera_, f.w2c, f.cam_pos);
   if (!m.frame_idx.empty()) {
     use_lit();
+    if (cpu_background) glEnable(GL_CLIP_DISTANCE0);  // kConeVs: world z >= 0
     m.draw_cones(false);
+    glDisable(GL_CLIP_DISTANCE0);
   }
   glBindBuffer(GL_ARRAY_BUFFER, 0);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, 0);
 
   glUseProgram(0);
   glFinish();
-  fill_sky_rows(sky, m.cw, m.ch, cpu_sky, m.sky_fill == SkyFill::Cpu, m.canvas.data());
+  if (cpu_background) {
+    // The ground, then the sky where neither it nor GL drew (GroundParams).
+    // Under callgrind llvmpipe had spent ~9 M of a frame's ~22 M
+    // instructions on the textured ground.
+    GroundParams g;
+    g.cam = f.cam_pos;
+    const double px = 2.0 / m.cw, py = 2.0 / m.ch;  // NDC per canvas pixel
+    auto ray = [&](double x, double y) {            // world ray through the NDC point (x, y)
+      return Eigen::Vector3d(f.eye_to_world * Eigen::Vector3d((x + f.proj(0, 2)) / f.proj(0, 0),
+                                                              (y + f.proj(1, 2)) / f.proj(1, 1),
+                                                              -1.0));
+    };
+    g.d0 = ray(-1.0 + 0.5 * px, 1.0 - 0.5 * py);
+    g.du = ray(-1.0 + 1.5 * px, 1.0 - 0.5 * py) - g.d0;
+    g.dv = ray(-1.0 + 0.5 * px, 1.0 - 1.5 * py) - g.d0;
+    g.gx = std::round(f.cam_pos.x());
+    g.gy = std::round(f.cam_pos.y());
+    const double zn = camera_.config().near_m, zf = camera_.config().far_m;
+    g.sky_depth = 2.0 * zf * zn / ((zf + zn) - kSkyNdc * (zf - zn));
+    // (tu, tv) = kTexSize (scale R (x, y) + off), R = [c -s; s c].
+    const double sc = kTexSize * static_cast<double>(tex_scale);
+    const double c = tex_c, sn = tex_s;
+    g.mu[0] = sc * c, g.mu[1] = -sc * sn;
+    g.mv[0] = sc * sn, g.mv[1] = sc * c;
+    auto wrap_tex = [](double t) { return t - kTexSize * std::floor(t / kTexSize); };
+    g.ku = wrap_tex(g.mu[0] * g.cam.x() + g.mu[1] * g.cam.y() + kTexSize * double{tex_off_u});
+    g.kv = wrap_tex(g.mv[0] * g.cam.x() + g.mv[1] * g.cam.y() + kTexSize * double{tex_off_v});
+    const float litf[3] = {static_cast<float>(lit.x()), static_cast<float>(lit.y()),
+                           static_cast<float>(lit.z())};
+    for (int t = 0; t < 256; ++t) {
+      const float k = 1.0f + contrast * (2.0f * (static_cast<float>(t) / 255.0f) - 1.0f);
+      std::uint32_t px32 = 0xFF000000u;
+      for (int ch = 0; ch < 3; ++ch) {
+        const float v = std::clamp(litf[ch] * k, 0.0f, 1.0f);
+        px32 |= static_cast<std::uint32_t>(v * 255.0f + 0.5f) << (8 * ch);
+      }
+      g.lut[static_cast<std::size_t>(t)] = px32;
+    }
+    g.tex = m.tex_cpu.data();
+    static const bool avx2 = __builtin_cpu_supports("avx2");
+    const bool use_avx2 = avx2 && m.background == BackgroundFill::Cpu;
+    std::vector<std::uint8_t>& need = m.sky_rows;  // rows the ground leaves pixels of
+    need.assign(static_cast<std::size_t>(m.ch), 1);
+    for (int v = 0; v < m.ch; ++v) {
+      int ua = 0, ub = 0;
+      ground_span(g, m.cw, v, ua, ub);
+      if (ua >= ub) continue;
+      std::uint32_t* row =
+          reinterpret_cast<std::uint32_t*>(m.canvas.data()) + static_cast<std::size_t>(v) * m.cw;
+      const GroundRow k = ground_row(g, v);
+      if (use_avx2)
+        ground_segment_avx2(g, k, ua, ub, row);
+      else
+        ground_segment(g, k, ua, ub, row);
+      need[static_cast<std::size_t>(v)] = !(ua == 0 && ub == m.cw);
+    }
+    fill_sky(sky, m.cw, m.ch, need, use_avx2, m.canvas.data());
+  }
 
   m.to_rgba(false);
   const int w = camera_.width(), h = camera_.height();

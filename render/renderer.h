@@ -87,14 +87,15 @@ class OsMesaRenderer final : public Renderer {
   // Leave out cone triangles that cover no pixel centre (on by default; the
   // pixels are the same either way: for tests and benchmarks).
   void set_pixel_cull(bool on);
-  // Where the top rows that show sky alone come from (every pixel centre's
-  // ray rising, the camera above every cone, no lens distortion): Cpu (the
-  // default) works them out on the CPU, as the sky program would, and GL
-  // draws only the rows below; CpuBaseline the same four pixels a step
-  // without AVX2 (the bytes of Cpu); Gl draws the whole sky. For tests and
-  // benchmarks.
-  enum class SkyFill { Cpu, CpuBaseline, Gl };
-  void set_sky_fill(SkyFill how);
+  // Who draws the ground and the sky. Cpu (the default): GL draws the
+  // markers and cones on an empty canvas, the CPU fills the rest with the
+  // ground and the sky as their programs would draw them (the sky within
+  // 1 DN; the ground's nearest texel the same but where llvmpipe's float
+  // sampling point lies within rounding of a texel edge; docs/camera.md);
+  // CpuBaseline the same without AVX2 (the bytes of Cpu); Gl: GL draws both.
+  // For tests and benchmarks.
+  enum class BackgroundFill { Cpu, CpuBaseline, Gl };
+  void set_background_fill(BackgroundFill how);
 
  private:
   struct Impl;

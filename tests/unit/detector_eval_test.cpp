@@ -63,12 +63,15 @@ autonomy::YoloTrainConfig short_run() {
 
 TEST(DetectorTraining, ShortRunLowersTheLossAndIsDeterministic) {
   const std::string data = tiny_dataset();
-  const autonomy::YoloTrainConfig cfg = short_run();
+  autonomy::YoloTrainConfig cfg = short_run();
+  // 30 epochs (30 steps of the 4 images): since the CPU ground's frames
+  // (session 29) 20 took the loss to 0.505 of the first epoch's, 30 to 0.48.
+  cfg.epochs = 30;
   const auto tmp = std::filesystem::temp_directory_path();
   const std::string a = (tmp / "shark_detector_eval_test_a.pt").string();
   const std::string b = (tmp / "shark_detector_eval_test_b.pt").string();
   const autonomy::YoloTrainResult r = autonomy::train_yolo_detector(data, cfg, a);
-  ASSERT_EQ(r.epochs.size(), 20u);
+  ASSERT_EQ(r.epochs.size(), 30u);
   EXPECT_EQ(r.train_images, 4u);
   EXPECT_EQ(r.val_images, 4u);
   EXPECT_GT(r.train_boxes, 10u);

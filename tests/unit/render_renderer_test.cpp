@@ -384,42 +384,46 @@ TEST(OsMesaRenderer, DistortedCameraAgreesWithTheModel) {
 // pixel, colour or id: generated tracks (tilted and knocked-over cones among
 // them) from poses along the centerline, with and without lens distortion
 // (a canvas larger than the image).
-// The top rows that show sky alone are worked out on the CPU: within 1 DN of
-// the sky program's pixels (the same formula in float; llvmpipe's arithmetic
-// differs by an ulp now and then), only above the horizon, the same bytes
-// with and without AVX2; and the whole frame from GL where the camera is
-// not above every cone or its lens distorts.
-TEST(OsMesaRenderer, CpuSkyMatchesTheSkyProgram) {
+// The ground and the sky worked out on the CPU (the default) against GL's
+// programs drawing them: the same bytes with and without AVX2; the sky within
+// 1 DN (the same formula in float; llvmpipe's arithmetic differs by an ulp
+// now and then); the ground and the cones the same but for a few pixels whose
+// sampling point lies within float rounding of a texel edge (or of the
+// ground plane, for a cone's clipped foot). Over generated-track frames from
+// the default mount, a rolled camera, one looking up, one below the cone
+// tops and one with a distorting lens; a band of 3 px around the horizon,
+// where the far ground meets the sky, is left out.
+TEST(OsMesaRenderer, CpuBackgroundMatchesGl) {
   struct Case {
     const char* what;
     CameraConfig cam;
-    bool cpu;  // the CPU fills some rows
   };
   std::vector<Case> cases;
-  cases.push_back({"default mount", quiet(), true});
+  cases.push_back({"default mount", quiet()});
   CameraConfig rolled = quiet();
   rolled.mount.roll_rad = 0.15;
   rolled.mount.pitch_rad = 0.02;
-  cases.push_back({"rolled", rolled, true});
+  cases.push_back({"rolled", rolled});
   CameraConfig up = quiet();
-  up.mount.pitch_rad = -0.6;  // looking 34 deg up: every row above the horizon
-  cases.push_back({"looking up", up, true});
+  up.mount.pitch_rad = -0.6;  // looking 34 deg up
+  cases.push_back({"looking up", up});
   CameraConfig low = quiet();
   low.mount.z_m = 0.4;  // below a big cone's top (0.505 m)
-  cases.push_back({"below the cone tops", low, false});
+  cases.push_back({"below the cone tops", low});
   CameraConfig lens = quiet();
   lens.k1 = -0.1;
-  cases.push_back({"distorted", lens, false});
+  cases.push_back({"distorted", lens});
   const render::AppearanceRanges ranges;
   Rng rng(21);
   for (const Case& c : cases) {
     OsMesaRenderer cpu(c.cam), base(c.cam), gl(c.cam);
-    base.set_sky_fill(OsMesaRenderer::SkyFill::CpuBaseline);
-    gl.set_sky_fill(OsMesaRenderer::SkyFill::Gl);
+    base.set_background_fill(OsMesaRenderer::BackgroundFill::CpuBaseline);
+    gl.set_background_fill(OsMesaRenderer::BackgroundFill::Gl);
     const tracks::Track track = tracks::generate_track(4);
     Scene s;
     s.cones = render::cones_from_track(track);
-    std::size_t differ = 0, values = 0;
+    render::vary_cones(s.cones, ranges, rng);  // tilted and knocked-over ones among them
+    std::size_t sky_values = 0, sky_differ = 0, ground_px = 0, ground_differ = 0;
     for (int k = 0; k < 6; ++k) {
       s.look = render::draw_appearance(ranges, rng);
       s.look.noise_sigma_dn = 0.0;
@@ -435,44 +439,40 @@ TEST(OsMesaRenderer, CpuSkyMatchesTheSkyProgram) {
       const auto b = base.render(s, car, 0.0);
       const auto g = gl.render(s, car, 0.0);
       ASSERT_EQ(a.rgb, b.rgb) << c.what << " frame " << k;
-      if (!c.cpu) {
-        ASSERT_EQ(a.rgb, g.rgb) << c.what << " frame " << k;
-        continue;
-      }
-      // Row v's horizon: where a far point at the camera's height projects.
       const render::CameraModel& model = cpu.camera();
-      const Eigen::Isometry3d c2w = model.world_to_camera(car).inverse();
-      const Eigen::Vector3d eye = c2w.translation();
-      const Eigen::Vector3d fwd = c2w.linear().col(2);
-      const Eigen::Vector3d lft = Eigen::Vector3d(-fwd.y(), fwd.x(), 0.0).normalized();
-      const Eigen::Vector3d flat = Eigen::Vector3d(fwd.x(), fwd.y(), 0.0).normalized();
-      const auto h0 = model.project_world(eye + 1e4 * flat + 1e4 * std::tan(0.4) * lft, car);
-      const auto h1 = model.project_world(eye + 1e4 * flat - 1e4 * std::tan(0.4) * lft, car);
-      ASSERT_TRUE(h0 && h1);
-      bool some_sky = false;
+      const double band = 3.0 / model.fx();  // [rad] of elevation around the horizon
       for (int v = 0; v < a.height; ++v)
         for (int u = 0; u < a.width; ++u) {
-          // The horizon's row at column u (a line through h0 and h1).
-          const double hv = h0->y() + (h1->y() - h0->y()) * (u - h0->x()) / (h1->x() - h0->x());
-          for (int ch = 0; ch < 3; ++ch) {
-            const std::size_t i = (static_cast<std::size_t>(v) * a.width + u) * 3 + ch;
-            const int d = std::abs(int(a.rgb[i]) - int(g.rgb[i]));
-            ASSERT_LE(d, 1) << c.what << " frame " << k << " pixel " << u << "," << v;
-            if (v > hv + 1.0) {
-              ASSERT_EQ(d, 0) << c.what << " frame " << k << " below the horizon " << u << "," << v;
-            } else if (v < hv - 1.0) {
-              ++values;
-              differ += d != 0;
-              some_sky = true;
-            }
+          const Eigen::Vector3d d = model.world_ray(u, v, car).dir;
+          if (std::abs(d.z()) < band) continue;
+          const std::size_t i = (static_cast<std::size_t>(v) * a.width + u) * 3;
+          int worst = 0;
+          for (std::size_t ch = 0; ch < 3; ++ch) {
+            const int e = std::abs(int(a.rgb[i + ch]) - int(g.rgb[i + ch]));
+            worst = std::max(worst, e);
+            if (d.z() > 0.0) sky_values += 1, sky_differ += e != 0;
+          }
+          if (d.z() > 0.0) {
+            ASSERT_LE(worst, 1) << c.what << " frame " << k << " sky pixel " << u << "," << v;
+          } else {
+            ++ground_px;
+            ground_differ += worst != 0;
           }
         }
-      EXPECT_TRUE(some_sky) << c.what;
     }
-    // Measured: 23 values in 2.4 M over the six frames (1e-5); allowed 1e-4.
-    if (c.cpu) {
-      EXPECT_GT(values, 0u);
-      EXPECT_LE(static_cast<double>(differ), 1e-4 * static_cast<double>(values)) << c.what;
+    std::printf("%s: sky %zu of %zu values differ, ground %zu of %zu pixels\n", c.what, sky_differ,
+                sky_values, ground_differ, ground_px);
+    EXPECT_GT(sky_values, 0u) << c.what;
+    // Measured: the sky 23-65 values in 2.4-5.5 M (<= 1.2e-5); allowed 1e-4.
+    EXPECT_LE(static_cast<double>(sky_differ), 1e-4 * static_cast<double>(sky_values)) << c.what;
+    // Measured: 0.9 % of the ground's pixels (1.7 % rolled, 2.2 % through
+    // the lens's bilinear warp), as often near as far: llvmpipe interpolates
+    // the texture coordinate over a ground square whose corners are 900 m
+    // away, so its sampling point is off by ~1e-2 texel. A texture half a
+    // texel off, or colours rounded otherwise, would differ on ~50-100 %.
+    EXPECT_LE(static_cast<double>(ground_differ), 0.04 * static_cast<double>(ground_px)) << c.what;
+    if (std::string(c.what) != "looking up") {
+      EXPECT_GT(ground_px, 0u) << c.what;
     }
   }
 }
