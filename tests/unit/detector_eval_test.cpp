@@ -18,18 +18,18 @@ namespace {
 
 const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
 // Thresholds of the shipped-model check, well below what the shipped weights
-// give: on these 10 frames mAP@0.5 0.926 (strict the same), recall < 10 m
-// 100 % (34 boxes), precision 90 % at score 0.3 (0.892 against the visible
-// pixels' boxes, before render::LabelBoxRule::Whole); on the README's 200
-// frames of 10 held-out tracks mAP@0.5 0.809 (strict 0.804; 0.804 against
-// visible boxes), recall < 10 m 99.9 %, precision 92 %. (The 20-epoch weights
-// before them: 0.878 here, 0.752 there, against visible boxes.)
+// give: on these 10 frames of session 29's renderer (`shark eval detector
+// --tracks 2 --frames-per-track 5 --seed 2000000`) mAP@0.5 0.922 (strict the
+// same), recall < 10 m 100 % (34 boxes), precision 91 % at score 0.3; on the
+// README's 200 frames of 10 held-out tracks mAP@0.5 0.812 (strict 0.807),
+// recall < 10 m 99.9 %, precision 92 %. (On session 27's frames: 0.926 here,
+// 0.809 there; the 20-epoch weights before them: 0.878 here, 0.752 there,
+// against visible boxes.)
 constexpr double kMinMap = 0.6;
-// The full-resolution network (autonomy/models/cone_detector_full_res.pt) on
-// the same 10 frames: mAP@0.5 0.981 (strict 0.981), recall 95.6 %,
-// precision 95.6 % at score 0.3; on the README's 200 frames 0.931. (Session
-// 26's weights, trained on visible-pixel boxes: 0.982 and 0.928 against
-// those.)
+// The full-resolution network (autonomy/models/cone_detector_full_res.pt,
+// session 29's weights) on the same 10 frames: mAP@0.5 0.982 (strict 0.981),
+// recall 94.7 %, precision 97.3 % at score 0.3; on the README's 200 frames
+// 0.929. (Session 27's weights on session 27's frames: 0.981 and 0.931.)
 const std::string kFullResModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector_full_res.pt";
 constexpr double kMinMapFullRes = 0.85;
 constexpr double kMinNearRecall = 0.9;
