@@ -22,7 +22,7 @@ const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
 // --tracks 2 --frames-per-track 5 --seed 2000000`) mAP@0.5 0.922 (strict the
 // same), recall < 10 m 100 % (34 boxes), precision 91 % at score 0.3; on the
 // README's 200 frames of 10 held-out tracks mAP@0.5 0.812 (strict 0.807),
-// recall < 10 m 99.9 %, precision 92 %. (On session 27's frames: 0.926 here,
+// recall < 10 m 98.5 %, precision 92 %. (On session 27's frames: 0.926 here,
 // 0.809 there; the 20-epoch weights before them: 0.878 here, 0.752 there,
 // against visible boxes.)
 constexpr double kMinMap = 0.6;
