@@ -1043,7 +1043,8 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   }
   // The ground's (the ground program's uniforms): the texture turned and
   // shifted by the appearance's seed (rotation first, then the u and v
-  // offsets), scaled, and lit by the ambient light and the sun.
+  // offsets, one statement each: as two arguments of one call their order
+  // was the compiler's), scaled, and lit by the ambient light and the sun.
   Rng place(a.ground_seed);
   const double tex_rot = place.uniform(-kPi, kPi);
   const float tex_off_u = static_cast<float>(place.uniform());
