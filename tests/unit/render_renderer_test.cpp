@@ -387,9 +387,10 @@ TEST(OsMesaRenderer, DistortedCameraAgreesWithTheModel) {
 // The ground and the sky worked out on the CPU (the default) against GL's
 // programs drawing them: the same bytes with and without AVX2; the sky within
 // 1 DN (the same formula in float; llvmpipe's arithmetic differs by an ulp
-// now and then); the ground and the cones the same but for a few pixels whose
-// sampling point lies within float rounding of a texel edge (or of the
-// ground plane, for a cone's clipped foot). Over generated-track frames from
+// now and then); the ground and the cones the same but for ~1 % of the
+// ground's pixels, whose sampling point lies within llvmpipe's interpolation
+// error of a texel edge (or of the ground plane, for a cone's clipped foot;
+// the figures below). Over generated-track frames from
 // the default mount, a rolled camera, one looking up, one below the cone
 // tops and one with a distorting lens; a band of 3 px around the horizon,
 // where the far ground meets the sky, is left out.
