@@ -365,7 +365,7 @@ void sky_segment(const float* gx, float i, const float a[3], const float b[3], i
 // program draws it there: per pixel centre, the colour interpolated in the
 // grid cell's triangle (the lower-right one when the centre is right of the
 // cell's diagonal), clamped, scaled to 0..255 and rounded. use_avx2: eight
-// pixels a step where the CPU has AVX2.
+// pixels a step (the caller has checked that the CPU has AVX2).
 void fill_sky(const SkyParams& p, int w, int h, const std::vector<std::uint8_t>& need,
               bool use_avx2, std::uint8_t* canvas) {
   int rows = h;  // rows [0, rows) hold every row in need
@@ -393,8 +393,7 @@ void fill_sky(const SkyParams& p, int w, int h, const std::vector<std::uint8_t>&
     while (u < w && gx[static_cast<std::size_t>(u)] < static_cast<float>(i)) ++u;
     start[static_cast<std::size_t>(i)] = i == kSkyGx ? w : u;
   }
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  const auto segment = avx2 && use_avx2 ? sky_segment_avx2 : sky_segment;
+  const auto segment = use_avx2 ? sky_segment_avx2 : sky_segment;
   for (int v = 0; v < rows; ++v) {
     if (!need[static_cast<std::size_t>(v)]) continue;
     const float gy = (static_cast<float>(h - v) - 0.5f) * ky;  // the row's centres' grid y
