@@ -33,6 +33,12 @@ constexpr int kTexSize = 512;
 constexpr double kSkyNdc = 0.99999;
 constexpr double kSkyCullNdc = 0.99998;
 constexpr double kSkyCullHalfM = kGroundHalfM - 50.0;
+
+// The eye depth whose NDC depth is `ndc` for near and far planes zn, zf:
+// NDC depth (zf + zn) / (zf - zn) - 2 zf zn / ((zf - zn) t) solved for t.
+double eye_depth_at_ndc(double zn, double zf, double ndc) {
+  return 2.0 * zf * zn / ((zf + zn) - ndc * (zf - zn));
+}
 // Cone triangles are left out when the camera lies behind their plane, seen
 // at more than asin(0.1) = 5.7 deg from it: sin^2 of that angle.
 constexpr float kBackFaceSin2 = 0.01f;
@@ -810,6 +816,52 @@ void uniform3(GLuint prog, const char* name, const Eigen::Vector3d& v) {
               static_cast<float>(v.y()), static_cast<float>(v.z()));
 }
 
+// The ground program's uniforms: the texture turned (cos, sin), shifted,
+// scaled; its colour and contrast.
+struct GroundLook {
+  float c = 1.0f, s = 0.0f, off_u = 0.0f, off_v = 0.0f, scale = 1.0f, contrast = 0.0f;
+  Eigen::Vector3d lit = Eigen::Vector3d::Zero();
+};
+
+// GroundParams of a frame on the cw x ch canvas (its texels still to set).
+GroundParams ground_params(const FrameGl& f, int cw, int ch, double zn, double zf,
+                           const GroundLook& look) {
+  GroundParams g;
+  g.cam = f.cam_pos;
+  const double px = 2.0 / cw, py = 2.0 / ch;  // NDC per canvas pixel
+  auto ray = [&](double x, double y) {        // world ray through the NDC point (x, y)
+    return Eigen::Vector3d(f.eye_to_world * Eigen::Vector3d((x + f.proj(0, 2)) / f.proj(0, 0),
+                                                            (y + f.proj(1, 2)) / f.proj(1, 1),
+                                                            -1.0));
+  };
+  g.d0 = ray(-1.0 + 0.5 * px, 1.0 - 0.5 * py);
+  g.du = ray(-1.0 + 1.5 * px, 1.0 - 0.5 * py) - g.d0;
+  g.dv = ray(-1.0 + 0.5 * px, 1.0 - 1.5 * py) - g.d0;
+  g.gx = std::round(f.cam_pos.x());
+  g.gy = std::round(f.cam_pos.y());
+  g.sky_depth = eye_depth_at_ndc(zn, zf, kSkyNdc);
+  // (tu, tv) = kTexSize (scale R (x, y) + off), R = [c -s; s c].
+  const double sc = kTexSize * static_cast<double>(look.scale);
+  const double c = look.c, sn = look.s;
+  g.mu[0] = sc * c, g.mu[1] = -sc * sn;
+  g.mv[0] = sc * sn, g.mv[1] = sc * c;
+  auto wrap_tex = [](double t) { return t - kTexSize * std::floor(t / kTexSize); };
+  g.ku = wrap_tex(g.mu[0] * g.cam.x() + g.mu[1] * g.cam.y() + kTexSize * double{look.off_u});
+  g.kv = wrap_tex(g.mv[0] * g.cam.x() + g.mv[1] * g.cam.y() + kTexSize * double{look.off_v});
+  const float litf[3] = {static_cast<float>(look.lit.x()), static_cast<float>(look.lit.y()),
+                         static_cast<float>(look.lit.z())};
+  for (int t = 0; t < 256; ++t) {
+    const float k = 1.0f + look.contrast * (2.0f * (static_cast<float>(t) / 255.0f) - 1.0f);
+    std::uint32_t px32 = 0xFF000000u;
+    for (int ch3 = 0; ch3 < 3; ++ch3) {
+      const float v = std::clamp(litf[ch3] * k, 0.0f, 1.0f);
+      px32 |= static_cast<std::uint32_t>(v * 255.0f + 0.5f) << (8 * ch3);
+    }
+    g.lut[static_cast<std::size_t>(t)] = px32;
+  }
+  return g;
+}
+
 }  // namespace
 
 void OsMesaRenderer::Impl::bind_cones(const Scene& scene, bool far) {
@@ -1044,16 +1096,18 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
   // shifted by the appearance's seed (rotation first, then the u and v
   // offsets, one statement each: as two arguments of one call their order
   // was the compiler's), scaled, and lit by the ambient light and the sun.
-  Rng place(a.ground_seed);
-  const double tex_rot = place.uniform(-kPi, kPi);
-  const float tex_off_u = static_cast<float>(place.uniform());
-  const float tex_off_v = static_cast<float>(place.uniform());
-  const float tex_c = static_cast<float>(std::cos(tex_rot)),
-              tex_s = static_cast<float>(std::sin(tex_rot));
-  const float tex_scale = static_cast<float>(1.0 / a.ground_texture_m);
-  const Eigen::Vector3d lit =
-      rgb(a.ground_rgb, 1.0).cwiseProduct(amb + std::max(0.0, sun_dir.z()) * sun);
-  const float contrast = static_cast<float>(a.ground_contrast);
+  GroundLook look;
+  {
+    Rng place(a.ground_seed);
+    const double rot = place.uniform(-kPi, kPi);
+    look.off_u = static_cast<float>(place.uniform());
+    look.off_v = static_cast<float>(place.uniform());
+    look.c = static_cast<float>(std::cos(rot));
+    look.s = static_cast<float>(std::sin(rot));
+    look.scale = static_cast<float>(1.0 / a.ground_texture_m);
+    look.lit = rgb(a.ground_rgb, 1.0).cwiseProduct(amb + std::max(0.0, sun_dir.z()) * sun);
+    look.contrast = static_cast<float>(a.ground_contrast);
+  }
   const bool cpu_background = m.background != BackgroundFill::Gl;
 
   if (cpu_background) {
@@ -1092,11 +1146,9 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     // strip's, vertex order included.
     const Eigen::Matrix4d inv = f.mvp.inverse();
     const double gx = std::round(f.cam_pos.x()), gy = std::round(f.cam_pos.y());
-    // Eye depth t has NDC depth (f + n) / (f - n) - 2 f n / ((f - n) t).
     const double zn = camera_.config().near_m, zf = camera_.config().far_m;
     static_assert(kSkyCullNdc < kSkyNdc);
-    const double max_depth =
-        std::min(0.95 * zf, 2.0 * zf * zn / ((zf + zn) - kSkyCullNdc * (zf - zn)));
+    const double max_depth = std::min(0.95 * zf, eye_depth_at_ndc(zn, zf, kSkyCullNdc));
     // The ray through the NDC point (x, y) meets the ground well inside its
     // square and short of the sky's depth.
     auto meets_ground = [&](double x, double y) {
@@ -1135,12 +1187,12 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     glDepthMask(GL_TRUE);
     glDepthFunc(GL_LESS);
     glUseProgram(m.ground_prog);
-    const float r[4] = {tex_c, tex_s, -tex_s, tex_c};  // column-major
+    const float r[4] = {look.c, look.s, -look.s, look.c};  // column-major
     glUniformMatrix2fv(glGetUniformLocation(m.ground_prog, "u_tex_rot"), 1, GL_FALSE, r);
-    glUniform2f(glGetUniformLocation(m.ground_prog, "u_tex_off"), tex_off_u, tex_off_v);
-    glUniform1f(glGetUniformLocation(m.ground_prog, "u_tex_scale"), tex_scale);
-    uniform3(m.ground_prog, "u_lit", lit);
-    glUniform1f(glGetUniformLocation(m.ground_prog, "u_contrast"), contrast);
+    glUniform2f(glGetUniformLocation(m.ground_prog, "u_tex_off"), look.off_u, look.off_v);
+    glUniform1f(glGetUniformLocation(m.ground_prog, "u_tex_scale"), look.scale);
+    uniform3(m.ground_prog, "u_lit", look.lit);
+    glUniform1f(glGetUniformLocation(m.ground_prog, "u_contrast"), look.contrast);
     glUniform1i(glGetUniformLocation(m.ground_prog, "u_tex"), 0);
     set_mat4(glGetUniformLocation(m.ground_prog, "u_mvp"), f.mvp);
     glActiveTexture(GL_TEXTURE0);
@@ -1195,40 +1247,8 @@ autonomy::CameraImage OsMesaRenderer::render(const Scene& scene, const tracks::P
     // The ground, then the sky where neither it nor GL drew (GroundParams).
     // Under callgrind llvmpipe had spent ~9 M of a frame's ~22 M
     // instructions on the textured ground.
-    GroundParams g;
-    g.cam = f.cam_pos;
-    const double px = 2.0 / m.cw, py = 2.0 / m.ch;  // NDC per canvas pixel
-    auto ray = [&](double x, double y) {            // world ray through the NDC point (x, y)
-      return Eigen::Vector3d(f.eye_to_world * Eigen::Vector3d((x + f.proj(0, 2)) / f.proj(0, 0),
-                                                              (y + f.proj(1, 2)) / f.proj(1, 1),
-                                                              -1.0));
-    };
-    g.d0 = ray(-1.0 + 0.5 * px, 1.0 - 0.5 * py);
-    g.du = ray(-1.0 + 1.5 * px, 1.0 - 0.5 * py) - g.d0;
-    g.dv = ray(-1.0 + 0.5 * px, 1.0 - 1.5 * py) - g.d0;
-    g.gx = std::round(f.cam_pos.x());
-    g.gy = std::round(f.cam_pos.y());
-    const double zn = camera_.config().near_m, zf = camera_.config().far_m;
-    g.sky_depth = 2.0 * zf * zn / ((zf + zn) - kSkyNdc * (zf - zn));
-    // (tu, tv) = kTexSize (scale R (x, y) + off), R = [c -s; s c].
-    const double sc = kTexSize * static_cast<double>(tex_scale);
-    const double c = tex_c, sn = tex_s;
-    g.mu[0] = sc * c, g.mu[1] = -sc * sn;
-    g.mv[0] = sc * sn, g.mv[1] = sc * c;
-    auto wrap_tex = [](double t) { return t - kTexSize * std::floor(t / kTexSize); };
-    g.ku = wrap_tex(g.mu[0] * g.cam.x() + g.mu[1] * g.cam.y() + kTexSize * double{tex_off_u});
-    g.kv = wrap_tex(g.mv[0] * g.cam.x() + g.mv[1] * g.cam.y() + kTexSize * double{tex_off_v});
-    const float litf[3] = {static_cast<float>(lit.x()), static_cast<float>(lit.y()),
-                           static_cast<float>(lit.z())};
-    for (int t = 0; t < 256; ++t) {
-      const float k = 1.0f + contrast * (2.0f * (static_cast<float>(t) / 255.0f) - 1.0f);
-      std::uint32_t px32 = 0xFF000000u;
-      for (int ch = 0; ch < 3; ++ch) {
-        const float v = std::clamp(litf[ch] * k, 0.0f, 1.0f);
-        px32 |= static_cast<std::uint32_t>(v * 255.0f + 0.5f) << (8 * ch);
-      }
-      g.lut[static_cast<std::size_t>(t)] = px32;
-    }
+    GroundParams g =
+        ground_params(f, m.cw, m.ch, camera_.config().near_m, camera_.config().far_m, look);
     g.tex = m.tex_cpu.data();
     static const bool avx2 = __builtin_cpu_supports("avx2");
     const bool use_avx2 = avx2 && m.background == BackgroundFill::Cpu;
