@@ -123,6 +123,10 @@ const char* kDetectorUsage =
     "                     the frame's full resolution for the training cost of a WxH input\n"
     "  --crop-top F       crops start at row F x input height or lower (default 0.2)\n"
     "  --threads T        libtorch threads (default 1)\n"
+    "  --slots R          a target slot two truths' assignments meet in trains on both\n"
+    "                     (shared, the default), on the smaller box (smallest), or on\n"
+    "                     both unless one has no slot of its own, which then takes its\n"
+    "                     best one (own)\n"
     "  --init MODEL       fine-tune: start from MODEL's weights and anchors (its input size\n"
     "                     and channels must match --input and --channels)\n"
     "  --extra DIR        also train on DIR/train.txt (another dataset folder; repeatable)\n"
@@ -182,6 +186,16 @@ int train_detector(int argc, char** argv, const std::string& command) {
       cfg.crop_top_fraction = f;
     } else if (s == "--input") {
       size_option(s, a.value(), cfg.input_w, cfg.input_h);
+    } else if (s == "--slots") {
+      const std::string v = a.value();
+      if (v == "shared")
+        cfg.target_slots = autonomy::YoloTargetSlots::Shared;
+      else if (v == "smallest")
+        cfg.target_slots = autonomy::YoloTargetSlots::SmallestBox;
+      else if (v == "own")
+        cfg.target_slots = autonomy::YoloTargetSlots::OwnSlotEach;
+      else
+        throw std::runtime_error("--slots must be shared, smallest or own, got " + v);
     } else {
       a.unknown();
     }

@@ -40,6 +40,8 @@ expect 0 "dataset camera, visible-pixel boxes" -- "$shark" dataset camera --trac
 grep -q '"label_boxes": "visible"' "$tmp/c1/manifest.json" || { echo "FAIL: dataset camera --boxes visible not in the manifest"; fails=$((fails + 1)); }
 expect 2 "dataset camera, an unknown box rule" -- "$shark" dataset camera --tracks 1 --frames-per-track 1 --boxes mesh --out "$tmp/c2"
 grep -q "must be 'whole', 'visible' or 'amodal', got 'mesh'" "$tmp/out" || { echo "FAIL: --boxes mesh: no clear error"; fails=$((fails + 1)); }
+expect 2 "train detector, an unknown slot rule" -- "$shark" train detector "$tmp/c1" --out "$tmp/m.pt" --slots mine
+grep -q "slots must be shared, smallest or own, got mine" "$tmp/out" || { echo "FAIL: --slots mine: no clear error"; fails=$((fails + 1)); }
 for verb in "run" "compare" "track" "track generate" "track check" "track render" "track convert"; do
   expect 0 "shark $verb --help" -- "$shark" $verb --help
 done

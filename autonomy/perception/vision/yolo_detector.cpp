@@ -20,6 +20,7 @@
 #include "autonomy/perception/vision/detector_metrics.h"
 #include "autonomy/perception/vision/dnnl_yolo.h"
 #include "autonomy/perception/vision/yolo_decode.h"
+#include "autonomy/perception/vision/yolo_targets.h"
 #include "common/rng.h"
 
 namespace shark::autonomy {
@@ -28,8 +29,7 @@ namespace {
 
 constexpr std::int64_t kModelVersion = 1;
 constexpr int kDepth = 5 + kConeClasses;  // tx ty tw th obj + class logits
-constexpr double kStrides[kYoloHeads] = {8.0, 16.0};
-constexpr double kAnchorRatioMax = 4.0;  // YOLOv5's anchor_t
+constexpr const auto& kStrides = kYoloStrides;
 
 struct ConvBnImpl : torch::nn::Module {
   ConvBnImpl(int in, int out, int k, int stride)
@@ -619,60 +619,17 @@ struct HeadTargets {
 };
 
 void assign(const std::vector<const std::vector<YoloLabel>*>& labels,
-            const std::vector<bool>& flipped, const YoloArch& arch,
+            const std::vector<bool>& flipped, const YoloArch& arch, YoloTargetSlots rule,
             std::array<HeadTargets, kYoloHeads>& out) {
-  int grid_w[kYoloHeads], grid_h[kYoloHeads];
-  for (int l = 0; l < kYoloHeads; ++l) {
-    grid_w[l] = arch.input_w / static_cast<int>(kStrides[l]);
-    grid_h[l] = arch.input_h / static_cast<int>(kStrides[l]);
-  }
-  auto add = [&](int l, int b, int a, int gx, int gy, double cx, double cy, double w, double h,
-                 int cls) {
-    HeadTargets& t = out[static_cast<std::size_t>(l)];
-    t.b.push_back(b);
-    t.a.push_back(a);
-    t.gx.push_back(gx);
-    t.gy.push_back(gy);
-    t.cls.push_back(cls);
-    t.box.insert(t.box.end(), {static_cast<float>(cx), static_cast<float>(cy),
-                               static_cast<float>(w), static_cast<float>(h)});
-  };
-  auto add_cells = [&](int l, int b, int a, double cx, double cy, double w, double h, int cls) {
-    const double s = kStrides[l];
-    const int gx = std::clamp(static_cast<int>(cx / s), 0, grid_w[l] - 1);
-    const int gy = std::clamp(static_cast<int>(cy / s), 0, grid_h[l] - 1);
-    const double fx = cx / s - gx, fy = cy / s - gy;
-    add(l, b, a, gx, gy, cx, cy, w, h, cls);
-    if (fx < 0.5 && gx > 0) add(l, b, a, gx - 1, gy, cx, cy, w, h, cls);
-    if (fx > 0.5 && gx < grid_w[l] - 1) add(l, b, a, gx + 1, gy, cx, cy, w, h, cls);
-    if (fy < 0.5 && gy > 0) add(l, b, a, gx, gy - 1, cx, cy, w, h, cls);
-    if (fy > 0.5 && gy < grid_h[l] - 1) add(l, b, a, gx, gy + 1, cx, cy, w, h, cls);
-  };
-  for (std::size_t b = 0; b < labels.size(); ++b) {
-    for (const YoloLabel& lab : *labels[b]) {
-      const double cx = (flipped[b] ? 1.0 - lab.cx : lab.cx) * arch.input_w;
-      const double cy = lab.cy * arch.input_h;
-      const double w = std::max(lab.w * arch.input_w, 0.5);
-      const double h = std::max(lab.h * arch.input_h, 0.5);
-      bool any = false;
-      double best_r = 1e300;
-      int best_l = 0, best_a = 0;
-      for (int l = 0; l < kYoloHeads; ++l)
-        for (int a = 0; a < kYoloAnchorsPerHead; ++a) {
-          const auto& an = arch.anchors[static_cast<std::size_t>(l)][static_cast<std::size_t>(a)];
-          const double r = std::max({w / an[0], an[0] / w, h / an[1], an[1] / h});
-          if (r < best_r) {
-            best_r = r;
-            best_l = l;
-            best_a = a;
-          }
-          if (r < kAnchorRatioMax) {
-            add_cells(l, static_cast<int>(b), a, cx, cy, w, h, lab.cls);
-            any = true;
-          }
-        }
-      if (!any) add_cells(best_l, static_cast<int>(b), best_a, cx, cy, w, h, lab.cls);
-    }
+  for (const YoloTarget& c : yolo_targets(labels, flipped, arch, rule)) {
+    HeadTargets& t = out[static_cast<std::size_t>(c.head)];
+    t.b.push_back(c.image);
+    t.a.push_back(c.anchor);
+    t.gx.push_back(c.gx);
+    t.gy.push_back(c.gy);
+    t.cls.push_back(c.cls);
+    t.box.insert(t.box.end(), {static_cast<float>(c.cx), static_cast<float>(c.cy),
+                               static_cast<float>(c.w), static_cast<float>(c.h)});
   }
 }
 
@@ -818,6 +775,11 @@ void write_sidecar(const std::string& path, const std::string& data_dir, const Y
     << "  \"flip\": " << (cfg.flip ? "true" : "false") << ",\n"
     << "  \"crop\": [" << cfg.crop_w << ", " << cfg.crop_h << "],\n"
     << "  \"crop_top_fraction\": " << cfg.crop_top_fraction << ",\n"
+    << "  \"target_slots\": \""
+    << (cfg.target_slots == YoloTargetSlots::SmallestBox   ? "smallest"
+        : cfg.target_slots == YoloTargetSlots::OwnSlotEach ? "own"
+                                                           : "shared")
+    << "\",\n"
     << "  \"threads\": " << cfg.threads << ",\n"
     << "  \"train_wall_s\": " << r.wall_s << ",\n"
     << "  \"final_loss\": " << (r.epochs.empty() ? 0.0 : r.epochs.back().total) << ",\n"
@@ -987,7 +949,7 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
         }
       }
       std::array<HeadTargets, kYoloHeads> targets;
-      assign(labs, flipped, batch_arch, targets);
+      assign(labs, flipped, batch_arch, cfg.target_slots, targets);
       opt.zero_grad();
       const LossParts lp = yolo_loss(net->forward(x), targets, r.arch, cfg);
       const torch::Tensor loss = lp.box + lp.obj + lp.cls;

@@ -16,9 +16,10 @@
 // and per anchor tx, ty, tw, th, objectness and 5 class logits, decoded as
 // in yolo_decode.h. Then score threshold and per-class NMS.
 //
-// Training (YOLOv5-like targets, Jocher et al. 2020): a truth box is assigned
-// to every anchor whose width and height ratios are within 4x, in its cell and
-// the two neighbouring cells nearest its centre; box loss 1 - DIoU (Zheng et
+// Training (YOLOv5-like targets, Jocher et al. 2020; yolo_targets.h): a truth
+// box is assigned to every anchor whose width and height ratios are within 4x,
+// in its cell and the two neighbouring cells nearest its centre (a slot two
+// truths reach: YoloTargetSlots); box loss 1 - DIoU (Zheng et
 // al., AAAI 2020) over assigned anchors, objectness BCE over all anchors with
 // the target the assigned box's IoU (detached), class cross-entropy (softmax,
 // as the detector reports class probabilities) over assigned anchors. Adam,
@@ -129,6 +130,7 @@ struct YoloDetectorConfig {
 
 inline constexpr int kYoloHeads = 2;  // strides 8 and 16
 inline constexpr int kYoloAnchorsPerHead = 3;
+inline constexpr double kYoloStrides[kYoloHeads] = {8.0, 16.0};  // [input px]
 
 struct YoloArch {
   int input_w = 320;       // [px] network input (the frame is resized to it)
@@ -186,6 +188,16 @@ class YoloConeDetector final : public ConeDetector {
   std::unique_ptr<Impl> impl_;
 };
 
+// Which truth a target slot (an anchor of a cell) trains on when the
+// assignments of two truths meet there. Shared: both (YOLOv5's way; the
+// slot's box is pulled between the two and its objectness takes the later
+// one), so a gate's rear cone, a sliver beside its twin, shares every slot
+// with the twin in a third of the start-gate frames. SmallestBox: the smaller
+// box's (FCOS's rule), unless that leaves a truth without any slot.
+// OwnSlotEach: shared, except that a truth sharing all of its slots takes
+// the one of its centre cell on its best-fitting anchor for itself.
+enum class YoloTargetSlots { Shared, SmallestBox, OwnSlotEach };
+
 struct YoloTrainConfig {
   int epochs = 30;
   int batch = 16;
@@ -222,7 +234,8 @@ struct YoloTrainConfig {
   int crop_w = 0, crop_h = 0;      // [input px], multiples of 16, within the input
   double crop_top_fraction = 0.2;  // of input_h
   double crop_min_area_px = 12.0;  // [input px^2] the labelling floor's pixel count
-  std::string command;             // recorded in MODEL.json
+  YoloTargetSlots target_slots = YoloTargetSlots::Shared;
+  std::string command;  // recorded in MODEL.json
 };
 
 struct YoloEpochStats {
