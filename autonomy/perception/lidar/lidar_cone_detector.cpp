@@ -12,7 +12,9 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
@@ -140,6 +142,12 @@ inline float sector_angle(float y, float x) {
   return y < 0.0f ? -t : t;
 }
 
+// a where mask is all ones, else b (mask is 0 or ~0), bit for bit.
+inline float select_bits(std::uint32_t mask, float a, float b) {
+  return std::bit_cast<float>((std::bit_cast<std::uint32_t>(a) & mask) |
+                              (std::bit_cast<std::uint32_t>(b) & ~mask));
+}
+
 }  // namespace
 
 struct LidarConeDetector::Impl {
@@ -249,11 +257,15 @@ struct LidarConeDetector::Impl {
       sec = std::clamp(sec, 0, ns - 1);
       const int bin = std::min(static_cast<int>(r * inv_bin), bins - 1);
       const std::size_t cell = static_cast<std::size_t>(sec) * bins + bin;
-      // The bin's lowest point, without a branch (ground and cone points
-      // alternate unpredictably).
-      const bool lower = l.z() < s.bin_z[cell];
-      s.bin_r[cell] = lower ? r : s.bin_r[cell];
-      s.bin_z[cell] = lower ? l.z() : s.bin_z[cell];
+      // The bin's lowest point, without a branch: on flat ground which point
+      // of a bin is lowest is the range noise's draw, and GCC compiled two
+      // conditional stores to a jump the CPU mispredicted (segment() was
+      // 17.7 % of `shark dataset colour`'s profile with it, 14.7 % with this
+      // select by bit mask; the same numbers).
+      const float bz = s.bin_z[cell], br = s.bin_r[cell];
+      const std::uint32_t lower = 0u - static_cast<std::uint32_t>(l.z() < bz);
+      s.bin_r[cell] = select_bits(lower, r, br);
+      s.bin_z[cell] = select_bits(lower, l.z(), bz);
       s.lev[nv] = l;
       s.src[nv] = static_cast<int>(i);
       s.sector[nv] = sec;
