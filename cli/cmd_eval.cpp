@@ -79,6 +79,8 @@ const char* kDetectorHelp =
     "  --band-score-scale F  the band's scores times F (0 < F <= 1)\n"
     "  --nms-iou F           boxes of one class overlapping more than F are merged\n"
     "                        (YoloDetectorConfig::nms_iou; default: the stack's)\n"
+    "  --flip-tta            also run the network on the mirror image and fuse the boxes\n"
+    "                        (YoloDetectorConfig::flip_tta; twice the CPU)\n"
     "  --band-union          every box of both passes, NMS alone merges them\n"
     "  --precision P         the network's arithmetic: auto (default: bf16 where the CPU\n"
     "                        has AVX-512 BF16, else f32) | f32 | bf16\n"
@@ -311,6 +313,10 @@ int eval_detector(int argc, char** argv) {
       dc.far_band_union = true;
       continue;
     }
+    if (k == "--flip-tta") {
+      dc.flip_tta = true;
+      continue;
+    }
     const std::string v = a.value();
     if (k == "--scan-every") a.unknown();  // the detector eval takes frames, not scans
     if (common_option(c, k, v)) continue;
@@ -330,6 +336,8 @@ int eval_detector(int argc, char** argv) {
       dc.far_band_score_scale = to_double(k, v);
       if (!(dc.far_band_score_scale > 0.0 && dc.far_band_score_scale <= 1.0))
         throw std::runtime_error("--band-score-scale must be in (0, 1], got " + v);
+    } else if (k == "--tta-fuse-iou") {
+      dc.tta_fuse_iou = to_double(k, v);
     } else if (k == "--nms-iou") {
       dc.nms_iou = to_double(k, v);
       if (!(dc.nms_iou > 0.0 && dc.nms_iou <= 1.0))

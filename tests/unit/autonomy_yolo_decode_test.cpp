@@ -115,6 +115,33 @@ TEST(YoloNms, SuppressesWithinAClassOnlyAndSortsByScore) {
   EXPECT_EQ(nms_per_class(d, 0.45, 2).size(), 2u);
 }
 
+TEST(YoloFuse, TwoPassesBoxesByHand) {
+  // One cone in both passes (IoU 100 / 110 > 0.55): the score-weighted mean box
+  // and the mean score. A box only one pass found: half its score. Another
+  // class on the same pixels: its own cluster.
+  ImageDetection a = box(0, 0, 10, 10, 0, 0.9), b = box(0, 0, 10, 11, 0, 0.6);
+  b.class_prob = {0.5, 0.0, 0.5, 0.0, 0.0};
+  const std::vector<ImageDetection> d = {b, box(40, 40, 50, 50, 2, 0.8), a,
+                                         box(0, 0, 10, 10, 1, 0.4)};
+  const auto f = fuse_boxes(d, 0.55, 2);
+  ASSERT_EQ(f.size(), 3u);
+  EXPECT_DOUBLE_EQ(f[0].score, 0.75);
+  EXPECT_EQ(f[0].cls, 0);
+  EXPECT_NEAR(f[0].bottom_px, (0.9 * 10 + 0.6 * 11) / 1.5, 1e-12);
+  EXPECT_NEAR(f[0].class_prob[0], (0.9 + 0.6 * 0.5) / 1.5, 1e-12);
+  EXPECT_NEAR(f[0].class_prob[2], 0.6 * 0.5 / 1.5, 1e-12);
+  EXPECT_DOUBLE_EQ(f[1].score, 0.4);  // 0.8 / 2
+  EXPECT_EQ(f[1].cls, 2);
+  EXPECT_DOUBLE_EQ(f[2].score, 0.2);  // class 1: not fused with class 0
+  EXPECT_EQ(f[2].cls, 1);
+  // Over the threshold nothing fuses: every box alone, half its score.
+  const auto g = fuse_boxes(d, 0.95, 2);
+  ASSERT_EQ(g.size(), 4u);
+  EXPECT_DOUBLE_EQ(g[0].score, 0.45);
+  // One pass: a box keeps its score.
+  EXPECT_DOUBLE_EQ(fuse_boxes({a}, 0.55, 1)[0].score, 0.9);
+}
+
 TEST(DetectorMetrics, ApByHand) {
   ApAccumulator acc(0.5);
   const std::vector<TruthBox> truth = {{0, 0, 10, 10, 0}, {20, 0, 30, 10, 0}};

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "autonomy/perception/vision/yolo_detector.h"
+#include "render/image_io.h"
 #include "scenarios/camera_dataset.h"
 #include "scenarios/detector_eval.h"
 
@@ -280,6 +281,41 @@ TEST(DetectorEval, FullResolutionModelBeatsTheHalfResolutionOne) {
   EXPECT_GE(rf.map, kMinMapFullRes) << "mAP@0.5 " << rf.map;
   EXPECT_GT(rf.map, rh.map) << "full " << rf.map << ", half " << rh.map;
   EXPECT_GT(rf.all.found, rh.all.found);
+}
+
+// Test-time flip (YoloDetectorConfig::flip_tta): the boxes of a frame's
+// mirror image are the frame's boxes mirrored (the two passes swap), and on
+// the check frames it stays above the full-resolution threshold.
+TEST(DetectorEval, FlipTtaIsMirrorSymmetric) {
+  autonomy::YoloDetectorConfig tta = all_boxes();
+  tta.flip_tta = true;
+  tta.tta_fuse_iou = 0.95;
+  autonomy::YoloConeDetector det(kFullResModel, tta);
+  const DetectorEvalResult r = eval_detector(det, check_frames());
+  EXPECT_GE(r.map, kMinMapFullRes) << "mAP@0.5 " << r.map;
+  // A rendered frame and its mirror image.
+  const std::string data = tiny_dataset("tta_data", 1, 1, 0, 2000001);
+  std::string png;
+  for (const auto& e : std::filesystem::directory_iterator(data + "/images"))
+    png = e.path().string();
+  ASSERT_FALSE(png.empty());
+  const autonomy::CameraImage img = render::read_png(png);
+  autonomy::CameraImage m = img;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < 3; ++c)
+        m.rgb[(static_cast<std::size_t>(y) * img.width + x) * 3 + c] =
+            img.rgb[(static_cast<std::size_t>(y) * img.width + (img.width - 1 - x)) * 3 + c];
+  auto a = det.detect(img), b = det.detect(m);
+  ASSERT_GT(a.size(), 3u);
+  ASSERT_EQ(a.size(), b.size());
+  const double w1 = img.width - 1.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].cls, b[i].cls) << i;
+    EXPECT_NEAR(a[i].score, b[i].score, 1e-6) << i;
+    EXPECT_NEAR(a[i].left_px, w1 - b[i].right_px, 1e-6) << i;
+    EXPECT_NEAR(a[i].top_px, b[i].top_px, 1e-6) << i;
+  }
 }
 
 }  // namespace

@@ -99,4 +99,61 @@ std::vector<ImageDetection> nms_per_class(std::vector<ImageDetection> dets, doub
   return kept;
 }
 
+std::vector<ImageDetection> fuse_boxes(std::vector<ImageDetection> dets, double iou_threshold,
+                                       int passes) {
+  std::stable_sort(dets.begin(), dets.end(), [](const ImageDetection& a, const ImageDetection& b) {
+    return a.score > b.score;
+  });
+  struct Cluster {
+    ImageDetection fused;
+    double weight = 0.0;  // sum of the members' scores
+    double l = 0.0, t = 0.0, r = 0.0, b = 0.0;
+    std::array<double, kConeClasses> prob{};
+    int members = 0;
+  };
+  std::vector<Cluster> clusters;
+  for (const ImageDetection& d : dets) {
+    Cluster* c = nullptr;
+    for (Cluster& k : clusters)
+      if (k.fused.cls == d.cls && box_iou(k.fused, d) > iou_threshold) {
+        c = &k;
+        break;
+      }
+    if (!c) {
+      clusters.emplace_back();
+      c = &clusters.back();
+      c->fused = d;
+    }
+    const double w = d.score;
+    c->weight += w;
+    c->l += w * d.left_px;
+    c->t += w * d.top_px;
+    c->r += w * d.right_px;
+    c->b += w * d.bottom_px;
+    for (int k = 0; k < kConeClasses; ++k)
+      c->prob[static_cast<std::size_t>(k)] += w * d.class_prob[static_cast<std::size_t>(k)];
+    ++c->members;
+    if (c->weight > 0.0) {
+      c->fused.left_px = c->l / c->weight;
+      c->fused.top_px = c->t / c->weight;
+      c->fused.right_px = c->r / c->weight;
+      c->fused.bottom_px = c->b / c->weight;
+    }
+  }
+  std::vector<ImageDetection> out;
+  out.reserve(clusters.size());
+  for (Cluster& c : clusters) {
+    ImageDetection f = c.fused;
+    f.score = c.weight / c.members * std::min(c.members, passes) / passes;
+    if (c.weight > 0.0)
+      for (int k = 0; k < kConeClasses; ++k)
+        f.class_prob[static_cast<std::size_t>(k)] = c.prob[static_cast<std::size_t>(k)] / c.weight;
+    out.push_back(f);
+  }
+  std::stable_sort(out.begin(), out.end(), [](const ImageDetection& a, const ImageDetection& b) {
+    return a.score > b.score;
+  });
+  return out;
+}
+
 }  // namespace shark::autonomy

@@ -45,4 +45,15 @@ double box_iou(const ImageDetection& a, const ImageDetection& b);
 std::vector<ImageDetection> nms_per_class(std::vector<ImageDetection> dets, double iou_threshold,
                                           int max_detections);
 
+// Weighted boxes fusion (Solovyev, Wang & Gabruseva, Image Vis. Comput. 2021)
+// of the boxes of `passes` passes over one image (e.g. the frame and its
+// mirror image): best score first, a box joins the first cluster of its class
+// whose fused box it overlaps by more than iou_threshold, else starts one. A
+// cluster's box and class probabilities are its members' score-weighted
+// means, its score their mean score times min(members, passes) / passes, so a
+// box only one pass found keeps 1/passes of its score. Returns the clusters,
+// best score first.
+std::vector<ImageDetection> fuse_boxes(std::vector<ImageDetection> dets, double iou_threshold,
+                                       int passes);
+
 }  // namespace shark::autonomy

@@ -291,7 +291,8 @@ struct YoloConeDetector::Impl {
   std::unique_ptr<DnnlYoloNet> direct;  // cfg.fused_inference on oneDNN (onednn_direct)
   bool bf16 = false;                    // direct runs in bfloat16
   std::vector<std::uint8_t> resized;
-  std::vector<std::uint8_t> band_px;  // the far band's rows, blurred
+  std::vector<std::uint8_t> mirrored;  // flip_tta's mirror image of `resized`
+  std::vector<std::uint8_t> band_px;   // the far band's rows, blurred
 
   // The part of the frame the network sees: frame rows [frame_row, H) resized
   // to input rows [input_row, input_h) of the full frame's input.
@@ -347,9 +348,35 @@ struct YoloConeDetector::Impl {
       return {};
     const c10::InferenceMode inference;
     const std::vector<torch::Tensor> heads = run(image, win);
-    std::vector<ImageDetection> dets = decode_yolo(
-        head_views(heads, arch, 0), arch.classes, arch.input_w, arch.input_h - win.input_row,
-        image.width, image.height - win.frame_row, cfg.score_threshold);
+    const int in_rows = arch.input_h - win.input_row;
+    std::vector<ImageDetection> dets =
+        decode_yolo(head_views(heads, arch, 0), arch.classes, arch.input_w, in_rows, image.width,
+                    image.height - win.frame_row, cfg.score_threshold);
+    if (cfg.flip_tta) {
+      // The resized window mirrored (the area resize commutes with it), its
+      // boxes mirrored back: x -> W - 1 - x on pixel centres.
+      mirrored.resize(resized.size());
+      const std::size_t row = static_cast<std::size_t>(arch.input_w) * 3;
+      for (int y = 0; y < in_rows; ++y) {
+        const std::uint8_t* src = resized.data() + y * row;
+        std::uint8_t* dst = mirrored.data() + y * row;
+        for (int x = 0; x < arch.input_w; ++x)
+          std::copy_n(src + 3 * (arch.input_w - 1 - x), 3, dst + 3 * x);
+      }
+      const std::vector<torch::Tensor> mh = forward(mirrored.data(), in_rows, arch.input_w);
+      std::vector<ImageDetection> m =
+          decode_yolo(head_views(mh, arch, 0), arch.classes, arch.input_w, in_rows, image.width,
+                      image.height - win.frame_row, cfg.score_threshold);
+      const double w1 = image.width - 1.0;
+      for (ImageDetection& d : m) {
+        const double l = w1 - d.right_px, r = w1 - d.left_px;
+        d.left_px = l;
+        d.right_px = r;
+        dets.push_back(d);
+      }
+      dets = fuse_boxes(std::move(dets), cfg.tta_fuse_iou, 2);
+      std::erase_if(dets, [&](const ImageDetection& d) { return d.score < cfg.score_threshold; });
+    }
     for (ImageDetection& d : dets) {  // back to full-frame rows
       d.top_px += win.frame_row;
       d.bottom_px += win.frame_row;

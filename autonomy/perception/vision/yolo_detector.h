@@ -126,6 +126,20 @@ struct YoloDetectorConfig {
   // true: the band pass contributes every box, not only the far ones, and
   // per-class NMS alone picks between the passes' boxes of one cone.
   bool far_band_union = false;
+  // Test-time flip (off): the network also runs on the window's mirror
+  // image, and the two passes' boxes, the mirrored ones mirrored back, are
+  // fused (fuse_boxes, yolo_decode.h: boxes of one class overlapping by more
+  // than tta_fuse_iou become their score-weighted mean at the mean score, a
+  // box on its own keeps half its score) before the NMS. Measured with the
+  // full-resolution weights (shark eval detector --flip-tta, session 30):
+  // mAP@0.5 0.929 -> 0.936 on 10 held-out tracks, 0.905 -> 0.922 on 30, 0.896
+  // -> 0.903 on the 20 tracks from seed 3,000,000 that chose tta_fuse_iou
+  // (0.55 / 0.85 / 0.95 / no fusion: 0.890 / 0.900 / 0.903 / 0.901); detect()
+  // 5.6 -> 11.5 ms a frame. Not in the closed loop: a cone the two passes box
+  // a little differently comes out at half its score, under the stack's
+  // min_score.
+  bool flip_tta = false;
+  double tta_fuse_iou = 0.95;
 };
 
 inline constexpr int kYoloHeads = 2;  // strides 8 and 16
