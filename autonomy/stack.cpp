@@ -99,6 +99,7 @@ std::unique_ptr<CameraConePerception> make_camera_perception(
   if (!detector) {
     YoloDetectorConfig dc;
     dc.precision = c.detector_precision;
+    dc.flip_tta = c.detector_flip_tta;
     detector = std::make_unique<YoloConeDetector>(c.detector_model, dc);
   }
   try {

@@ -7,7 +7,8 @@
 // stack runs it (CameraPerceptionConfig::detector_roi with the shipped
 // calibration), /1 with the far band pass (YoloDetectorConfig::far_band_rows
 // 40), /0 without (the default); the second argument: the network's
-// arithmetic (0 auto, 1 f32, 2 bf16; DetectorPrecision). The model: $SHARK_DETECTOR_MODEL, else
+// arithmetic (0 auto, 1 f32, 2 bf16; DetectorPrecision); the third: 1 = with
+// the test-time flip (YoloDetectorConfig::flip_tta). The model: $SHARK_DETECTOR_MODEL, else
 // autonomy/models/cone_detector.pt (the full-resolution one:
 // SHARK_DETECTOR_MODEL=autonomy/models/cone_detector_full_res.pt; it has no
 // band pass, so /1/0 is /0/0 for it).
@@ -61,6 +62,7 @@ void BM_DetectorFrameRoi(benchmark::State& state) {
   shark::autonomy::YoloDetectorConfig cfg;
   cfg.far_band_rows = state.range(0) == 1 ? 40 : 0;
   cfg.precision = static_cast<shark::autonomy::DetectorPrecision>(state.range(1));
+  cfg.flip_tta = state.range(2) == 1;
   shark::autonomy::YoloConeDetector det(model_path(), cfg);
   const shark::autonomy::GroundHomography h = shark::autonomy::GroundHomography::load(
       SHARK_SOURCE_DIR "/autonomy/models/camera_default_calibration.yaml");
@@ -92,10 +94,11 @@ void BM_DetectorForwardOnly(benchmark::State& state) {
 
 BENCHMARK(BM_DetectorFrame)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DetectorFrameRoi)
-    ->Args({1, 0})
-    ->Args({0, 0})
-    ->Args({0, 1})
-    ->Args({0, 2})
+    ->Args({1, 0, 0})
+    ->Args({0, 0, 0})
+    ->Args({0, 1, 0})
+    ->Args({0, 2, 0})
+    ->Args({0, 0, 1})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
 BENCHMARK(BM_DetectorForwardOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);

@@ -1281,6 +1281,8 @@ const Table<autonomy::CameraPerceptionConfig>& camera_perception_table() {
       real("cross_class_iou", &C::cross_class_iou, 1e-6, 1.0, "",
            "a box on a better box of another class by more is the same cone (1: off)"),
       flag("detector_roi", &C::detector_roi, "detector only on the rows below the horizon"),
+      flag("detector_flip_tta", &C::detector_flip_tta,
+           "the detector also on the mirror image, boxes fused (2x its CPU)"),
       real("roi_margin_px", &C::roi_margin_px, 0.0, 10000.0, "px", "above the horizon row"),
   };
   return t;

@@ -150,11 +150,15 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
   EXPECT_EQ(s.autonomy.perception.cones, a::ConeSource::Camera);
   EXPECT_TRUE(s.sensors.camera.enabled);
   EXPECT_FALSE(s.sensors.camera.label_boxes);
+  EXPECT_TRUE(s.autonomy.perception.camera.detector_flip_tta);
   // The resolved file reads back the same.
   const sc::Scenario back =
       sc::parse_scenario(sc::write_scenario(s), "resolved.yaml", SHARK_SOURCE_DIR "/scenarios");
   EXPECT_EQ(back.autonomy.perception.cones, a::ConeSource::Camera);
   EXPECT_TRUE(back.sensors.camera.enabled);
+  EXPECT_TRUE(back.autonomy.perception.camera.detector_flip_tta);
+  EXPECT_FALSE(
+      library_scenario("full_stack_test_field").autonomy.perception.camera.detector_flip_tta);
 
   sc::Scenario off = s;
   off.sensors.camera.enabled = false;

@@ -54,6 +54,9 @@ struct CameraPerceptionConfig {
   // The YOLO detector's arithmetic (yolo_detector.h): auto = bf16 on CPUs
   // with AVX-512 BF16, else f32.
   DetectorPrecision detector_precision = DetectorPrecision::Auto;
+  // The YOLO detector's test-time flip (YoloDetectorConfig::flip_tta): twice
+  // its CPU, and a box only one pass found keeps half its score.
+  bool detector_flip_tta = false;
   ConeColourScheme scheme = ConeColourScheme::Fsac;  // class -> left/right
   double min_score = 0.5;                            // detections below are dropped (0..1)
   double max_range_m = 20.0;                         // [m] from the camera, on the ground

@@ -135,9 +135,10 @@ struct YoloDetectorConfig {
   // mAP@0.5 0.929 -> 0.936 on 10 held-out tracks, 0.905 -> 0.922 on 30, 0.896
   // -> 0.903 on the 20 tracks from seed 3,000,000 that chose tta_fuse_iou
   // (0.55 / 0.85 / 0.95 / no fusion: 0.890 / 0.900 / 0.903 / 0.901); detect()
-  // 5.6 -> 11.5 ms a frame. Not in the closed loop: a cone the two passes box
-  // a little differently comes out at half its score, under the stack's
-  // min_score.
+  // 5.6 -> 11.5 ms a frame. A cone the two passes box a little differently
+  // comes out at half its score, so at the stack's min_score 0.5 the flip
+  // keeps the boxes both passes agree on: scenarios/camera_cones_test_field
+  // runs with it (false positives 5/4/5 against 12/10/8 on seeds 1-3).
   bool flip_tta = false;
   double tta_fuse_iou = 0.95;
 };
