@@ -12,8 +12,7 @@ using SlotKey = std::array<int, 5>;  // image, head, anchor, gy, gx
 SlotKey key(const YoloTarget& t) { return {t.image, t.head, t.anchor, t.gy, t.gx}; }
 
 // YoloTargetSlots::OwnSlotEach on the shared rule's targets of `truths` truths.
-std::vector<YoloTarget> own_slot_each(std::vector<YoloTarget> cand, std::size_t truths,
-                                      const YoloArch& arch) {
+std::vector<YoloTarget> own_slot_each(std::vector<YoloTarget> cand, std::size_t truths) {
   std::map<SlotKey, int> reach;
   for (const YoloTarget& t : cand) ++reach[key(t)];
   std::vector<bool> has_own(truths, false);
@@ -25,18 +24,9 @@ std::vector<YoloTarget> own_slot_each(std::vector<YoloTarget> cand, std::size_t 
   std::vector<std::size_t> best(truths, cand.size());
   for (std::size_t i = 0; i < cand.size(); ++i) {
     const YoloTarget& t = cand[i];
-    if (has_own[t.truth]) continue;
-    const double s = kYoloStrides[t.head];
-    const int cgx =
-        std::clamp(static_cast<int>(t.cx / s), 0, arch.input_w / static_cast<int>(s) - 1);
-    const int cgy =
-        std::clamp(static_cast<int>(t.cy / s), 0, arch.input_h / static_cast<int>(s) - 1);
-    if (t.gx != cgx || t.gy != cgy) continue;
-    const auto& an =
-        arch.anchors[static_cast<std::size_t>(t.head)][static_cast<std::size_t>(t.anchor)];
-    const double r = std::max({t.w / an[0], an[0] / t.w, t.h / an[1], an[1] / t.h});
-    if (r < best_ratio[t.truth]) {
-      best_ratio[t.truth] = r;
+    if (has_own[t.truth] || !t.centre_cell) continue;
+    if (t.anchor_ratio < best_ratio[t.truth]) {
+      best_ratio[t.truth] = t.anchor_ratio;
       best[t.truth] = i;
     }
   }
@@ -67,20 +57,22 @@ std::vector<YoloTarget> yolo_targets(const std::vector<const std::vector<YoloLab
   }
   std::vector<YoloTarget> cand;
   std::size_t truth = 0;
-  auto add = [&](int l, int b, int a, int gx, int gy, double cx, double cy, double w, double h,
-                 int cls) {
-    cand.push_back({l, b, a, gx, gy, cls, truth, cx, cy, w, h});
-  };
-  auto add_cells = [&](int l, int b, int a, double cx, double cy, double w, double h, int cls) {
+  // The targets of one truth box (cx, cy, w, h; input px) on anchor a of
+  // head l, whose worse size ratio to the box is r: its centre's cell first.
+  auto add_cells = [&](int l, int b, int a, double r, double cx, double cy, double w, double h,
+                       int cls) {
     const double s = kYoloStrides[l];
     const int gx = std::clamp(static_cast<int>(cx / s), 0, grid_w[l] - 1);
     const int gy = std::clamp(static_cast<int>(cy / s), 0, grid_h[l] - 1);
     const double fx = cx / s - gx, fy = cy / s - gy;
-    add(l, b, a, gx, gy, cx, cy, w, h, cls);
-    if (fx < 0.5 && gx > 0) add(l, b, a, gx - 1, gy, cx, cy, w, h, cls);
-    if (fx > 0.5 && gx < grid_w[l] - 1) add(l, b, a, gx + 1, gy, cx, cy, w, h, cls);
-    if (fy < 0.5 && gy > 0) add(l, b, a, gx, gy - 1, cx, cy, w, h, cls);
-    if (fy > 0.5 && gy < grid_h[l] - 1) add(l, b, a, gx, gy + 1, cx, cy, w, h, cls);
+    auto add = [&](int x, int y) {
+      cand.push_back({l, b, a, x, y, cls, truth, cx, cy, w, h, r, x == gx && y == gy});
+    };
+    add(gx, gy);
+    if (fx < 0.5 && gx > 0) add(gx - 1, gy);
+    if (fx > 0.5 && gx < grid_w[l] - 1) add(gx + 1, gy);
+    if (fy < 0.5 && gy > 0) add(gx, gy - 1);
+    if (fy > 0.5 && gy < grid_h[l] - 1) add(gx, gy + 1);
   };
   for (std::size_t b = 0; b < labels.size(); ++b) {
     for (const YoloLabel& lab : *labels[b]) {
@@ -101,16 +93,16 @@ std::vector<YoloTarget> yolo_targets(const std::vector<const std::vector<YoloLab
             best_a = a;
           }
           if (r < kYoloAnchorRatioMax) {
-            add_cells(l, static_cast<int>(b), a, cx, cy, w, h, lab.cls);
+            add_cells(l, static_cast<int>(b), a, r, cx, cy, w, h, lab.cls);
             any = true;
           }
         }
-      if (!any) add_cells(best_l, static_cast<int>(b), best_a, cx, cy, w, h, lab.cls);
+      if (!any) add_cells(best_l, static_cast<int>(b), best_a, best_r, cx, cy, w, h, lab.cls);
       ++truth;
     }
   }
   if (rule == YoloTargetSlots::Shared) return cand;
-  if (rule == YoloTargetSlots::OwnSlotEach) return own_slot_each(std::move(cand), truth, arch);
+  if (rule == YoloTargetSlots::OwnSlotEach) return own_slot_each(std::move(cand), truth);
   // Each slot's owner: the smallest box that reaches it (FCOS's rule for a
   // location inside several boxes, Tian et al., ICCV 2019).
   std::map<SlotKey, std::size_t> owner;

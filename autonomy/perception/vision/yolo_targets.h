@@ -22,6 +22,8 @@ struct YoloTarget {
   int head = 0, image = 0, anchor = 0, gx = 0, gy = 0, cls = 0;
   std::size_t truth = 0;
   double cx = 0.0, cy = 0.0, w = 0.0, h = 0.0;  // the box [input px]
+  double anchor_ratio = 0.0;  // the worse of the box's two size ratios to the anchor
+  bool centre_cell = false;   // the cell of the box's centre (else a neighbour)
 };
 
 // The targets of a batch: labels[i] are image i's boxes (normalised),
