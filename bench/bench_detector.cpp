@@ -8,7 +8,10 @@
 // calibration), /1 with the far band pass (YoloDetectorConfig::far_band_rows
 // 40), /0 without (the default); the second argument: the network's
 // arithmetic (0 auto, 1 f32, 2 bf16; DetectorPrecision); the third: 1 = with
-// the test-time flip (YoloDetectorConfig::flip_tta). The model: $SHARK_DETECTOR_MODEL, else
+// the test-time flip (YoloDetectorConfig::flip_tta); the fourth: 2 = the far
+// band zoomed 2x (far_band_zoom; rows 48, context 16, no blur, score scale 1:
+// scenarios/camera_cones_test_field.yaml), 3 = that with the band's own flip
+// (far_band_flip), 1 = neither. The model: $SHARK_DETECTOR_MODEL, else
 // autonomy/models/cone_detector.pt (the full-resolution one:
 // SHARK_DETECTOR_MODEL=autonomy/models/cone_detector_full_res.pt; it has no
 // band pass, so /1/0 is /0/0 for it).
@@ -63,6 +66,14 @@ void BM_DetectorFrameRoi(benchmark::State& state) {
   cfg.far_band_rows = state.range(0) == 1 ? 40 : 0;
   cfg.precision = static_cast<shark::autonomy::DetectorPrecision>(state.range(1));
   cfg.flip_tta = state.range(2) == 1;
+  if (state.range(3) >= 2) {  // the zoomed far band, as camera_cones_test_field runs it
+    cfg.far_band_rows = 48;
+    cfg.far_band_context_px = 16;
+    cfg.far_band_zoom = 2.0;
+    cfg.far_band_blur_sigma_px = 0.0;
+    cfg.far_band_score_scale = 1.0;
+    cfg.far_band_flip = state.range(3) == 3;
+  }
   shark::autonomy::YoloConeDetector det(model_path(), cfg);
   const shark::autonomy::GroundHomography h = shark::autonomy::GroundHomography::load(
       SHARK_SOURCE_DIR "/autonomy/models/camera_default_calibration.yaml");
@@ -94,11 +105,13 @@ void BM_DetectorForwardOnly(benchmark::State& state) {
 
 BENCHMARK(BM_DetectorFrame)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_DetectorFrameRoi)
-    ->Args({1, 0, 0})
-    ->Args({0, 0, 0})
-    ->Args({0, 1, 0})
-    ->Args({0, 2, 0})
-    ->Args({0, 0, 1})
+    ->Args({1, 0, 0, 1})
+    ->Args({0, 0, 0, 1})
+    ->Args({0, 1, 0, 1})
+    ->Args({0, 2, 0, 1})
+    ->Args({0, 0, 1, 1})
+    ->Args({0, 0, 0, 2})
+    ->Args({0, 0, 0, 3})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
 BENCHMARK(BM_DetectorForwardOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);

@@ -72,16 +72,24 @@ const char* kDetectorHelp =
     "                        whole)\n"
     "  --band-rows N         far band of the detector (YoloDetectorConfig::far_band_rows,\n"
     "                        frame px below the ROI's first row; 0: off; default: the\n"
-    "                        stack's, 0; 40 measured best)\n"
+    "                        stack's, 0; 40 measured best for the half-resolution network)\n"
     "  --band-context N      its context rows above and below (frame px; default: the\n"
     "                        stack's)\n"
     "  --band-blur S         Gaussian blur of the band, sigma in frame px (0: none)\n"
     "  --band-score-scale F  the band's scores times F (0 < F <= 1)\n"
+    "  --band-zoom Z         the band upsampled Z times (1..4; default 1) before the network:\n"
+    "                        for a network at the frame's full resolution, which has no\n"
+    "                        band pass at zoom 1\n"
+    "  --zoom-band           the far band as scenarios/camera_cones_test_field.yaml runs the\n"
+    "                        full-resolution network: --band-rows 48 --band-context 16\n"
+    "                        --band-zoom 2 --band-blur 0 --band-score-scale 1 (band options\n"
+    "                        after it override)\n"
     "  --nms-iou F           boxes of one class overlapping more than F are merged\n"
     "                        (YoloDetectorConfig::nms_iou; default: the stack's)\n"
     "  --flip-tta            also run the network on the mirror image and fuse the boxes\n"
     "                        (YoloDetectorConfig::flip_tta; twice the CPU)\n"
     "  --band-union          every box of both passes, NMS alone merges them\n"
+    "  --band-flip           the band pass also on the band's mirror image, boxes fused\n"
     "  --precision P         the network's arithmetic: auto (default: bf16 where the CPU\n"
     "                        has AVX-512 BF16, else f32) | f32 | bf16\n"
     "  --strict              a detection on a cone too small to label (< 12 visible px)\n"
@@ -317,6 +325,18 @@ int eval_detector(int argc, char** argv) {
       dc.flip_tta = true;
       continue;
     }
+    if (k == "--zoom-band") {  // the full-resolution network as camera_cones_test_field runs it
+      dc.far_band_rows = 48;
+      dc.far_band_context_px = 16;
+      dc.far_band_zoom = 2.0;
+      dc.far_band_blur_sigma_px = 0.0;
+      dc.far_band_score_scale = 1.0;
+      continue;
+    }
+    if (k == "--band-flip") {
+      dc.far_band_flip = true;
+      continue;
+    }
     const std::string v = a.value();
     if (k == "--scan-every") a.unknown();  // the detector eval takes frames, not scans
     if (common_option(c, k, v)) continue;
@@ -332,6 +352,10 @@ int eval_detector(int argc, char** argv) {
       const long long n = to_int(k, v);
       if (n < 0 || n > 480) throw std::runtime_error(k + " must be in 0..480, got " + v);
       (k == "--band-rows" ? dc.far_band_rows : dc.far_band_context_px) = static_cast<int>(n);
+    } else if (k == "--band-zoom") {
+      dc.far_band_zoom = to_double(k, v);
+      if (!(dc.far_band_zoom >= 1.0 && dc.far_band_zoom <= 4.0))
+        throw std::runtime_error(k + " must be in [1, 4], got " + v);
     } else if (k == "--band-score-scale") {
       dc.far_band_score_scale = to_double(k, v);
       if (!(dc.far_band_score_scale > 0.0 && dc.far_band_score_scale <= 1.0))
@@ -389,10 +413,10 @@ int eval_detector(int argc, char** argv) {
       c.seed + c.tracks - 1, r.boxes);
   if (dc.far_band_rows > 0)
     std::printf(
-        "far band: %d rows below the first row %d, context %d px, blur %.2f px, scores x %.2f, "
-        "%s\n",
-        dc.far_band_rows, r.roi_first_row, dc.far_band_context_px, dc.far_band_blur_sigma_px,
-        dc.far_band_score_scale,
+        "far band: %d rows below the first row %d, zoom %.2f, context %d px, blur %.2f px, scores "
+        "x %.2f, %s\n",
+        dc.far_band_rows, r.roi_first_row, dc.far_band_zoom, dc.far_band_context_px,
+        dc.far_band_blur_sigma_px, dc.far_band_score_scale,
         dc.far_band_union ? "union of both passes" : "far contacts from the band");
   else
     std::printf("far band: off\n");

@@ -122,6 +122,9 @@ const char* kDetectorUsage =
     "                     --input; default off): with --input 640x480 the network runs at\n"
     "                     the frame's full resolution for the training cost of a WxH input\n"
     "  --crop-top F       crops start at row F x input height or lower (default 0.2)\n"
+    "  --zoom-crops P     with probability P a crop is a region half its size around the\n"
+    "                     horizon (rows 0.3-0.667 of the input), upsampled 2x as the\n"
+    "                     detector's zoomed far band is (default 0: none)\n"
     "  --threads T        libtorch threads (default 1)\n"
     "  --slots R          a target slot two truths' assignments meet in trains on both\n"
     "                     (shared, the default), on the smaller box (smallest), or on\n"
@@ -184,6 +187,12 @@ int train_detector(int argc, char** argv, const std::string& command) {
       if (!(f >= 0.0 && f <= 1.0))
         throw std::runtime_error("--crop-top must be in [0, 1], got " + v);
       cfg.crop_top_fraction = f;
+    } else if (s == "--zoom-crops") {
+      const std::string v = a.value();
+      const double f = to_double(s, v);
+      if (!(f >= 0.0 && f <= 1.0))
+        throw std::runtime_error("--zoom-crops must be in [0, 1], got " + v);
+      cfg.crop_zoom_probability = f;
     } else if (s == "--input") {
       size_option(s, a.value(), cfg.input_w, cfg.input_h);
     } else if (s == "--slots") {

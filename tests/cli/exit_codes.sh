@@ -42,6 +42,10 @@ expect 2 "dataset camera, an unknown box rule" -- "$shark" dataset camera --trac
 grep -q "must be 'whole', 'visible' or 'amodal', got 'mesh'" "$tmp/out" || { echo "FAIL: --boxes mesh: no clear error"; fails=$((fails + 1)); }
 expect 2 "train detector, an unknown slot rule" -- "$shark" train detector "$tmp/c1" --out "$tmp/m.pt" --slots mine
 grep -q "slots must be shared, smallest or own, got mine" "$tmp/out" || { echo "FAIL: --slots mine: no clear error"; fails=$((fails + 1)); }
+expect 2 "train detector, zoomed crops past 1" -- "$shark" train detector "$tmp/c1" --out "$tmp/m.pt" --zoom-crops 1.5
+grep -q "zoom-crops must be in \[0, 1\], got 1.5" "$tmp/out" || { echo "FAIL: --zoom-crops 1.5: no clear error"; fails=$((fails + 1)); }
+expect 2 "eval detector, a fusion overlap past 1" -- "$shark" eval detector "$src/autonomy/models/cone_detector.pt" --tracks 1 --flip-tta --tta-fuse-iou 2
+grep -q "tta_fuse_iou must be in (0, 1\]" "$tmp/out" || { echo "FAIL: --tta-fuse-iou 2: no clear error"; fails=$((fails + 1)); }
 for verb in "run" "compare" "track" "track generate" "track check" "track render" "track convert"; do
   expect 0 "shark $verb --help" -- "$shark" $verb --help
 done

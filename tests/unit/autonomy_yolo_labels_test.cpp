@@ -1,6 +1,7 @@
 // The strict YOLO label reader of the detector's training data.
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -104,6 +105,52 @@ TEST(YoloLabels, CropClipsAndRenormalises) {
   EXPECT_THROW(crop_yolo_labels(in, 640, 480, 400, 0, 320, 240, 1.0), std::invalid_argument);
   EXPECT_THROW(crop_yolo_labels(in, 640, 480, 0, -1, 320, 240, 1.0), std::invalid_argument);
   EXPECT_THROW(crop_yolo_labels(in, 640, 480, 0, 0, 0, 240, 1.0), std::invalid_argument);
+}
+
+// A zoomed crop (zoom_rgb + crop_yolo_labels, as the trainer's zoomed crops
+// and the detector's zoomed band): a white 6 x 10 px box in a dark 640 x 480
+// image, the 160 x 120 region around it upsampled 2x to 320 x 240. The box's
+// label, normalised to the crop, lands on its white pixels in the zoomed
+// image: white inside the label's box (a pixel in from its edges, where the
+// bilinear blend is), dark a pixel and a half outside it.
+TEST(YoloLabels, ZoomedCropKeepsTheBoxOnItsPixels) {
+  const int w = 640, h = 480;
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(w) * h * 3, 20);
+  const int bx0 = 301, by0 = 215, bx1 = 307, by1 = 225;  // pixels [bx0, bx1) x [by0, by1)
+  for (int y = by0; y < by1; ++y)
+    for (int x = bx0; x < bx1; ++x)
+      for (int c = 0; c < 3; ++c) img[(static_cast<std::size_t>(y) * w + x) * 3 + c] = 250;
+  const YoloLabel label{1, 0.5 * (bx0 + bx1) / w, 0.5 * (by0 + by1) / h,
+                        static_cast<double>(bx1 - bx0) / w, static_cast<double>(by1 - by0) / h};
+  const int x0 = 250, y0 = 160, cw = 160, ch = 120, zw = 320, zh = 240;
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(zw) * zh * 3, 0);
+  zoom_rgb(img.data(), w, x0, y0, cw, ch, zw, zh, out.data());
+  const auto labels = crop_yolo_labels({label}, w, h, x0, y0, cw, ch, 12.0);
+  ASSERT_EQ(labels.size(), 1u);
+  const double l = (labels[0].cx - 0.5 * labels[0].w) * zw,
+               r = (labels[0].cx + 0.5 * labels[0].w) * zw;
+  const double t = (labels[0].cy - 0.5 * labels[0].h) * zh,
+               b = (labels[0].cy + 0.5 * labels[0].h) * zh;
+  EXPECT_NEAR(r - l, 2.0 * (bx1 - bx0), 1e-9);
+  EXPECT_NEAR(b - t, 2.0 * (by1 - by0), 1e-9);
+  auto px = [&](int x, int y) { return out[(static_cast<std::size_t>(y) * zw + x) * 3]; };
+  int inside = 0, outside = 0;
+  for (int y = 0; y < zh; ++y)
+    for (int x = 0; x < zw; ++x) {
+      const double cx = x + 0.5, cy = y + 0.5;  // the pixel's centre, edges at integers
+      if (cx > l + 1.0 && cx < r - 1.0 && cy > t + 1.0 && cy < b - 1.0) {
+        EXPECT_EQ(px(x, y), 250) << x << ", " << y;
+        ++inside;
+      } else if (cx < l - 1.5 || cx > r + 1.5 || cy < t - 1.5 || cy > b + 1.5) {
+        EXPECT_EQ(px(x, y), 20) << x << ", " << y;
+        ++outside;
+      }
+    }
+  EXPECT_EQ(inside, (2 * (bx1 - bx0) - 2) * (2 * (by1 - by0) - 2));
+  EXPECT_GT(outside, zw * zh - 400);
+  EXPECT_THROW(zoom_rgb(img.data(), w, 600, 0, 160, 120, zw, zh, out.data()),
+               std::invalid_argument);
+  EXPECT_THROW(zoom_rgb(img.data(), w, 0, 0, 0, 120, zw, zh, out.data()), std::invalid_argument);
 }
 
 }  // namespace

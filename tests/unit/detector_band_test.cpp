@@ -128,8 +128,9 @@ TEST(DetectorBand, RowsItRunsOn) {
 }
 
 // A network that takes the frame at its own size (the full-resolution
-// model) has no band pass: detect_rows() is its window pass alone.
-TEST(DetectorBand, NoneForAFullResolutionNetwork) {
+// model) has no band pass at zoom 1 (far_band_zoom): detect_rows() is its
+// window pass alone.
+TEST(DetectorBand, NoneForAFullResolutionNetworkUnzoomed) {
   const std::string full_res = SHARK_SOURCE_DIR "/autonomy/models/cone_detector_full_res.pt";
   a::YoloConeDetector det(full_res, band_on());
   a::YoloConeDetector plain(full_res);
@@ -144,12 +145,15 @@ TEST(DetectorBand, NoneForAFullResolutionNetwork) {
 }
 
 TEST(DetectorBand, BadConfigIsRefused) {
-  for (int field = 0; field < 4; ++field) {
+  for (int field = 0; field < 7; ++field) {
     a::YoloDetectorConfig c = band_on();
     if (field == 0) c.far_band_rows = -1;
     if (field == 1) c.far_band_context_px = -1;
     if (field == 2) c.far_band_blur_sigma_px = -0.1;
     if (field == 3) c.far_band_score_scale = 0.0;
+    if (field == 4) c.far_band_zoom = 0.5;
+    if (field == 5) c.far_band_zoom = 4.5;
+    if (field == 6) c.tta_fuse_iou = 1.5;
     EXPECT_THROW(a::YoloConeDetector(kModel, c), std::runtime_error) << field;
   }
 }

@@ -28,9 +28,10 @@ const std::string kModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector.pt";
 // against visible boxes.)
 constexpr double kMinMap = 0.6;
 // The full-resolution network (autonomy/models/cone_detector_full_res.pt,
-// session 29's weights) on the same 10 frames: mAP@0.5 0.982 (strict 0.981),
-// recall 94.7 %, precision 97.3 % at score 0.3; on the README's 200 frames
-// 0.929. (Session 27's weights on session 27's frames: 0.981 and 0.931.)
+// session 31's weights) on the same 10 frames: mAP@0.5 0.989 (strict 0.988),
+// recall 96.5 %, precision 96.5 % at score 0.3; on 200 frames of 10 held-out
+// tracks 0.929, on 100 tracks 0.905 (with the zoomed far band 0.939 and
+// 0.952). (Session 29's weights: 0.982 here, 0.929 on the 10 tracks.)
 const std::string kFullResModel = SHARK_SOURCE_DIR "/autonomy/models/cone_detector_full_res.pt";
 constexpr double kMinMapFullRes = 0.85;
 constexpr double kMinNearRecall = 0.9;
@@ -307,6 +308,93 @@ TEST(DetectorEval, FlipTtaIsMirrorSymmetric) {
         m.rgb[(static_cast<std::size_t>(y) * img.width + x) * 3 + c] =
             img.rgb[(static_cast<std::size_t>(y) * img.width + (img.width - 1 - x)) * 3 + c];
   auto a = det.detect(img), b = det.detect(m);
+  ASSERT_GT(a.size(), 3u);
+  ASSERT_EQ(a.size(), b.size());
+  const double w1 = img.width - 1.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].cls, b[i].cls) << i;
+    EXPECT_NEAR(a[i].score, b[i].score, 1e-6) << i;
+    EXPECT_NEAR(a[i].left_px, w1 - b[i].right_px, 1e-6) << i;
+    EXPECT_NEAR(a[i].top_px, b[i].top_px, 1e-6) << i;
+  }
+}
+
+// The far band zoomed 2x (YoloDetectorConfig::far_band_zoom, as
+// scenarios/camera_cones_test_field.yaml runs the full-resolution network):
+// a network at the frame's size gets a band pass only with the zoom, and on
+// the check frames the band finds far cones the frame's own pixels miss
+// (shipped weights: 39 of 39 beyond 20 m against 35; mAP@0.5 0.999 against
+// 0.989).
+autonomy::YoloDetectorConfig zoomed_band(autonomy::YoloDetectorConfig dc) {
+  dc.far_band_rows = 48;
+  dc.far_band_context_px = 16;
+  dc.far_band_zoom = 2.0;
+  dc.far_band_blur_sigma_px = 0.0;
+  dc.far_band_score_scale = 1.0;
+  return dc;
+}
+
+TEST(DetectorEval, ZoomedBandFindsTheFarCones) {
+  autonomy::YoloDetectorConfig unzoomed = zoomed_band(all_boxes());
+  unzoomed.far_band_zoom = 1.0;
+  autonomy::YoloConeDetector plain(kFullResModel, unzoomed),
+      zoom(kFullResModel, zoomed_band(all_boxes()));
+  const DetectorEvalResult rp = eval_detector(plain, check_frames());
+  const DetectorEvalResult rz = eval_detector(zoom, check_frames());
+  ASSERT_GT(rz.roi_first_row, 0);
+  EXPECT_EQ(plain.band_rows(640, 480, rz.roi_first_row), std::make_pair(0, 0));
+  const auto [lo, hi] = zoom.band_rows(640, 480, rz.roi_first_row);
+  EXPECT_LE(lo, rz.roi_first_row - 16);
+  EXPECT_GE(hi, rz.roi_first_row + 48 + 16);
+  EXPECT_EQ((hi - lo) % 16, 0);
+  const DetectorRangeBin& far_p = rp.bins.back();
+  const DetectorRangeBin& far_z = rz.bins.back();
+  ASSERT_GT(far_z.truth, 20u);
+  EXPECT_GT(far_z.found, far_p.found)
+      << "beyond 20 m: " << far_z.found << " and " << far_p.found << " of " << far_z.truth;
+  EXPECT_GE(rz.map, kMinMapFullRes) << "mAP@0.5 " << rz.map;
+  // The band's boxes are in full-frame pixels: their centres in the band's
+  // rows (a box may reach a little past the rows the network saw, as YOLO
+  // boxes past the frame's edges).
+  const autonomy::CameraImage img = render::read_png([] {
+    const std::string data = tiny_dataset("zoom_data", 1, 1, 0, 2000001);
+    for (const auto& e : std::filesystem::directory_iterator(data + "/images"))
+      return e.path().string();
+    return std::string();
+  }());
+  const std::vector<autonomy::ImageDetection> band = zoom.detect_band(img, rz.roi_first_row);
+  ASSERT_GT(band.size(), 2u);
+  for (const autonomy::ImageDetection& d : band) {
+    const double cy = 0.5 * (d.top_px + d.bottom_px);
+    EXPECT_GE(cy, lo - 0.5);
+    EXPECT_LE(cy, hi - 0.5);
+    EXPECT_LT(d.left_px, d.right_px);
+    EXPECT_LT(d.top_px, d.bottom_px);
+  }
+}
+
+// The band's own flip (far_band_flip) with the main pass's (flip_tta): the
+// whole detector is then mirror symmetric, the band included.
+TEST(DetectorEval, ZoomedBandFlipIsMirrorSymmetric) {
+  autonomy::YoloDetectorConfig dc = zoomed_band(all_boxes());
+  dc.flip_tta = true;
+  dc.far_band_flip = true;
+  autonomy::YoloConeDetector det(kFullResModel, dc);
+  const std::string data = tiny_dataset("zoom_flip_data", 1, 1, 0, 2000001);
+  std::string png;
+  for (const auto& e : std::filesystem::directory_iterator(data + "/images"))
+    png = e.path().string();
+  ASSERT_FALSE(png.empty());
+  const autonomy::CameraImage img = render::read_png(png);
+  autonomy::CameraImage m = img;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < 3; ++c)
+        m.rgb[(static_cast<std::size_t>(y) * img.width + x) * 3 + c] =
+            img.rgb[(static_cast<std::size_t>(y) * img.width + (img.width - 1 - x)) * 3 + c];
+  const int row = 200;
+  ASSERT_GT(det.band_rows(img.width, img.height, row).second, 0);
+  auto a = det.detect_rows(img, row), b = det.detect_rows(m, row);
   ASSERT_GT(a.size(), 3u);
   ASSERT_EQ(a.size(), b.size());
   const double w1 = img.width - 1.0;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <stdexcept>
 
@@ -130,6 +131,18 @@ std::vector<YoloLabel> crop_yolo_labels(const std::vector<YoloLabel>& labels, in
     out.push_back(c);
   }
   return out;
+}
+
+void zoom_rgb(const std::uint8_t* rgb, int image_w, int x0, int y0, int w, int h, int out_w,
+              int out_h, std::uint8_t* out) {
+  if (w <= 0 || h <= 0 || out_w <= 0 || out_h <= 0 || x0 < 0 || y0 < 0 || x0 + w > image_w)
+    throw std::invalid_argument("zoom_rgb: empty region or size, or a region outside the image");
+  const cv::Mat src(
+      h, w, CV_8UC3,
+      const_cast<std::uint8_t*>(rgb) + (static_cast<std::size_t>(y0) * image_w + x0) * 3,
+      static_cast<std::size_t>(image_w) * 3);
+  cv::Mat dst(out_h, out_w, CV_8UC3, out);
+  cv::resize(src, dst, dst.size(), 0.0, 0.0, cv::INTER_LINEAR);
 }
 
 }  // namespace shark::autonomy

@@ -293,6 +293,7 @@ struct YoloConeDetector::Impl {
   std::vector<std::uint8_t> resized;
   std::vector<std::uint8_t> mirrored;  // flip_tta's mirror image of `resized`
   std::vector<std::uint8_t> band_px;   // the far band's rows, blurred
+  std::vector<std::uint8_t> zoom_px;   // ... upsampled far_band_zoom times
 
   // The part of the frame the network sees: frame rows [frame_row, H) resized
   // to input rows [input_row, input_h) of the full frame's input.
@@ -353,27 +354,9 @@ struct YoloConeDetector::Impl {
         decode_yolo(head_views(heads, arch, 0), arch.classes, arch.input_w, in_rows, image.width,
                     image.height - win.frame_row, cfg.score_threshold);
     if (cfg.flip_tta) {
-      // The resized window mirrored (the area resize commutes with it), its
-      // boxes mirrored back: x -> W - 1 - x on pixel centres.
-      mirrored.resize(resized.size());
-      const std::size_t row = static_cast<std::size_t>(arch.input_w) * 3;
-      for (int y = 0; y < in_rows; ++y) {
-        const std::uint8_t* src = resized.data() + y * row;
-        std::uint8_t* dst = mirrored.data() + y * row;
-        for (int x = 0; x < arch.input_w; ++x)
-          std::copy_n(src + 3 * (arch.input_w - 1 - x), 3, dst + 3 * x);
-      }
-      const std::vector<torch::Tensor> mh = forward(mirrored.data(), in_rows, arch.input_w);
-      std::vector<ImageDetection> m =
-          decode_yolo(head_views(mh, arch, 0), arch.classes, arch.input_w, in_rows, image.width,
-                      image.height - win.frame_row, cfg.score_threshold);
-      const double w1 = image.width - 1.0;
-      for (ImageDetection& d : m) {
-        const double l = w1 - d.right_px, r = w1 - d.left_px;
-        d.left_px = l;
-        d.right_px = r;
+      for (ImageDetection& d : mirror_pass(resized.data(), in_rows, arch.input_w, image.width,
+                                           image.height - win.frame_row, cfg.score_threshold))
         dets.push_back(d);
-      }
       dets = fuse_boxes(std::move(dets), cfg.tta_fuse_iou, 2);
       std::erase_if(dets, [&](const ImageDetection& d) { return d.score < cfg.score_threshold; });
     }
@@ -382,6 +365,30 @@ struct YoloConeDetector::Impl {
       d.bottom_px += win.frame_row;
     }
     return nms_per_class(std::move(dets), cfg.nms_iou, cfg.max_detections);
+  }
+
+  // The network on the mirror image of rgb [rows, cols, 3] (the area resize
+  // and the zoom commute with it), its boxes, decoded to an image_w x image_h
+  // frame, mirrored back: x -> image_w - 1 - x on pixel centres.
+  std::vector<ImageDetection> mirror_pass(const std::uint8_t* rgb, int rows, int cols, int image_w,
+                                          int image_h, double threshold) {
+    const std::size_t row = static_cast<std::size_t>(cols) * 3;
+    mirrored.resize(row * rows);
+    for (int y = 0; y < rows; ++y) {
+      const std::uint8_t* src = rgb + y * row;
+      std::uint8_t* dst = mirrored.data() + y * row;
+      for (int x = 0; x < cols; ++x) std::copy_n(src + 3 * (cols - 1 - x), 3, dst + 3 * x);
+    }
+    const std::vector<torch::Tensor> heads = forward(mirrored.data(), rows, cols);
+    std::vector<ImageDetection> m = decode_yolo(head_views(heads, arch, 0), arch.classes, cols,
+                                                rows, image_w, image_h, threshold);
+    const double w1 = image_w - 1.0;
+    for (ImageDetection& d : m) {
+      const double l = w1 - d.right_px, r = w1 - d.left_px;
+      d.left_px = l;
+      d.right_px = r;
+    }
+    return m;
   }
 
   // Frame rows [first, last) of the band pass for boxes from first_row down:
@@ -394,7 +401,8 @@ struct YoloConeDetector::Impl {
       return {0, 0};
     // A network that takes the frame at its own size is at full resolution
     // already: a band pass would only repeat it.
-    if (arch.input_w >= image_w && arch.input_h >= image_h) return {0, 0};
+    if (cfg.far_band_zoom <= 1.0 && arch.input_w >= image_w && arch.input_h >= image_h)
+      return {0, 0};
     int lo = std::max(0, (first_row - cfg.far_band_context_px) / kStep * kStep);
     const int want = first_row + cfg.far_band_rows + cfg.far_band_context_px;
     const int hi = std::min((want + kStep - 1) / kStep * kStep, image_h / kStep * kStep);
@@ -416,12 +424,35 @@ struct YoloConeDetector::Impl {
       cv::GaussianBlur(src, out, cv::Size(0, 0), cfg.far_band_blur_sigma_px);
     else
       src.copyTo(out);
-    const std::vector<torch::Tensor> heads = forward(band_px.data(), rows, image.width);
+    // The zoomed band's size: the nearest multiples of the coarsest stride.
+    constexpr int kStep = static_cast<int>(kStrides[kYoloHeads - 1]);
+    const bool zoom = cfg.far_band_zoom > 1.0;
+    const int zw =
+        zoom ? std::max(
+                   kStep,
+                   static_cast<int>(std::lround(image.width * cfg.far_band_zoom / kStep)) * kStep)
+             : image.width;
+    const int zh =
+        zoom ? std::max(2 * kStep,
+                        static_cast<int>(std::lround(rows * cfg.far_band_zoom / kStep)) * kStep)
+             : rows;
+    std::uint8_t* px = band_px.data();
+    if (zoom) {
+      zoom_px.resize(static_cast<std::size_t>(zw) * zh * 3);
+      zoom_rgb(band_px.data(), image.width, 0, 0, image.width, rows, zw, zh, zoom_px.data());
+      px = zoom_px.data();
+    }
+    const std::vector<torch::Tensor> heads = forward(px, zh, zw);
     // Scores times far_band_score_scale, then the detector's threshold.
     const double scale = cfg.far_band_score_scale;
+    const double threshold = std::min(1.0, cfg.score_threshold / scale);
     std::vector<ImageDetection> dets =
-        decode_yolo(head_views(heads, arch, 0), arch.classes, image.width, rows, image.width, rows,
-                    std::min(1.0, cfg.score_threshold / scale));
+        decode_yolo(head_views(heads, arch, 0), arch.classes, zw, zh, image.width, rows, threshold);
+    if (cfg.far_band_flip) {  // as flip_tta for the band
+      for (ImageDetection& d : mirror_pass(px, zh, zw, image.width, rows, threshold))
+        dets.push_back(d);
+      dets = fuse_boxes(std::move(dets), cfg.tta_fuse_iou, 2);
+    }
     std::vector<ImageDetection> kept;
     for (ImageDetection& d : dets) {
       d.score *= scale;
@@ -471,6 +502,10 @@ YoloConeDetector::YoloConeDetector(const std::string& model_path, const YoloDete
     throw std::runtime_error("detector: roi_context_px must be in 0..4096");
   if (cfg.far_band_rows < 0 || cfg.far_band_rows > 4096)
     throw std::runtime_error("detector: far_band_rows must be in 0..4096");
+  if (!(cfg.far_band_zoom >= 1.0 && cfg.far_band_zoom <= 4.0))
+    throw std::runtime_error("detector: far_band_zoom must be in [1, 4]");
+  if (!(cfg.tta_fuse_iou > 0.0 && cfg.tta_fuse_iou <= 1.0))
+    throw std::runtime_error("detector: tta_fuse_iou must be in (0, 1]");
   if (cfg.far_band_context_px < 0 || cfg.far_band_context_px > 4096)
     throw std::runtime_error("detector: far_band_context_px must be in 0..4096");
   if (!(cfg.far_band_score_scale > 0.0 && cfg.far_band_score_scale <= 1.0))
@@ -802,6 +837,9 @@ void write_sidecar(const std::string& path, const std::string& data_dir, const Y
     << "  \"flip\": " << (cfg.flip ? "true" : "false") << ",\n"
     << "  \"crop\": [" << cfg.crop_w << ", " << cfg.crop_h << "],\n"
     << "  \"crop_top_fraction\": " << cfg.crop_top_fraction << ",\n"
+    << "  \"crop_zoom_probability\": " << cfg.crop_zoom_probability << ",\n"
+    << "  \"crop_zoom\": " << cfg.crop_zoom << ",\n"
+    << "  \"zoom_rows\": [" << cfg.zoom_rows_lo << ", " << cfg.zoom_rows_hi << "],\n"
     << "  \"target_slots\": \""
     << (cfg.target_slots == YoloTargetSlots::SmallestBox   ? "smallest"
         : cfg.target_slots == YoloTargetSlots::OwnSlotEach ? "own"
@@ -854,6 +892,18 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
     bad("crop_top_fraction must be in [0, 1]");
   if (!(cfg.crop_min_area_px >= 0.0) || !std::isfinite(cfg.crop_min_area_px))
     bad("crop_min_area_px must be >= 0");
+  if (!(cfg.crop_zoom_probability >= 0.0 && cfg.crop_zoom_probability <= 1.0))
+    bad("crop_zoom_probability must be in [0, 1]");
+  if (cfg.crop_zoom_probability > 0.0) {
+    if (!crop) bad("zoomed crops need crops (crop_w x crop_h)");
+    if (cfg.crop_zoom < 2 || cfg.crop_zoom > 4 || cfg.crop_w % cfg.crop_zoom != 0 ||
+        cfg.crop_h % cfg.crop_zoom != 0)
+      bad("crop_zoom must be in 2..4 and divide the crop size");
+    const double zh = static_cast<double>(cfg.crop_h / cfg.crop_zoom) / cfg.input_h;
+    if (!(cfg.zoom_rows_lo >= 0.0 && cfg.zoom_rows_hi <= 1.0 &&
+          cfg.zoom_rows_hi - cfg.zoom_rows_lo >= zh - 1e-9))
+      bad("zoom rows must lie in [0, 1] and hold a zoomed crop");
+  }
   if (out_path.empty()) bad("no output path");
   YoloTrainResult r;
   r.arch.input_w = cfg.input_w;
@@ -953,6 +1003,24 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
                      static_cast<int>(std::lround(cfg.crop_top_fraction * cfg.input_h)));
         std::vector<torch::Tensor> parts;
         for (std::size_t i = 0; i < len; ++i) {
+          const bool zoomed =
+              cfg.crop_zoom_probability > 0.0 && rng.uniform(0.0, 1.0) < cfg.crop_zoom_probability;
+          if (zoomed) {
+            const int zw = cfg.crop_w / cfg.crop_zoom, zh = cfg.crop_h / cfg.crop_zoom;
+            const int lo = static_cast<int>(std::lround(cfg.zoom_rows_lo * cfg.input_h));
+            const int hi = static_cast<int>(std::lround(cfg.zoom_rows_hi * cfg.input_h));
+            const auto x0 = static_cast<int>(rng.uniform_int(0, cfg.input_w - zw));
+            const auto y0 = static_cast<int>(rng.uniform_int(lo, std::max(lo, hi - zh)));
+            const torch::Tensor frame = train.images[idx[i]];  // [H, W, 3], contiguous
+            torch::Tensor big = torch::empty({cfg.crop_h, cfg.crop_w, 3}, torch::kUInt8);
+            zoom_rgb(frame.data_ptr<std::uint8_t>(), cfg.input_w, x0, y0, zw, zh, cfg.crop_w,
+                     cfg.crop_h, big.data_ptr<std::uint8_t>());
+            parts.push_back(big);
+            cropped.push_back(crop_yolo_labels(train.labels[static_cast<std::size_t>(idx[i])],
+                                               cfg.input_w, cfg.input_h, x0, y0, zw, zh,
+                                               cfg.crop_min_area_px));
+            continue;
+          }
           const auto x0 = static_cast<int>(rng.uniform_int(0, cfg.input_w - cfg.crop_w));
           const auto y0 = static_cast<int>(rng.uniform_int(top, cfg.input_h - cfg.crop_h));
           parts.push_back(train.images[idx[i]].narrow(0, y0, cfg.crop_h).narrow(1, x0, cfg.crop_w));

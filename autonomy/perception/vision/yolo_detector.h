@@ -126,6 +126,30 @@ struct YoloDetectorConfig {
   // true: the band pass contributes every box, not only the far ones, and
   // per-class NMS alone picks between the passes' boxes of one cone.
   bool far_band_union = false;
+  // The band pass's rows upsampled this many times (bilinear, zoom_rgb in
+  // detector_data.h; the size rounded to whole 16 px cells) before the
+  // network: 1 = the frame's own pixels. A network whose input is the
+  // frame's size runs a band pass only with a zoom above 1: the full-
+  // resolution network's far band at 2x is what a half-resolution network's
+  // band at 1x is, a cone 40 m away as large as one at 20 m. Its weights
+  // learnt such pixels from zoomed training crops (YoloTrainConfig::
+  // crop_zoom_probability). Measured, session 31 (shark eval detector
+  // --band-rows 48 --band-context 16 --band-zoom 2 --band-blur 0
+  // --band-score-scale 1, the full-resolution weights; rows, context and
+  // zoom chosen on 20 and 100 tracks from seed 3,000,000): mAP@0.5 on 100
+  // held-out tracks 0.952 against 0.929 without the band for the weights
+  // before (10 tracks); recall beyond 20 m 97.0 %. Zoom 1.5 / 1.75 / 3 on
+  // the 20 tracks: 0.919 / 0.934 (with the band's flip) / 0.918 against
+  // 0.927 at 2 (weights without zoomed crops). Band context 16 px gave the
+  // same boxes as 32 at 75 % of the band's pixels. bench_detector
+  // BM_DetectorFrameRoi/0/0/0/2: 11.3 ms a frame against 4.95 ms without.
+  double far_band_zoom = 1.0;
+  // The band pass also on the band's mirror image, the boxes fused
+  // (tta_fuse_iou), as flip_tta does for the main pass. Measured with the
+  // zoomed band and the shipped weights: 0.959 on 100 held-out tracks
+  // against 0.952, at 17.9 ms a frame (BM_DetectorFrameRoi/0/0/0/3), over
+  // the 15 ms budget: off.
+  bool far_band_flip = false;
   // Test-time flip (off): the network also runs on the window's mirror
   // image, and the two passes' boxes, the mirrored ones mirrored back, are
   // fused (fuse_boxes, yolo_decode.h: boxes of one class overlapping by more
@@ -249,6 +273,15 @@ struct YoloTrainConfig {
   int crop_w = 0, crop_h = 0;      // [input px], multiples of 16, within the input
   double crop_top_fraction = 0.2;  // of input_h
   double crop_min_area_px = 12.0;  // [input px^2] the labelling floor's pixel count
+  // Zoomed crops (the far band's zoom at inference, far_band_zoom): with this
+  // probability a crop is a region crop_zoom times smaller, upsampled
+  // bilinearly to crop_w x crop_h as the band pass upsamples the band (its
+  // boxes scaled with it; the labelling floor applies to the frame's
+  // pixels). Its rows lie in [zoom_rows_lo, zoom_rows_hi) x input_h, around
+  // the horizon where the far cones are. 0: off (no random draws).
+  double crop_zoom_probability = 0.0;
+  int crop_zoom = 2;
+  double zoom_rows_lo = 0.3, zoom_rows_hi = 0.667;  // of input_h
   YoloTargetSlots target_slots = YoloTargetSlots::Shared;
   std::string command;  // recorded in MODEL.json
 };
