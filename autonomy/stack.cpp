@@ -100,6 +100,11 @@ std::unique_ptr<CameraConePerception> make_camera_perception(
     YoloDetectorConfig dc;
     dc.precision = c.detector_precision;
     dc.flip_tta = c.detector_flip_tta;
+    dc.far_band_rows = c.detector_far_band_rows;
+    dc.far_band_zoom = c.detector_far_band_zoom;
+    dc.far_band_context_px = c.detector_far_band_context_px;
+    dc.far_band_blur_sigma_px = c.detector_far_band_blur_px;
+    dc.far_band_score_scale = c.detector_far_band_score_scale;
     detector = std::make_unique<YoloConeDetector>(c.detector_model, dc);
   }
   try {

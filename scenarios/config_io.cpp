@@ -1283,6 +1283,16 @@ const Table<autonomy::CameraPerceptionConfig>& camera_perception_table() {
       flag("detector_roi", &C::detector_roi, "detector only on the rows below the horizon"),
       flag("detector_flip_tta", &C::detector_flip_tta,
            "the detector also on the mirror image, boxes fused (2x its CPU)"),
+      integer("detector_far_band_rows", &C::detector_far_band_rows, 0, 480,
+              "far band pass for contacts this many px below the first row (0: off)"),
+      real("detector_far_band_zoom", &C::detector_far_band_zoom, 1.0, 4.0, "",
+           "the band upsampled this many times (a full-resolution network needs 2+)"),
+      integer("detector_far_band_context_px", &C::detector_far_band_context_px, 0, 480,
+              "frame rows (px) the band pass also sees above and below"),
+      real("detector_far_band_blur_px", &C::detector_far_band_blur_px, 0.0, 10.0, "px",
+           "Gaussian blur of the band (sigma)"),
+      real("detector_far_band_score_scale", &C::detector_far_band_score_scale, 1e-6, 1.0, "",
+           "the band pass's scores times this"),
       real("roi_margin_px", &C::roi_margin_px, 0.0, 10000.0, "px", "above the horizon row"),
   };
   return t;

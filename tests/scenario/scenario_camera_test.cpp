@@ -150,15 +150,43 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
   EXPECT_EQ(s.autonomy.perception.cones, a::ConeSource::Camera);
   EXPECT_TRUE(s.sensors.camera.enabled);
   EXPECT_FALSE(s.sensors.camera.label_boxes);
-  EXPECT_TRUE(s.autonomy.perception.camera.detector_flip_tta);
+  // The detector as its mAP is measured: the far band zoomed 2x, no flip.
+  const a::CameraPerceptionConfig& cam = s.autonomy.perception.camera;
+  EXPECT_FALSE(cam.detector_flip_tta);
+  EXPECT_EQ(cam.detector_far_band_rows, 48);
+  EXPECT_EQ(cam.detector_far_band_zoom, 2.0);
+  EXPECT_EQ(cam.detector_far_band_context_px, 16);
+  EXPECT_EQ(cam.detector_far_band_blur_px, 0.0);
+  EXPECT_EQ(cam.detector_far_band_score_scale, 1.0);
   // The resolved file reads back the same.
-  const sc::Scenario back =
-      sc::parse_scenario(sc::write_scenario(s), "resolved.yaml", SHARK_SOURCE_DIR "/scenarios");
+  sc::Scenario flipped = s;
+  flipped.autonomy.perception.camera.detector_flip_tta = true;
+  const sc::Scenario back = sc::parse_scenario(sc::write_scenario(flipped), "resolved.yaml",
+                                               SHARK_SOURCE_DIR "/scenarios");
   EXPECT_EQ(back.autonomy.perception.cones, a::ConeSource::Camera);
   EXPECT_TRUE(back.sensors.camera.enabled);
-  EXPECT_TRUE(back.autonomy.perception.camera.detector_flip_tta);
-  EXPECT_FALSE(
-      library_scenario("full_stack_test_field").autonomy.perception.camera.detector_flip_tta);
+  const a::CameraPerceptionConfig& bc = back.autonomy.perception.camera;
+  EXPECT_TRUE(bc.detector_flip_tta);
+  EXPECT_EQ(bc.detector_far_band_rows, 48);
+  EXPECT_EQ(bc.detector_far_band_zoom, 2.0);
+  EXPECT_EQ(bc.detector_far_band_context_px, 16);
+  EXPECT_EQ(bc.detector_far_band_blur_px, 0.0);
+  EXPECT_EQ(bc.detector_far_band_score_scale, 1.0);
+  // The stack's default has no band pass.
+  const a::CameraPerceptionConfig& def =
+      library_scenario("full_stack_test_field").autonomy.perception.camera;
+  EXPECT_FALSE(def.detector_flip_tta);
+  EXPECT_EQ(def.detector_far_band_rows, 0);
+  // A zoom out of range is refused with the key's name.
+  try {
+    sc::parse_scenario(
+        "name: x\ntrack: {stock: test_field}\nsensors: {camera: {enabled: true}}\n"
+        "autonomy: {perception: {cones: camera, camera: {detector_far_band_zoom: 5}}}\n",
+        "zoom.yaml", SHARK_SOURCE_DIR "/scenarios");
+    ADD_FAILURE() << "far band zoom 5 accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("detector_far_band_zoom"), std::string::npos) << e.what();
+  }
 
   sc::Scenario off = s;
   off.sensors.camera.enabled = false;

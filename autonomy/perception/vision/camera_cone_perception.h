@@ -57,13 +57,21 @@ struct CameraPerceptionConfig {
   // The YOLO detector's test-time flip (YoloDetectorConfig::flip_tta): twice
   // its CPU, and a box only one pass found keeps half its score.
   bool detector_flip_tta = false;
+  // The YOLO detector's far band (YoloDetectorConfig::far_band_*): rows
+  // below the first row (0: no band pass), the band's zoom, its context
+  // rows, blur and score scale.
+  int detector_far_band_rows = 0;
+  double detector_far_band_zoom = 1.0;
+  int detector_far_band_context_px = 32;
+  double detector_far_band_blur_px = 0.56;
+  double detector_far_band_score_scale = 0.6;
   ConeColourScheme scheme = ConeColourScheme::Fsac;  // class -> left/right
   double min_score = 0.5;                            // detections below are dropped (0..1)
   double max_range_m = 20.0;                         // [m] from the camera, on the ground
-  double min_forward_m = 0.0;           // [m] body x at least this (behind the camera: never)
-  double pixel_sigma_px = 1.0;          // [px] contact-pixel 1-sigma per axis ...
-  double box_sigma_fraction = 0.02;     // ... plus this fraction of the box height
-  double min_std_m = 0.05;              // [m] position 1-sigma floor per axis
+  double min_forward_m = 0.0;        // [m] body x at least this (behind the camera: never)
+  double pixel_sigma_px = 1.0;       // [px] contact-pixel 1-sigma per axis ...
+  double box_sigma_fraction = 0.02;  // ... plus this fraction of the box height
+  double min_std_m = 0.05;           // [m] position 1-sigma floor per axis
   // Contact pixel -> cone centre along the ray. The defaults (half a plate)
   // suit boxes of the visible pixels (cone_detector.pt's labels), whose
   // bottom row lies up to a pixel above the plate's lowest point. A
