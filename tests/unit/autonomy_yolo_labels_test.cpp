@@ -124,7 +124,7 @@ TEST(YoloLabels, ZoomedCropKeepsTheBoxOnItsPixels) {
                         static_cast<double>(bx1 - bx0) / w, static_cast<double>(by1 - by0) / h};
   const int x0 = 250, y0 = 160, cw = 160, ch = 120, zw = 320, zh = 240;
   std::vector<std::uint8_t> out(static_cast<std::size_t>(zw) * zh * 3, 0);
-  zoom_rgb(img.data(), w, x0, y0, cw, ch, zw, zh, out.data());
+  zoom_rgb(img.data(), w, h, x0, y0, cw, ch, zw, zh, out.data());
   const auto labels = crop_yolo_labels({label}, w, h, x0, y0, cw, ch, 12.0);
   ASSERT_EQ(labels.size(), 1u);
   const double l = (labels[0].cx - 0.5 * labels[0].w) * zw,
@@ -148,9 +148,11 @@ TEST(YoloLabels, ZoomedCropKeepsTheBoxOnItsPixels) {
     }
   EXPECT_EQ(inside, (2 * (bx1 - bx0) - 2) * (2 * (by1 - by0) - 2));
   EXPECT_GT(outside, zw * zh - 400);
-  EXPECT_THROW(zoom_rgb(img.data(), w, 600, 0, 160, 120, zw, zh, out.data()),
+  EXPECT_THROW(zoom_rgb(img.data(), w, h, 600, 0, 160, 120, zw, zh, out.data()),
                std::invalid_argument);
-  EXPECT_THROW(zoom_rgb(img.data(), w, 0, 0, 0, 120, zw, zh, out.data()), std::invalid_argument);
+  EXPECT_THROW(zoom_rgb(img.data(), w, h, 0, 0, 0, 120, zw, zh, out.data()), std::invalid_argument);
+  EXPECT_THROW(zoom_rgb(img.data(), w, h, 0, 400, 160, 120, zw, zh, out.data()),
+               std::invalid_argument);
 }
 
 }  // namespace

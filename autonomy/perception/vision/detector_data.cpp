@@ -133,9 +133,10 @@ std::vector<YoloLabel> crop_yolo_labels(const std::vector<YoloLabel>& labels, in
   return out;
 }
 
-void zoom_rgb(const std::uint8_t* rgb, int image_w, int x0, int y0, int w, int h, int out_w,
-              int out_h, std::uint8_t* out) {
-  if (w <= 0 || h <= 0 || out_w <= 0 || out_h <= 0 || x0 < 0 || y0 < 0 || x0 + w > image_w)
+void zoom_rgb(const std::uint8_t* rgb, int image_w, int image_h, int x0, int y0, int w, int h,
+              int out_w, int out_h, std::uint8_t* out) {
+  if (w <= 0 || h <= 0 || out_w <= 0 || out_h <= 0 || x0 < 0 || y0 < 0 || x0 + w > image_w ||
+      y0 + h > image_h)
     throw std::invalid_argument("zoom_rgb: empty region or size, or a region outside the image");
   const cv::Mat src(
       h, w, CV_8UC3,

@@ -44,13 +44,13 @@ std::vector<YoloLabel> crop_yolo_labels(const std::vector<YoloLabel>& labels, in
                                         int image_h, int x0, int y0, int crop_w, int crop_h,
                                         double min_area_px);
 
-// The region [x0, x0 + w) x [y0, y0 + h) of an RGB8 image image_w px wide,
+// The region [x0, x0 + w) x [y0, y0 + h) of an RGB8 image image_w x image_h px,
 // upsampled bilinearly to out_w x out_h px into out (pixel centres aligned,
 // OpenCV's INTER_LINEAR): how the detector zooms its far band
 // (YoloDetectorConfig::far_band_zoom) and the trainer its zoomed crops, whose
 // labels crop_yolo_labels(labels, ..., x0, y0, w, h, ...) gives unchanged,
 // being normalised. Throws std::invalid_argument on an empty region or size.
-void zoom_rgb(const std::uint8_t* rgb, int image_w, int x0, int y0, int w, int h, int out_w,
-              int out_h, std::uint8_t* out);
+void zoom_rgb(const std::uint8_t* rgb, int image_w, int image_h, int x0, int y0, int w, int h,
+              int out_w, int out_h, std::uint8_t* out);
 
 }  // namespace shark::autonomy

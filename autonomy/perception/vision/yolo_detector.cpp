@@ -439,7 +439,7 @@ struct YoloConeDetector::Impl {
     std::uint8_t* px = band_px.data();
     if (zoom) {
       zoom_px.resize(static_cast<std::size_t>(zw) * zh * 3);
-      zoom_rgb(band_px.data(), image.width, 0, 0, image.width, rows, zw, zh, zoom_px.data());
+      zoom_rgb(band_px.data(), image.width, rows, 0, 0, image.width, rows, zw, zh, zoom_px.data());
       px = zoom_px.data();
     }
     const std::vector<torch::Tensor> heads = forward(px, zh, zw);
@@ -1010,11 +1010,12 @@ YoloTrainResult train_yolo_detector(const std::string& data_dir, const YoloTrain
             const int lo = static_cast<int>(std::lround(cfg.zoom_rows_lo * cfg.input_h));
             const int hi = static_cast<int>(std::lround(cfg.zoom_rows_hi * cfg.input_h));
             const auto x0 = static_cast<int>(rng.uniform_int(0, cfg.input_w - zw));
-            const auto y0 = static_cast<int>(rng.uniform_int(lo, std::max(lo, hi - zh)));
+            const auto y0 = std::min(cfg.input_h - zh,
+                                     static_cast<int>(rng.uniform_int(lo, std::max(lo, hi - zh))));
             const torch::Tensor frame = train.images[idx[i]];  // [H, W, 3], contiguous
             torch::Tensor big = torch::empty({cfg.crop_h, cfg.crop_w, 3}, torch::kUInt8);
-            zoom_rgb(frame.data_ptr<std::uint8_t>(), cfg.input_w, x0, y0, zw, zh, cfg.crop_w,
-                     cfg.crop_h, big.data_ptr<std::uint8_t>());
+            zoom_rgb(frame.data_ptr<std::uint8_t>(), cfg.input_w, cfg.input_h, x0, y0, zw, zh,
+                     cfg.crop_w, cfg.crop_h, big.data_ptr<std::uint8_t>());
             parts.push_back(big);
             cropped.push_back(crop_yolo_labels(train.labels[static_cast<std::size_t>(idx[i])],
                                                cfg.input_w, cfg.input_h, x0, y0, zw, zh,
