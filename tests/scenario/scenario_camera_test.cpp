@@ -151,13 +151,15 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
   EXPECT_TRUE(s.sensors.camera.enabled);
   EXPECT_FALSE(s.sensors.camera.label_boxes);
   // The detector as its mAP is measured: the far band zoomed 2x, no flip.
-  const a::CameraPerceptionConfig& cam = s.autonomy.perception.camera;
-  EXPECT_FALSE(cam.detector_flip_tta);
-  EXPECT_EQ(cam.detector_far_band_rows, 48);
-  EXPECT_EQ(cam.detector_far_band_zoom, 2.0);
-  EXPECT_EQ(cam.detector_far_band_context_px, 16);
-  EXPECT_EQ(cam.detector_far_band_blur_px, 0.0);
-  EXPECT_EQ(cam.detector_far_band_score_scale, 1.0);
+  auto expect_zoomed_band = [](const a::CameraPerceptionConfig& cam) {
+    EXPECT_EQ(cam.detector_far_band_rows, 48);
+    EXPECT_EQ(cam.detector_far_band_zoom, 2.0);
+    EXPECT_EQ(cam.detector_far_band_context_px, 16);
+    EXPECT_EQ(cam.detector_far_band_blur_px, 0.0);
+    EXPECT_EQ(cam.detector_far_band_score_scale, 1.0);
+  };
+  EXPECT_FALSE(s.autonomy.perception.camera.detector_flip_tta);
+  expect_zoomed_band(s.autonomy.perception.camera);
   // The resolved file reads back the same.
   sc::Scenario flipped = s;
   flipped.autonomy.perception.camera.detector_flip_tta = true;
@@ -165,13 +167,8 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
                                                SHARK_SOURCE_DIR "/scenarios");
   EXPECT_EQ(back.autonomy.perception.cones, a::ConeSource::Camera);
   EXPECT_TRUE(back.sensors.camera.enabled);
-  const a::CameraPerceptionConfig& bc = back.autonomy.perception.camera;
-  EXPECT_TRUE(bc.detector_flip_tta);
-  EXPECT_EQ(bc.detector_far_band_rows, 48);
-  EXPECT_EQ(bc.detector_far_band_zoom, 2.0);
-  EXPECT_EQ(bc.detector_far_band_context_px, 16);
-  EXPECT_EQ(bc.detector_far_band_blur_px, 0.0);
-  EXPECT_EQ(bc.detector_far_band_score_scale, 1.0);
+  EXPECT_TRUE(back.autonomy.perception.camera.detector_flip_tta);
+  expect_zoomed_band(back.autonomy.perception.camera);
   // The stack's default has no band pass.
   const a::CameraPerceptionConfig& def =
       library_scenario("full_stack_test_field").autonomy.perception.camera;

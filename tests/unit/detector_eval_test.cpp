@@ -284,6 +284,38 @@ TEST(DetectorEval, FullResolutionModelBeatsTheHalfResolutionOne) {
   EXPECT_GT(rf.all.found, rh.all.found);
 }
 
+// One rendered frame of held-out track 2,000,001 (a dataset folder `name`).
+autonomy::CameraImage one_frame(const std::string& name) {
+  const std::string data = tiny_dataset(name, 1, 1, 0, 2000001);
+  for (const auto& e : std::filesystem::directory_iterator(data + "/images"))
+    return render::read_png(e.path().string());
+  return {};
+}
+
+autonomy::CameraImage mirror_image(const autonomy::CameraImage& img) {
+  autonomy::CameraImage m = img;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x)
+      for (int c = 0; c < 3; ++c)
+        m.rgb[(static_cast<std::size_t>(y) * img.width + x) * 3 + c] =
+            img.rgb[(static_cast<std::size_t>(y) * img.width + (img.width - 1 - x)) * 3 + c];
+  return m;
+}
+
+// b, the boxes of the mirror image of a frame `width` px wide, are a's mirrored.
+void expect_mirrored(const std::vector<autonomy::ImageDetection>& a,
+                     const std::vector<autonomy::ImageDetection>& b, int width) {
+  ASSERT_GT(a.size(), 3u);
+  ASSERT_EQ(a.size(), b.size());
+  const double w1 = width - 1.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].cls, b[i].cls) << i;
+    EXPECT_NEAR(a[i].score, b[i].score, 1e-6) << i;
+    EXPECT_NEAR(a[i].left_px, w1 - b[i].right_px, 1e-6) << i;
+    EXPECT_NEAR(a[i].top_px, b[i].top_px, 1e-6) << i;
+  }
+}
+
 // Test-time flip (YoloDetectorConfig::flip_tta): the boxes of a frame's
 // mirror image are the frame's boxes mirrored (the two passes swap), and on
 // the check frames it stays above the full-resolution threshold.
@@ -295,28 +327,9 @@ TEST(DetectorEval, FlipTtaIsMirrorSymmetric) {
   const DetectorEvalResult r = eval_detector(det, check_frames());
   EXPECT_GE(r.map, kMinMapFullRes) << "mAP@0.5 " << r.map;
   // A rendered frame and its mirror image.
-  const std::string data = tiny_dataset("tta_data", 1, 1, 0, 2000001);
-  std::string png;
-  for (const auto& e : std::filesystem::directory_iterator(data + "/images"))
-    png = e.path().string();
-  ASSERT_FALSE(png.empty());
-  const autonomy::CameraImage img = render::read_png(png);
-  autonomy::CameraImage m = img;
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x)
-      for (int c = 0; c < 3; ++c)
-        m.rgb[(static_cast<std::size_t>(y) * img.width + x) * 3 + c] =
-            img.rgb[(static_cast<std::size_t>(y) * img.width + (img.width - 1 - x)) * 3 + c];
-  auto a = det.detect(img), b = det.detect(m);
-  ASSERT_GT(a.size(), 3u);
-  ASSERT_EQ(a.size(), b.size());
-  const double w1 = img.width - 1.0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].cls, b[i].cls) << i;
-    EXPECT_NEAR(a[i].score, b[i].score, 1e-6) << i;
-    EXPECT_NEAR(a[i].left_px, w1 - b[i].right_px, 1e-6) << i;
-    EXPECT_NEAR(a[i].top_px, b[i].top_px, 1e-6) << i;
-  }
+  const autonomy::CameraImage img = one_frame("tta_data");
+  ASSERT_GT(img.width, 0);
+  expect_mirrored(det.detect(img), det.detect(mirror_image(img)), img.width);
 }
 
 // The far band zoomed 2x (YoloDetectorConfig::far_band_zoom, as
@@ -356,12 +369,8 @@ TEST(DetectorEval, ZoomedBandFindsTheFarCones) {
   // The band's boxes are in full-frame pixels: their centres in the band's
   // rows (a box may reach a little past the rows the network saw, as YOLO
   // boxes past the frame's edges).
-  const autonomy::CameraImage img = render::read_png([] {
-    const std::string data = tiny_dataset("zoom_data", 1, 1, 0, 2000001);
-    for (const auto& e : std::filesystem::directory_iterator(data + "/images"))
-      return e.path().string();
-    return std::string();
-  }());
+  const autonomy::CameraImage img = one_frame("zoom_data");
+  ASSERT_GT(img.width, 0);
   const std::vector<autonomy::ImageDetection> band = zoom.detect_band(img, rz.roi_first_row);
   ASSERT_GT(band.size(), 2u);
   for (const autonomy::ImageDetection& d : band) {
@@ -380,30 +389,11 @@ TEST(DetectorEval, ZoomedBandFlipIsMirrorSymmetric) {
   dc.flip_tta = true;
   dc.far_band_flip = true;
   autonomy::YoloConeDetector det(kFullResModel, dc);
-  const std::string data = tiny_dataset("zoom_flip_data", 1, 1, 0, 2000001);
-  std::string png;
-  for (const auto& e : std::filesystem::directory_iterator(data + "/images"))
-    png = e.path().string();
-  ASSERT_FALSE(png.empty());
-  const autonomy::CameraImage img = render::read_png(png);
-  autonomy::CameraImage m = img;
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x)
-      for (int c = 0; c < 3; ++c)
-        m.rgb[(static_cast<std::size_t>(y) * img.width + x) * 3 + c] =
-            img.rgb[(static_cast<std::size_t>(y) * img.width + (img.width - 1 - x)) * 3 + c];
+  const autonomy::CameraImage img = one_frame("zoom_flip_data");
+  ASSERT_GT(img.width, 0);
   const int row = 200;
   ASSERT_GT(det.band_rows(img.width, img.height, row).second, 0);
-  auto a = det.detect_rows(img, row), b = det.detect_rows(m, row);
-  ASSERT_GT(a.size(), 3u);
-  ASSERT_EQ(a.size(), b.size());
-  const double w1 = img.width - 1.0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].cls, b[i].cls) << i;
-    EXPECT_NEAR(a[i].score, b[i].score, 1e-6) << i;
-    EXPECT_NEAR(a[i].left_px, w1 - b[i].right_px, 1e-6) << i;
-    EXPECT_NEAR(a[i].top_px, b[i].top_px, 1e-6) << i;
-  }
+  expect_mirrored(det.detect_rows(img, row), det.detect_rows(mirror_image(img), row), img.width);
 }
 
 }  // namespace
