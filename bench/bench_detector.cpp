@@ -67,11 +67,7 @@ void BM_DetectorFrameRoi(benchmark::State& state) {
   cfg.precision = static_cast<shark::autonomy::DetectorPrecision>(state.range(1));
   cfg.flip_tta = state.range(2) == 1;
   if (state.range(3) >= 2) {  // the zoomed far band, as camera_cones_test_field runs it
-    cfg.far_band_rows = 48;
-    cfg.far_band_context_px = 16;
-    cfg.far_band_zoom = 2.0;
-    cfg.far_band_blur_sigma_px = 0.0;
-    cfg.far_band_score_scale = 1.0;
+    cfg = shark::autonomy::with_zoomed_far_band(cfg);
     cfg.far_band_flip = state.range(3) == 3;
   }
   shark::autonomy::YoloConeDetector det(model_path(), cfg);

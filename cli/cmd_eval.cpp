@@ -326,11 +326,7 @@ int eval_detector(int argc, char** argv) {
       continue;
     }
     if (k == "--zoom-band") {  // the full-resolution network as camera_cones_test_field runs it
-      dc.far_band_rows = 48;
-      dc.far_band_context_px = 16;
-      dc.far_band_zoom = 2.0;
-      dc.far_band_blur_sigma_px = 0.0;
-      dc.far_band_score_scale = 1.0;
+      dc = autonomy::with_zoomed_far_band(dc);
       continue;
     }
     if (k == "--band-flip") {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "autonomy/motion.h"
+#include "autonomy/perception/vision/yolo_detector.h"
 #include "autonomy/stack.h"
 #include "scenarios/config_io.h"
 #include "scenarios/runner/runner.h"
@@ -152,11 +153,12 @@ TEST(CameraScenario, LoadsAndRejectsBadCameraSetups) {
   EXPECT_FALSE(s.sensors.camera.label_boxes);
   // The detector as its mAP is measured: the far band zoomed 2x, no flip.
   auto expect_zoomed_band = [](const a::CameraPerceptionConfig& cam) {
-    EXPECT_EQ(cam.detector_far_band_rows, 48);
-    EXPECT_EQ(cam.detector_far_band_zoom, 2.0);
-    EXPECT_EQ(cam.detector_far_band_context_px, 16);
-    EXPECT_EQ(cam.detector_far_band_blur_px, 0.0);
-    EXPECT_EQ(cam.detector_far_band_score_scale, 1.0);
+    const a::YoloDetectorConfig z = a::with_zoomed_far_band({});
+    EXPECT_EQ(cam.detector_far_band_rows, z.far_band_rows);
+    EXPECT_EQ(cam.detector_far_band_zoom, z.far_band_zoom);
+    EXPECT_EQ(cam.detector_far_band_context_px, z.far_band_context_px);
+    EXPECT_EQ(cam.detector_far_band_blur_px, z.far_band_blur_sigma_px);
+    EXPECT_EQ(cam.detector_far_band_score_scale, z.far_band_score_scale);
   };
   EXPECT_FALSE(s.autonomy.perception.camera.detector_flip_tta);
   expect_zoomed_band(s.autonomy.perception.camera);

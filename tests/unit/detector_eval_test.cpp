@@ -338,20 +338,11 @@ TEST(DetectorEval, FlipTtaIsMirrorSymmetric) {
 // the check frames the band finds far cones the frame's own pixels miss
 // (shipped weights: 39 of 39 beyond 20 m against 35; mAP@0.5 0.999 against
 // 0.989).
-autonomy::YoloDetectorConfig zoomed_band(autonomy::YoloDetectorConfig dc) {
-  dc.far_band_rows = 48;
-  dc.far_band_context_px = 16;
-  dc.far_band_zoom = 2.0;
-  dc.far_band_blur_sigma_px = 0.0;
-  dc.far_band_score_scale = 1.0;
-  return dc;
-}
-
 TEST(DetectorEval, ZoomedBandFindsTheFarCones) {
-  autonomy::YoloDetectorConfig unzoomed = zoomed_band(all_boxes());
+  autonomy::YoloDetectorConfig unzoomed = autonomy::with_zoomed_far_band(all_boxes());
   unzoomed.far_band_zoom = 1.0;
   autonomy::YoloConeDetector plain(kFullResModel, unzoomed),
-      zoom(kFullResModel, zoomed_band(all_boxes()));
+      zoom(kFullResModel, autonomy::with_zoomed_far_band(all_boxes()));
   const DetectorEvalResult rp = eval_detector(plain, check_frames());
   const DetectorEvalResult rz = eval_detector(zoom, check_frames());
   ASSERT_GT(rz.roi_first_row, 0);
@@ -385,7 +376,7 @@ TEST(DetectorEval, ZoomedBandFindsTheFarCones) {
 // The band's own flip (far_band_flip) with the main pass's (flip_tta): the
 // whole detector is then mirror symmetric, the band included.
 TEST(DetectorEval, ZoomedBandFlipIsMirrorSymmetric) {
-  autonomy::YoloDetectorConfig dc = zoomed_band(all_boxes());
+  autonomy::YoloDetectorConfig dc = autonomy::with_zoomed_far_band(all_boxes());
   dc.flip_tta = true;
   dc.far_band_flip = true;
   autonomy::YoloConeDetector det(kFullResModel, dc);

@@ -167,6 +167,18 @@ struct YoloDetectorConfig {
   double tta_fuse_iou = 0.95;
 };
 
+// c with the far band the full-resolution network was measured with (and
+// scenarios/camera_cones_test_field.yaml runs): contacts 48 rows below the
+// first row, zoom 2, context 16 px, no blur, scores as they are.
+inline YoloDetectorConfig with_zoomed_far_band(YoloDetectorConfig c) {
+  c.far_band_rows = 48;
+  c.far_band_context_px = 16;
+  c.far_band_zoom = 2.0;
+  c.far_band_blur_sigma_px = 0.0;
+  c.far_band_score_scale = 1.0;
+  return c;
+}
+
 inline constexpr int kYoloHeads = 2;  // strides 8 and 16
 inline constexpr int kYoloAnchorsPerHead = 3;
 inline constexpr double kYoloStrides[kYoloHeads] = {8.0, 16.0};  // [input px]
