@@ -42,8 +42,9 @@ autonomy:
       small_base_offset_m: 0.1451  # 0.114 x 4/pi
       big_base_offset_m: 0.1814    # 0.1425 x 4/pi
       # The far band (the rows of contacts beyond ~13 m) a second time,
-      # upsampled 2x, as the detector's mAP is measured (docs/camera.md):
-      # held-out mAP@0.5 0.929 -> 0.952 on 100 tracks; 11.3 ms a frame.
+      # upsampled 2x, as the detector's mAP is measured (docs/camera.md;
+      # autonomy::with_zoomed_far_band): held-out mAP@0.5 on 100 tracks 0.952,
+      # 0.905 without the band; 11.3 ms a frame against 5.9.
       detector_far_band_rows: 48
       detector_far_band_zoom: 2
       detector_far_band_context_px: 16

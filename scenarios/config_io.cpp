@@ -1286,7 +1286,7 @@ const Table<autonomy::CameraPerceptionConfig>& camera_perception_table() {
       integer("detector_far_band_rows", &C::detector_far_band_rows, 0, 480,
               "far band pass for contacts this many px below the first row (0: off)"),
       real("detector_far_band_zoom", &C::detector_far_band_zoom, 1.0, 4.0, "",
-           "the band upsampled this many times (a full-resolution network needs 2+)"),
+           "the band upsampled this many times (a network at the frame's size: > 1)"),
       integer("detector_far_band_context_px", &C::detector_far_band_context_px, 0, 480,
               "frame rows (px) the band pass also sees above and below"),
       real("detector_far_band_blur_px", &C::detector_far_band_blur_px, 0.0, 10.0, "px",

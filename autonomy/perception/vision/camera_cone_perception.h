@@ -57,14 +57,14 @@ struct CameraPerceptionConfig {
   // The YOLO detector's test-time flip (YoloDetectorConfig::flip_tta): twice
   // its CPU, and a box only one pass found keeps half its score.
   bool detector_flip_tta = false;
-  // The YOLO detector's far band (YoloDetectorConfig::far_band_*): rows
-  // below the first row (0: no band pass), the band's zoom, its context
-  // rows, blur and score scale.
-  int detector_far_band_rows = 0;
-  double detector_far_band_zoom = 1.0;
-  int detector_far_band_context_px = 32;
-  double detector_far_band_blur_px = 0.56;
-  double detector_far_band_score_scale = 0.6;
+  // The YOLO detector's far band (YoloDetectorConfig::far_band_*; its
+  // defaults): rows below the first row (0: no band pass), the band's zoom,
+  // its context rows, blur and score scale.
+  int detector_far_band_rows = YoloDetectorConfig{}.far_band_rows;
+  double detector_far_band_zoom = YoloDetectorConfig{}.far_band_zoom;
+  int detector_far_band_context_px = YoloDetectorConfig{}.far_band_context_px;
+  double detector_far_band_blur_px = YoloDetectorConfig{}.far_band_blur_sigma_px;
+  double detector_far_band_score_scale = YoloDetectorConfig{}.far_band_score_scale;
   ConeColourScheme scheme = ConeColourScheme::Fsac;  // class -> left/right
   double min_score = 0.5;                            // detections below are dropped (0..1)
   double max_range_m = 20.0;                         // [m] from the camera, on the ground
