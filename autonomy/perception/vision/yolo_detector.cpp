@@ -424,18 +424,15 @@ struct YoloConeDetector::Impl {
       cv::GaussianBlur(src, out, cv::Size(0, 0), cfg.far_band_blur_sigma_px);
     else
       src.copyTo(out);
-    // The zoomed band's size: the nearest multiples of the coarsest stride.
+    // The zoomed band's size: n x zoom rounded to whole cells of the coarsest
+    // stride, at least `least` px.
     constexpr int kStep = static_cast<int>(kStrides[kYoloHeads - 1]);
     const bool zoom = cfg.far_band_zoom > 1.0;
-    const int zw =
-        zoom ? std::max(
-                   kStep,
-                   static_cast<int>(std::lround(image.width * cfg.far_band_zoom / kStep)) * kStep)
-             : image.width;
-    const int zh =
-        zoom ? std::max(2 * kStep,
-                        static_cast<int>(std::lround(rows * cfg.far_band_zoom / kStep)) * kStep)
-             : rows;
+    auto zoomed = [&](int n, int least) {
+      if (!zoom) return n;
+      return std::max(least, static_cast<int>(std::lround(n * cfg.far_band_zoom / kStep)) * kStep);
+    };
+    const int zw = zoomed(image.width, kStep), zh = zoomed(rows, 2 * kStep);
     std::uint8_t* px = band_px.data();
     if (zoom) {
       zoom_px.resize(static_cast<std::size_t>(zw) * zh * 3);
