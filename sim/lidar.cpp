@@ -44,10 +44,13 @@
 // Tracing", Eurographics 1987) only over the part of its path that is below
 // the tallest cone and before the ground hit; it stops at the first cell whose
 // exit lies beyond the nearest hit found. With a level mount the rays of a
-// column share one walk (see ColumnWalk). The walks only choose which cones
-// a ray is tested against (always a superset of those it can hit), so they
-// change speed, not a bit of a scan. The grid is rebuilt when any cone's
-// position differs from the stored one (checked once per step or cast).
+// column share one pick of the cones near the column's line, found by
+// azimuth (see Fan) instead of the grid. Both only choose which cones a ray
+// is tested against (always a superset of those it can hit), and a cone's
+// test gives the same result whatever was tested before it, so they change
+// speed, not a bit of a scan. The grid and the fan are rebuilt when any
+// cone's position differs from the stored one (checked once per step or
+// cast).
 #include "sim/lidar.h"
 
 #include <algorithm>
@@ -266,6 +269,7 @@ struct LidarSim::Impl {
   double col_dt = 0.0;
   std::vector<double> ch_cos, ch_sin;    // per channel
   std::vector<double> col_cos, col_sin;  // per column
+  std::vector<double> col_az;            // per column: its azimuth a_k
   double mount_r[9] = {};                // mount attitude, row-major
   double half_div = 0.0;
 
@@ -285,37 +289,39 @@ struct LidarSim::Impl {
   std::vector<ConeRec> cell_cones;
   std::vector<ConeRec> recs;
 
-  // The cells along one column's horizontal line. With a level mount every
-  // channel of a column has the same horizontal direction, so the grid walk
-  // (Amanatides & Woo 1987) is done once per column, lazily as far as the
-  // channels need, instead of once per ray. Distances are horizontal (rho).
-  // Only cells holding cones are kept (most are empty), each with the exit
-  // of the cell before it: a ray stops where it would have stopped walking
-  // every cell (the stop test is monotone in rho, so testing the last empty
-  // cell before a kept one stands for all of them).
-  // Each kept cell also says which of its cones come within their bound of
-  // the column's line at all: the per-ray test (dist2 > bound2) would
-  // reject the others for every channel (the margin covers the rounding of
-  // the per-ray direction), so they are skipped without changing a bit.
-  // A cell none of whose cones comes near is not kept at all: it would test
-  // nothing, and where a ray stops at it, it stops at the next kept cell's
-  // first test (that cell's prev_exit_rho is at least this one's exit).
-  struct Span {
-    std::uint32_t cell;
-    double exit_rho;       // where the line leaves the cell
-    double prev_exit_rho;  // where it left the cell before (-inf: the first cell)
-    std::uint64_t near;    // bit j: the cell's j-th cone may be hit (past 63: always tested)
+  // The cones a column's rays can reach. With a level mount every channel
+  // of a column has the same horizontal direction u, so the cones whose
+  // footprint bound comes within reach of the column's line are picked once
+  // per column, not once per ray. They are found through the fan: the cones
+  // within the sensor's range, listed by the azimuth buckets their bound
+  // covers as seen from the fan's origin widened by the origin's slack (the
+  // car moves during a revolution; the fan is rebuilt when the sensor has
+  // moved farther than that, or a cone moved). A column's candidates are
+  // the bucket's cones whose bound the column's line passes through, ahead
+  // of the origin, sorted by where the line enters the bound; a ray tests
+  // them in that order and stops at the first that starts beyond its end or
+  // its nearest hit. The picking only chooses which cones a ray is tested
+  // against (a superset of those it can hit), and cone_hit's result does
+  // not depend on the order of the tests, so the rays' results are those of
+  // the ray-by-ray grid walk (cone_hits; the test
+  // LidarScan.ColumnWalkFindsWhatEachRayFinds).
+  static constexpr int kFanBuckets = 1024;
+  static constexpr double kFanSlackM = 1.5;
+  struct Fan {
+    bool valid = false;
+    double ox = 0.0, oy = 0.0;         // the origin it was built for
+    std::vector<std::uint32_t> start;  // bucket b's cones: idx[start[b] .. start[b + 1])
+    std::vector<std::uint32_t> idx;    // into recs
+    std::vector<std::int32_t> span;    // scratch: each rec's first and last bucket
   };
-  struct ColumnWalk {
-    bool done = false;
-    double entry_rho = 0.0;  // where the line enters the grid box
-    int ix = 0, iy = 0, step_x = 0, step_y = 0;
-    double tmx = kInf, tmy = kInf, tdx = kInf, tdy = kInf;
-    double last_exit = -kInf;                       // exit of the last cell walked (kept or not)
-    double ox = 0.0, oy = 0.0, ux = 0.0, uy = 0.0;  // the line
-    std::vector<Span> spans;                        // the cells with cones, in order
+  mutable Fan fan;
+  struct Candidate {
+    double rho_in, rho_out;  // where the column's line enters and leaves the cone's bound
+    std::uint32_t rec;
   };
-  mutable ColumnWalk walk;
+  mutable std::vector<Candidate> column;           // the current column's, by rho_in
+  mutable std::vector<std::uint32_t> column_fill;  // build_fan's scratch
+  double bound[2] = {0.0, 0.0};                    // sqrt(shapes[i].bound2)
   // ground_hit's plane result per channel for the last (h0, hd) it saw.
   // With it the ray's entry below the cone tops (below_cone_tops' ta) and
   // the intensity of that ground hit, as emitted when nothing nearer is hit.
@@ -323,8 +329,13 @@ struct LidarSim::Impl {
     double h0 = std::numeric_limits<double>::quiet_NaN(), hd = 0.0, t = 0.0, cos_inc = 0.0;
     double ta = 0.0;
     float intensity = 0.0f;
+    // How far the ray goes horizontally before the plane (or the range
+    // limit), widened for the rounding of its direction.
+    double rho_hi = 0.0;
   };
   mutable std::vector<PlaneMemo> plane_memo;
+  mutable double reach_h0 = std::numeric_limits<double>::quiet_NaN();  // plane_reach's last h0
+  mutable double reach_rho = 0.0;                                      // ... and its result
   bool level_mount = false;  // mount without roll and pitch
   // Level mount on level ground (no slope): a channel's world direction has
   // the z component mount_r[8] sin(e) whatever the column (the mount's zero
@@ -347,6 +358,7 @@ struct LidarSim::Impl {
     std::int64_t cur_rev = -1;
     bool cur_full = false;  // the current revolution began at column 0
     double rev_pose[3] = {0.0, 0.0, 0.0};
+    double rev_cos = 1.0, rev_sin = 0.0;  // of rev_pose's yaw
     autonomy::LidarScan cur;
     bool have_last = false;
     autonomy::LidarScan last_good;
@@ -374,6 +386,7 @@ struct LidarSim::Impl {
     plane_memo.resize(static_cast<std::size_t>(channels));
     for (int k = 0; k < columns; ++k) {
       const double a = kPi - 2.0 * kPi * k / static_cast<double>(columns);
+      col_az.push_back(a);
       col_cos.push_back(std::cos(a));
       col_sin.push_back(std::sin(a));
     }
@@ -408,6 +421,7 @@ struct LidarSim::Impl {
     const double margin = half_div * cfg.max_range_m;
     shapes[0] = ShapeK(kSmallCone, margin);
     shapes[1] = ShapeK(kBigCone, margin);
+    for (int i = 0; i < 2; ++i) bound[i] = std::sqrt(shapes[i].bound2);
     und_a = scene.ground.undulation_amplitude_m;
     und_w = 2.0 * kPi / scene.ground.undulation_wavelength_m;
     plane_inv_norm = 1.0 / std::sqrt(scene.ground.slope_x * scene.ground.slope_x +
@@ -433,6 +447,7 @@ struct LidarSim::Impl {
   }
 
   void rebuild(const std::vector<ConeStatus>& cones) {
+    fan.valid = false;
     cache_xy.resize(2 * cones.size());
     cache_role.resize(cones.size());
     recs.clear();
@@ -630,6 +645,10 @@ struct LidarSim::Impl {
       cap = cap && zlo <= s.z1 && zhi >= s.z1;
       plate = zlo <= s.plate_h;
     }
+    // The ray meets the cone itself (whether nearer than best or not): then
+    // it has no silhouette return from it. So a cone's effect on best does
+    // not depend on which cones were tested before it.
+    bool solid = false;
     const double t_before = best.t;
 
     // Body: (px + t dx)^2 + (py + t dy)^2 = k^2 (apex - pz - t dz)^2, z0 <= z <= z1.
@@ -651,9 +670,11 @@ struct LidarSim::Impl {
       roots[0] = -qc / qb;
     }
     for (double t : roots) {
-      if (!(t > kTEps && t < best.t)) continue;
+      if (!(t > kTEps && t < kInf)) continue;  // (kInf: no root)
       const double z = pz + t * dz;
       if (z < s.z0 || z > s.z1) continue;
+      solid = true;
+      if (!(t < best.t)) break;
       const double hx = px + t * dx, hy = py + t * dy;
       const double rho = std::sqrt(hx * hx + hy * hy);
       const double cosi =
@@ -666,10 +687,12 @@ struct LidarSim::Impl {
     // Flat top.
     if (cap) {
       const double t = (s.z1 - pz) / dz;
-      if (t > kTEps && t < best.t) {
+      if (t > kTEps) {
         const double hx = px + t * dx, hy = py + t * dy;
-        if (hx * hx + hy * hy <= s.r1 * s.r1)
-          best = {t, std::abs(dz), scene.cone_reflectivity, 1.0};
+        if (hx * hx + hy * hy <= s.r1 * s.r1) {
+          solid = true;
+          if (t < best.t) best = {t, std::abs(dz), scene.cone_reflectivity, 1.0};
+        }
       }
     }
     // Base plate: slab test on [-half, half]^2 x [0, plate_h].
@@ -694,9 +717,12 @@ struct LidarSim::Impl {
         tf = std::min(tf, t1);
         miss = tn > tf;
       }
-      if (!miss && axis >= 0 && tn > kTEps && tn < best.t)
-        best = {tn, std::abs(r.d[axis]), scene.cone_reflectivity, 1.0};
+      if (!miss && axis >= 0 && tn > kTEps) {
+        solid = true;
+        if (tn < best.t) best = {tn, std::abs(r.d[axis]), scene.cone_reflectivity, 1.0};
+      }
     }
+    (void)solid;
     if (best.t < t_before || half_div == 0.0 || r.d2 <= 1e-18) return;
     // Near miss inside the beam footprint: a return from the silhouette.
     const double tc = -b * r.inv_d2;
@@ -725,49 +751,33 @@ struct LidarSim::Impl {
     return true;
   }
 
-  // cone_hits along the current column walk (level mount). No clip to the
-  // grid's box: the spans lie inside it, and a wider [rho_a, rho_b] only
-  // tests more cells, never fewer (the stops are conservative).
-  void walk_cone_hits(Ray& r, double h0, double hd, HitInfo& best) const {
-    double ta = 0.0, tb = best.t;
-    if (!below_cone_tops(h0, hd, ta, tb)) return;
-    walk_cone_hits_in(r, ta, tb, best);
-  }
-
-  // The same for the part [ta, tb] of the ray below the cone tops.
-  void walk_cone_hits_in(Ray& r, double ta, double tb, HitInfo& best) const {
+  // cone_hits over the current column's candidates (level mount), for the
+  // part [ta, tb] of the ray below the cone tops.
+  void column_cone_hits_in(Ray& r, double ta, double tb, HitInfo& best) const {
+    if (column.empty()) return;
     const double len = std::sqrt(r.d2);
     const double rho_a = ta * len, rho_b = tb * len;
-    if (!walk.done && walk.last_exit < rho_b) extend_walk(rho_b);
     bool ready = false;
-    // The spans leaving before rho_a are skipped by a binary search
-    // (exit_rho never decreases along the walk), as the loop's first test
-    // would skip them one by one.
-    const auto first =
-        std::partition_point(walk.spans.begin(), walk.spans.end(),
-                             [rho_a](const Span& sp) { return sp.exit_rho <= rho_a; });
-    for (auto it = first; it != walk.spans.end(); ++it) {
-      const Span& sp = *it;
-      // The empty cells before this one: a walk over them would have
-      // stopped at the last one entered (past rho_a).
-      const double pe = sp.prev_exit_rho;
-      if (pe > rho_a && (best.t * len <= pe || pe >= rho_b)) break;
-      if (sp.near != 0) {
-        if (!ready) {
-          // The inverses once a cone is in reach (most rays pass none).
-          r.inv_d[0] = 1.0 / r.d[0];
-          r.inv_d[1] = 1.0 / r.d[1];
-          r.inv_d2 = r.d2 > 1e-18 ? 1.0 / r.d2 : 0.0;
-          r.inv_len2 = std::sqrt(r.inv_d2);
-          r.inv_d[2] = 1.0 / r.d[2];
-          ready = true;
-        }
-        const std::uint32_t j0 = cell_start[sp.cell], e = cell_start[sp.cell + 1];
-        for (std::uint32_t j = j0; j < e; ++j)
-          if (j - j0 >= 63 || (sp.near >> (j - j0)) & 1u) cone_hit(cell_cones[j], r, best);
+    for (const Candidate& c : column) {
+      if (c.rho_in >= rho_b || c.rho_in >= best.t * len) break;
+      if (c.rho_out <= rho_a) continue;
+      if (!ready) {
+        // The inverses once a cone is in reach (most rays pass none).
+        r.inv_d[0] = 1.0 / r.d[0];
+        r.inv_d[1] = 1.0 / r.d[1];
+        r.inv_d2 = r.d2 > 1e-18 ? 1.0 / r.d2 : 0.0;
+        r.inv_len2 = std::sqrt(r.inv_d2);
+        r.inv_d[2] = 1.0 / r.d[2];
+        ready = true;
       }
-      if (best.t * len <= sp.exit_rho || sp.exit_rho >= rho_b) break;
+      cone_hit(recs[c.rec], r, best);
     }
+  }
+
+  void column_cone_hits(Ray& r, double h0, double hd, HitInfo& best) const {
+    double ta = 0.0, tb = best.t;
+    if (!below_cone_tops(h0, hd, ta, tb)) return;
+    column_cone_hits_in(r, ta, tb, best);
   }
 
   void cone_hits(Ray& r, double h0, double hd, HitInfo& best) const {
@@ -833,100 +843,76 @@ struct LidarSim::Impl {
     }
   }
 
-  // Starts the column walk from (ox, oy) along the unit direction (ux, uy).
-  void begin_walk(double ox, double oy, double ux, double uy) const {
-    ColumnWalk& w = walk;
-    w.done = false;
-    w.last_exit = -kInf;
-    w.ox = ox;
-    w.oy = oy;
-    w.ux = ux;
-    w.uy = uy;
-    w.spans.clear();
-    double ra = 0.0, rb = kInf;
-    const double g0[2] = {gx0, gy0}, g1[2] = {gx1, gy1}, o[2] = {ox, oy}, u[2] = {ux, uy};
-    for (int i = 0; i < 2; ++i) {
-      if (std::abs(u[i]) < 1e-15) {
-        if (o[i] < g0[i] || o[i] >= g1[i]) w.done = true;
-        continue;
+  // The fan for the origin (ox, oy): each cone within the sensor's range
+  // (plus its bound and the slack) in the azimuth buckets that its bound,
+  // widened by the slack, covers as seen from there.
+  void build_fan(double ox, double oy) const {
+    Fan& f = fan;
+    f.valid = true;
+    f.ox = ox;
+    f.oy = oy;
+    f.start.assign(kFanBuckets + 1, 0);
+    f.span.assign(2 * recs.size(), 0);
+    const double reach = cfg.max_range_m + kFanSlackM;
+    const double per_rad = kFanBuckets / (2.0 * kPi);
+    for (std::size_t i = 0; i < recs.size(); ++i) {
+      const ConeRec& c = recs[i];
+      const double dx = c.x - ox, dy = c.y - oy;
+      const double d = std::sqrt(dx * dx + dy * dy);
+      const double w = bound[c.shape] + kFanSlackM;
+      std::int32_t b0 = 0, b1 = kFanBuckets - 1;
+      if (d > reach + w) {
+        b0 = 1, b1 = 0;  // out of range: no bucket
+      } else if (d > w) {
+        // 1e-6 rad covers the rounding of the column's azimuth.
+        const double th = std::atan2(dy, dx), half = std::asin(w / d) + 1e-6;
+        b0 = static_cast<std::int32_t>(std::floor((th - half + kPi) * per_rad));
+        b1 = static_cast<std::int32_t>(std::floor((th + half + kPi) * per_rad));
+        if (b1 - b0 >= kFanBuckets) b0 = 0, b1 = kFanBuckets - 1;
       }
-      double t0 = (g0[i] - o[i]) / u[i], t1 = (g1[i] - o[i]) / u[i];
-      if (t0 > t1) std::swap(t0, t1);
-      ra = std::max(ra, t0);
-      rb = std::min(rb, t1);
+      f.span[2 * i] = b0;
+      f.span[2 * i + 1] = b1;
+      for (std::int32_t b = b0; b <= b1; ++b)
+        ++f.start[static_cast<std::size_t>((b % kFanBuckets + kFanBuckets) % kFanBuckets) + 1];
     }
-    if (!(ra <= rb) || nx == 0) {
-      w.done = true;
-      return;
-    }
-    w.entry_rho = ra;
-    w.ix = std::clamp(static_cast<int>(std::floor((ox + ra * ux - gx0) * inv_cs)), 0, nx - 1);
-    w.iy = std::clamp(static_cast<int>(std::floor((oy + ra * uy - gy0) * inv_cs)), 0, ny - 1);
-    w.step_x = w.step_y = 0;
-    w.tmx = w.tmy = w.tdx = w.tdy = kInf;
-    if (std::abs(ux) >= 1e-15) {
-      w.step_x = ux > 0.0 ? 1 : -1;
-      w.tmx = (gx0 + (w.ix + (ux > 0.0 ? 1 : 0)) * cs - ox) / ux;
-      w.tdx = cs / std::abs(ux);
-    }
-    if (std::abs(uy) >= 1e-15) {
-      w.step_y = uy > 0.0 ? 1 : -1;
-      w.tmy = (gy0 + (w.iy + (uy > 0.0 ? 1 : 0)) * cs - oy) / uy;
-      w.tdy = cs / std::abs(uy);
-    }
+    for (int b = 0; b < kFanBuckets; ++b) f.start[b + 1] += f.start[b];
+    f.idx.resize(f.start[kFanBuckets]);
+    std::vector<std::uint32_t>& fill = column_fill;
+    fill.assign(f.start.begin(), f.start.end() - 1);
+    for (std::size_t i = 0; i < recs.size(); ++i)
+      for (std::int32_t b = f.span[2 * i]; b <= f.span[2 * i + 1]; ++b)
+        f.idx[fill[static_cast<std::size_t>((b % kFanBuckets + kFanBuckets) % kFanBuckets)]++] =
+            static_cast<std::uint32_t>(i);
   }
 
-  // Which cones of a cell come within their bound of the column's line
-  // (distance of the centre from the line through the origin; see Span).
-  std::uint64_t near_mask(std::uint32_t cell) const {
-    const ColumnWalk& w = walk;
-    std::uint64_t m = 0;
-    const std::uint32_t j0 = cell_start[cell], e = cell_start[cell + 1];
-    for (std::uint32_t j = j0; j < e; ++j) {
-      if (j - j0 >= 63) {
-        m |= ~std::uint64_t{0} << 63;
-        break;
-      }
-      const ConeRec& c = cell_cones[j];
-      const double px = w.ox - c.x, py = w.oy - c.y;
-      const double b = px * w.ux + py * w.uy;
+  // The candidates of the column from (ox, oy) along the unit horizontal
+  // direction (ux, uy) at azimuth az (the same direction as an angle) that
+  // the line enters before rho_limit.
+  void pick_column(double ox, double oy, double ux, double uy, double az, double rho_limit) const {
+    column.clear();
+    if (recs.empty()) return;
+    if (!fan.valid ||
+        (ox - fan.ox) * (ox - fan.ox) + (oy - fan.oy) * (oy - fan.oy) > kFanSlackM * kFanSlackM)
+      build_fan(ox, oy);
+    const int b =
+        std::clamp(static_cast<int>(std::floor((wrap(az) + kPi) * (kFanBuckets / (2.0 * kPi)))), 0,
+                   kFanBuckets - 1);
+    for (std::uint32_t j = fan.start[b], e = fan.start[b + 1]; j < e; ++j) {
+      const std::uint32_t i = fan.idx[j];
+      const ConeRec& c = recs[i];
+      const double px = ox - c.x, py = oy - c.y;
+      const double bb = px * ux + py * uy;
       const double cc = px * px + py * py;
-      if (cc - b * b <= shapes[c.shape].bound2 + 1e-9 * (1.0 + cc))
-        m |= std::uint64_t{1} << (j - j0);
+      // The line's distance from the centre within the bound (as cone_hit's
+      // first test, with room for the rounding of the per-ray direction).
+      if (cc - bb * bb > shapes[c.shape].bound2 + 1e-9 * (1.0 + cc)) continue;
+      const double s = -bb, rb = bound[c.shape] + 1e-9 * (1.0 + s);
+      if (s + rb <= 0.0 || s - rb >= rho_limit) continue;  // behind the origin or out of reach
+      Candidate cand{s - rb, s + rb, i};
+      auto it = column.end();
+      while (it != column.begin() && std::prev(it)->rho_in > cand.rho_in) --it;
+      column.insert(it, cand);
     }
-    return m;
-  }
-
-  // Walks on until the spans reach rho (or the grid ends).
-  [[gnu::noinline]] void extend_walk(double rho) const {
-    ColumnWalk& w = walk;
-    // The state in locals (the spans' push_back would make the compiler
-    // reload it from memory every step), written back at the end.
-    int ix = w.ix, iy = w.iy;
-    double tmx = w.tmx, tmy = w.tmy, last_exit = w.last_exit;
-    bool done = w.done;
-    while (!done && last_exit < rho) {
-      const auto cell = static_cast<std::uint32_t>(static_cast<std::size_t>(iy) * nx + ix);
-      const double t_exit = std::min(tmx, tmy);
-      if (cell_start[cell] != cell_start[cell + 1]) {
-        const std::uint64_t near = near_mask(cell);
-        if (near != 0) w.spans.push_back({cell, t_exit, last_exit, near});
-      }
-      last_exit = t_exit;
-      // One step in x or in y, chosen without a branch (the same numbers).
-      const bool in_x = tmx < tmy;
-      ix += in_x ? w.step_x : 0;
-      iy += in_x ? 0 : w.step_y;
-      tmx += in_x ? w.tdx : 0.0;
-      tmy += in_x ? 0.0 : w.tdy;
-      done = ix < 0 || ix >= nx || iy < 0 || iy >= ny;
-    }
-    w.ix = ix;
-    w.iy = iy;
-    w.tmx = tmx;
-    w.tmy = tmy;
-    w.last_exit = last_exit;
-    w.done = done;
   }
 
   // First hit of a unit-direction ray before tmax.
@@ -953,10 +939,41 @@ struct LidarSim::Impl {
 
   // ---- Firing ------------------------------------------------------------
 
-  // Fires column k from car pose (x, y, yaw) into scan.
-  void fire_column(int k, const double pose[3], float time_offset, double sigma, Rng& rng,
-                   autonomy::LidarScan& scan) const {
-    const double c = std::cos(pose[2]), s = std::sin(pose[2]);
+  // How far (horizontally) the low channels reach on the plane from height
+  // h0 above it, their memos filled (level mount on a flat plane, flat_dz
+  // set); with room for the rounding of a ray's horizontal length.
+  double plane_reach(double h0) const {
+    if (reach_h0 == h0) return reach_rho;
+    double rho = 0.0;
+    for (const int ch : low_channels) {
+      const PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
+      const double hd = flat_dz[static_cast<std::size_t>(ch)];
+      if (!(mm.h0 == h0 && mm.hd == hd)) fill_memo(ch, h0, hd);
+      rho = std::max(rho, mm.rho_hi);
+    }
+    reach_h0 = h0;
+    reach_rho = rho;
+    return reach_rho;
+  }
+
+  // The plane hit of a ray from height h0 above the plane at height rate
+  // hd < 0 (h0 >= 0), into a channel's memo.
+  void fill_memo(int ch, double h0, double hd) const {
+    PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
+    mm = {h0, hd, h0 / -hd, std::abs(hd) * plane_inv_norm, 0.0, 0.0f, 0.0};
+    double tb = kInf;
+    below_cone_tops(h0, hd, mm.ta, tb);  // hd < 0: sets ta only
+    mm.intensity =
+        static_cast<float>(intensity(HitInfo{mm.t, mm.cos_inc, scene.ground.reflectivity, 1.0}));
+    mm.rho_hi =
+        std::min(mm.t, cfg.max_range_m) * ch_cos[static_cast<std::size_t>(ch)] * (1.0 + 1e-9) +
+        1e-9;
+  }
+
+  // Fires column k from car pose (x, y, yaw) into scan; c and s are cos and
+  // sin of the yaw.
+  void fire_column(int k, const double pose[3], double c, double s, float time_offset, double sigma,
+                   Rng& rng, autonomy::LidarScan& scan) const {
     const auto& m = cfg.mount;
     const double o[3] = {pose[0] + c * m.x_m - s * m.y_m, pose[1] + s * m.x_m + c * m.y_m,
                          scene.ground.height(pose[0], pose[1]) + m.z_m};
@@ -974,11 +991,13 @@ struct LidarSim::Impl {
     const double ca = col_cos[static_cast<std::size_t>(k)];
     const double sa = col_sin[static_cast<std::size_t>(k)];
     const double p_drop = cfg.dropout_probability;
+    // The column's range noise: its own short stream, seeded by one draw.
+    SplitMix64 noise(sigma > 0.0 ? rng.next_u64() : 0);
     HitInfo hit;
     // One ray's return into scan (after the hit: noise, range gate).
     auto emit = [&](int ch, const double ds[3], float inten) {
       double range = hit.t;
-      if (sigma > 0.0) range += sigma * rng.normal();
+      if (sigma > 0.0) range += sigma * noise.normal();
       if (range < cfg.min_range_m || range > cfg.max_range_m) return;
       autonomy::LidarPoint p;
       p.x_m = static_cast<float>(range * ds[0]);
@@ -1008,12 +1027,11 @@ struct LidarSim::Impl {
       return;
     }
     // Level mount: the world direction of every channel is cos(e) * (ux,
-    // uy, 0) + (0, 0, sin e), so the column shares one grid walk, and the
+    // uy, 0) + (0, 0, sin e), so the column shares one pick of cones, and the
     // ray's height above the ground plane starts at the same h0. The numbers
     // are those of cast_ray (same expressions, same order).
     const double ux = rw[0] * ca + rw[1] * sa, uy = rw[3] * ca + rw[4] * sa;
     const double n = std::sqrt(ux * ux + uy * uy);
-    begin_walk(o[0], o[1], ux / n, uy / n);
     const GroundConfig& g = scene.ground;
     const double h0 = o[2] - (g.slope_x * o[0] + g.slope_y * o[1]);
     const bool no_boxes = boxes.empty();
@@ -1022,6 +1040,30 @@ struct LidarSim::Impl {
     // With no draws to make and the rising channels skipped, only the
     // others are visited.
     const bool only_low = !(p_drop > 0.0) && skip_rising;
+    // Only the low channels on the plane: none goes farther (horizontally)
+    // than the farthest of their plane hits, so the cones starting beyond
+    // it are no candidates (a ray tests none past its end); plane_reach
+    // fills the channels' memos.
+    const bool plane_only = only_low && und_a == 0.0 && !flat_dz.empty();
+    pick_column(o[0], o[1], ux / n, uy / n, pose[2] + cfg.mount.yaw_rad + col_az[k],
+                plane_only ? plane_reach(h0) : kInf);
+    if (plane_only && column.empty()) {
+      // Nothing but the plane within reach of the column, which every low
+      // channel hits (hd < 0 below a sensor above the cones): the return of
+      // each is its memo's, as the loop below would find it.
+      for (const int ch : low_channels) {
+        const PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
+        const double hd = flat_dz[static_cast<std::size_t>(ch)];
+        if (!(mm.h0 == h0 && mm.hd == hd)) fill_memo(ch, h0, hd);
+        if (!(mm.t < tmax)) continue;
+        const double ds[3] = {ch_cos[static_cast<std::size_t>(ch)] * ca,
+                              ch_cos[static_cast<std::size_t>(ch)] * sa,
+                              ch_sin[static_cast<std::size_t>(ch)]};
+        hit.t = mm.t;
+        emit(ch, ds, mm.intensity);
+      }
+      return;
+    }
     const int n_list = only_low ? static_cast<int>(low_channels.size()) : channels;
     for (int li = 0; li < n_list; ++li) {
       const int ch = only_low ? low_channels[static_cast<std::size_t>(li)] : li;
@@ -1052,14 +1094,8 @@ struct LidarSim::Impl {
         // The plane: on flat ground h0 and hd repeat column after column,
         // so the last divisions of the channel are reused when they do.
         if (!(h0 < 0.0 || hd >= 0.0)) {
-          auto& mm = plane_memo[static_cast<std::size_t>(ch)];
-          if (!(mm.h0 == h0 && mm.hd == hd)) {
-            mm = {h0, hd, h0 / -hd, std::abs(hd) * plane_inv_norm, 0.0, 0.0f};
-            double tb = kInf;
-            below_cone_tops(h0, hd, mm.ta, tb);  // hd < 0: sets ta only
-            mm.intensity =
-                static_cast<float>(intensity(HitInfo{mm.t, mm.cos_inc, g.reflectivity, 1.0}));
-          }
+          const PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
+          if (!(mm.h0 == h0 && mm.hd == hd)) fill_memo(ch, h0, hd);
           if (mm.t < hit.t) hit = {mm.t, mm.cos_inc, g.reflectivity, 1.0};
           plane = &mm;
         }
@@ -1068,9 +1104,9 @@ struct LidarSim::Impl {
       }
       if (!no_boxes) box_hits(r, hit);
       if (plane)
-        walk_cone_hits_in(r, plane->ta, hit.t, hit);
+        column_cone_hits_in(r, plane->ta, hit.t, hit);
       else
-        walk_cone_hits(r, h0, hd, hit);
+        column_cone_hits(r, h0, hd, hit);
       if (!(hit.t < tmax)) continue;
       // Every hit replaces a farther one: still at the plane's range, the
       // hit is the plane's.
@@ -1124,6 +1160,15 @@ struct LidarSim::Impl {
     }
     sync(world);
     const double span = t - rv.t_prev;
+    // The yaw's change over the step, and cos and sin of the yaw at its
+    // start (once the step fires a column): a column's yaw is the start's
+    // turned by its share of the change, whose cos and sin are short series
+    // (a step turns the car by far less than 0.01 rad; one sincos a step
+    // instead of one a column).
+    const double dyaw = wrap(pose[2] - rv.prev_pose[2]);
+    const bool small_turn = std::abs(dyaw) <= 0.01;
+    double cy0 = 1.0, sy0 = 0.0;
+    bool have_cs0 = false;
     while (span > 0.0) {
       const double tg = static_cast<double>(rv.next_col) * col_dt;
       if (tg > t + 1e-12) break;
@@ -1132,7 +1177,7 @@ struct LidarSim::Impl {
       const double a = std::clamp((tg - rv.t_prev) / span, 0.0, 1.0);
       const double p[3] = {rv.prev_pose[0] + a * (pose[0] - rv.prev_pose[0]),
                            rv.prev_pose[1] + a * (pose[1] - rv.prev_pose[1]),
-                           rv.prev_pose[2] + a * wrap(pose[2] - rv.prev_pose[2])};
+                           rv.prev_pose[2] + a * dyaw};
       if (rev != rv.cur_rev) {
         rv.cur_rev = rev;
         rv.cur_full = k == 0;
@@ -1141,9 +1186,31 @@ struct LidarSim::Impl {
                               static_cast<std::size_t>(channels));
         rv.cur.stamp_s = static_cast<double>(rev * columns) * col_dt;
         std::copy(p, p + 3, rv.rev_pose);
+        rv.rev_cos = std::cos(p[2]);
+        rv.rev_sin = std::sin(p[2]);
+      }
+      double c = rv.rev_cos, sn = rv.rev_sin;
+      if (cfg.motion_distortion) {
+        if (small_turn) {
+          if (!have_cs0) {
+            cy0 = std::cos(rv.prev_pose[2]);
+            sy0 = std::sin(rv.prev_pose[2]);
+            have_cs0 = true;
+          }
+          // Taylor series to d^6 and d^7: the first terms left out are below
+          // 1e-20 for |d| <= 0.01.
+          const double d = a * dyaw, d2 = d * d;
+          const double cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)));
+          const double sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0))));
+          c = cy0 * cd - sy0 * sd;
+          sn = sy0 * cd + cy0 * sd;
+        } else {
+          c = std::cos(p[2]);
+          sn = std::sin(p[2]);
+        }
       }
       const double sigma = cfg.range_noise_m * cfg.faults.noise_scale(tg);
-      fire_column(k, cfg.motion_distortion ? p : rv.rev_pose,
+      fire_column(k, cfg.motion_distortion ? p : rv.rev_pose, c, sn,
                   static_cast<float>(tg - rv.cur.stamp_s), sigma, rng, rv.cur);
       ++rv.next_col;
       if (k == columns - 1) {
@@ -1193,9 +1260,10 @@ autonomy::LidarScan LidarSim::scan_now(const World& world, Rng& rng) const {
                       static_cast<std::size_t>(impl_->channels));
   const VehicleState& v = world.vehicle();
   const double pose[3] = {v.x_m, v.y_m, v.yaw_rad};
+  const double c = std::cos(pose[2]), s = std::sin(pose[2]);
   for (int k = 0; k < impl_->columns; ++k)
-    impl_->fire_column(k, pose, static_cast<float>(k * impl_->col_dt), cfg_.range_noise_m, rng,
-                       scan);
+    impl_->fire_column(k, pose, c, s, static_cast<float>(k * impl_->col_dt), cfg_.range_noise_m,
+                       rng, scan);
   return scan;
 }
 

@@ -220,9 +220,10 @@ struct LidarOdometry::Impl {
       if (r2 < rmin2 || r2 > rmax2) continue;
       Eigen::Vector3f b = mount_r * s + mount_t;
       if (deskew && std::isfinite(p.time_offset_s) && p.time_offset_s > 0.0f) {
-        const Eigen::Vector3d q = integrate_body_motion(vel.x(), vel.y(), vel.z(), p.time_offset_s);
-        const auto c = static_cast<float>(std::cos(q.z())),
-                   sn = static_cast<float>(std::sin(q.z()));
+        double cq = 1.0, sq = 0.0;
+        const Eigen::Vector3d q =
+            integrate_body_motion(vel.x(), vel.y(), vel.z(), p.time_offset_s, cq, sq);
+        const auto c = static_cast<float>(cq), sn = static_cast<float>(sq);
         b = Eigen::Vector3f(c * b.x() - sn * b.y() + static_cast<float>(q.x()),
                             sn * b.x() + c * b.y() + static_cast<float>(q.y()), b.z());
       }

@@ -146,5 +146,29 @@ TEST(LidarDetectorScene, TestFieldSlopedUndulatingGround) {
   EXPECT_EQ(b.false_positives, 0);
 }
 
+// The same views over 40 range-noise draws each, flat and sloped: every cone
+// a ring sees is found in every scan, with no false positive. (Before the
+// ground lines kept a lone bump off them, a test-field cone 8.6 m away, seen
+// only at its foot by one ring, was lost in 25 of the 80 flat scans.)
+TEST(LidarDetectorScene, TestFieldOverNoiseDraws) {
+  for (const bool sloped : {false, true}) {
+    sim::SceneConfig scene;
+    if (sloped) {
+      scene.ground.slope_x = 0.04;
+      scene.ground.slope_y = -0.02;
+    }
+    int truth = 0, found = 0, false_positives = 0;
+    for (std::uint64_t seed = 1; seed <= 40; ++seed)
+      for (double yaw : {0.0, 0.7}) {
+        const SceneResult r = run(scene, seed, yaw);
+        truth += r.truth;
+        found += r.found;
+        false_positives += r.false_positives;
+      }
+    EXPECT_GT(truth, 800) << (sloped ? "sloped" : "flat");
+    EXPECT_EQ(found, truth) << (sloped ? "sloped" : "flat");
+    EXPECT_EQ(false_positives, 0) << (sloped ? "sloped" : "flat");
+  }
+}
 }  // namespace
 }  // namespace shark

@@ -3,6 +3,10 @@
 // must leave these bit for bit unchanged (issue 4); a deliberate change of the model regenerates
 // them with
 //   SHARK_PRINT_GOLDEN=1 build/bin/lidar_pipeline_golden_test
+// Last regenerated in session 32: the scans' range noise is drawn otherwise
+// (sim_lidar_golden_test says how), and a lone bin let into a ground line by
+// the gap's allowance alone stays out of it when the next bin is back on the
+// line's prediction (a cone's foot).
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -104,10 +108,10 @@ TEST(LidarPipelineGolden, ScansGroundMasksDetectionsAndSamplesOfADrive) {
   EXPECT_GT(made, 20);
   EXPECT_GT(detections, 100u);
   EXPECT_GT(ground_points, 100000u);
-  EXPECT_EQ(scans.h, 0xfb9f3a452366051bull);
-  EXPECT_EQ(ground.h, 0xae8fd0d963fe31c6ull);
-  EXPECT_EQ(cones.h, 0xb5398cfbb158f8f0ull);
-  EXPECT_EQ(samples.h, 0x27124a8b2272f02dull);
+  EXPECT_EQ(scans.h, 0xdcc7c7ecd72fd47bull);
+  EXPECT_EQ(ground.h, 0x845b1daa6e4cbfbeull);
+  EXPECT_EQ(cones.h, 0x7fad5dc10e63ea43ull);
+  EXPECT_EQ(samples.h, 0x03f114ef2db6210full);
 }
 
 }  // namespace

@@ -6,6 +6,12 @@
 // every point's bytes go into an FNV-1a hash.
 // Regenerate (only on a deliberate change of the sensor model) with
 //   SHARK_PRINT_GOLDEN=1 build/bin/sim_lidar_golden_test
+// Last regenerated in session 32: the range noise became a ziggurat draw on
+// a SplitMix64 stream per column (the same distribution, other numbers), the
+// yaw's cos and sin per column a series from the step's start, and a cone's
+// silhouette return only counts for a ray that misses the cone (before, a
+// cone listed in two grid cells was tested twice, and the second test could
+// put a silhouette return in front of the first test's hit).
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -86,25 +92,25 @@ void check(const char* name, const std::string& preset, const SceneConfig& scene
 }
 
 TEST(LidarGolden, Vlp16FlatGround) {
-  check("vlp16 flat", "vlp16", SceneConfig{}, 0x34eb5d4bf68386beull);
+  check("vlp16 flat", "vlp16", SceneConfig{}, 0xb3912d7ce53ec087ull);
 }
 
 TEST(LidarGolden, Os64FlatGround) {
-  check("os64 flat", "os64", SceneConfig{}, 0xac151e83fe43ec1dull);
+  check("os64 flat", "os64", SceneConfig{}, 0x7e13e2d8e485f6a8ull);
 }
 
 TEST(LidarGolden, Vlp16SlopedUndulatingGroundAndABox) {
   SceneConfig scene;
   scene.ground = {0.01, -0.005, 0.05, 25.0, 0.15};
   scene.boxes = {{14.0, 3.0, 0.3, 2.0, 1.0, 1.2, 0.5}};
-  check("vlp16 wavy", "vlp16", scene, 0x25286ce055a2b5e1ull);
+  check("vlp16 wavy", "vlp16", scene, 0xe7309d52dee6f178ull);
 }
 
 TEST(LidarGolden, Hdl32SlopedGround) {
   SceneConfig scene;
   scene.ground.slope_x = -0.02;
   scene.ground.slope_y = 0.01;
-  check("hdl32 sloped", "hdl32", scene, 0x62fdcdf914d6e0e4ull);
+  check("hdl32 sloped", "hdl32", scene, 0xc73015703cba5a05ull);
 }
 
 }  // namespace

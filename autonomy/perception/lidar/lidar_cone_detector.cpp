@@ -178,6 +178,7 @@ struct LidarConeDetector::Impl {
     std::vector<int> sector_first;      // lines of sector s: [sector_first[s], sector_first[s+1])
   };
   Segmentation seg;
+  mutable std::vector<std::pair<double, double>> sector_bins;  // segment()'s scratch
 
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud{new pcl::PointCloud<pcl::PointXYZ>};
   // Unsorted neighbours: the clusters are the same (PCL sorts each cluster's
@@ -238,9 +239,10 @@ struct LidarConeDetector::Impl {
       const float to = p.time_offset_s;
       if (deskew && !(to == motion_t) && std::isfinite(to) && to > 0.0f) {
         motion_t = to;
-        const Eigen::Vector3d m = integrate_body_motion(vel.x(), vel.y(), vel.z(), motion_t);
-        mc = static_cast<float>(std::cos(m.z()));
-        ms = static_cast<float>(std::sin(m.z()));
+        double c = 1.0, sn = 0.0;
+        const Eigen::Vector3d m = integrate_body_motion(vel.x(), vel.y(), vel.z(), motion_t, c, sn);
+        mc = static_cast<float>(c);
+        ms = static_cast<float>(sn);
         mx = static_cast<float>(m.x());
         my = static_cast<float>(m.y());
       }
@@ -319,8 +321,9 @@ struct LidarConeDetector::Impl {
         }
         cur = Fit{};
       };
-      // Can (r, z) join `cur` (or start a line when cur is empty)?
-      auto accepts = [&](double r, double z) {
+      // Can (r, z) join `cur` (or start a line when cur is empty)? next: the
+      // sector's next bin with points (nullptr: none).
+      auto accepts = [&](double r, double z, const std::pair<double, double>* next) {
         // Prediction: the growing line's fit, else the end of the previous
         // line continued along its slope (a curved ground leaves a long
         // line's fit off at its end; its last prototype is not).
@@ -336,6 +339,20 @@ struct LidarConeDetector::Impl {
         }
         if (std::abs(z - pred) > g.ground_threshold_m + bend * gap) return false;
         if (cur.n > 0 && r - cur.r_last > g.max_line_gap_m) return false;
+        // Off the prediction by more than the threshold, let in by the gap's
+        // allowance alone, while the next bin is back within the threshold
+        // of the same prediction: a bump between two rings' ground (a cone's
+        // foot that one ring sees 6-7 cm up, alone in its bin), not the
+        // ground rising. It stays out of the line, so its points stay above
+        // it (without this a test-field cone 8.6 m away was lost in 25 of
+        // 80 scans: its foot bin bent the line up under its points).
+        if (next && std::abs(z - pred) > g.ground_threshold_m &&
+            next->first - r <= g.max_line_gap_m) {
+          const double pred_next = cur.n > 0 && cur.solve(ra, rb, rrms, pb, g.min_line_span_m)
+                                       ? ra + rb * next->first
+                                       : prev.ze + prev.b * std::max(0.0, next->first - prev.r1);
+          if (std::abs(next->second - pred_next) <= g.ground_threshold_m) return false;
+        }
         Fit t = cur;
         t.add(r, z);
         double a, b, rms;
@@ -354,18 +371,24 @@ struct LidarConeDetector::Impl {
           return false;
         return true;
       };
+      // The sector's bins with points, nearest first.
+      std::vector<std::pair<double, double>>& pts = sector_bins;
+      pts.clear();
       for (int bin = 0; bin < bins; ++bin) {
         const std::size_t cell = static_cast<std::size_t>(sec) * bins + bin;
         const float z = s.bin_z[cell];
-        if (!std::isfinite(z)) continue;
-        const double r = s.bin_r[cell];
-        if (accepts(r, z)) {
+        if (std::isfinite(z)) pts.emplace_back(s.bin_r[cell], z);
+      }
+      for (std::size_t j = 0; j < pts.size(); ++j) {
+        const auto [r, z] = pts[j];
+        const std::pair<double, double>* next = j + 1 < pts.size() ? &pts[j + 1] : nullptr;
+        if (accepts(r, z, next)) {
           cur.add(r, z);
           continue;
         }
         if (cur.n == 0) continue;
         close();  // a one-point run is dropped: a lone prototype is not a line
-        if (accepts(r, z)) cur.add(r, z);
+        if (accepts(r, z, next)) cur.add(r, z);
       }
       close();
     }
@@ -381,14 +404,20 @@ struct LidarConeDetector::Impl {
       const int b0 = s.sector_first[sec], b1 = s.sector_first[sec + 1];
       // No line in the sector: the plane.
       double gz = s.c0 + r * s.plane_b[sec];
-      double best = std::numeric_limits<double>::infinity();
-      for (int k = b0; k < b1; ++k) {
-        const Line& L = s.lines[k];
-        const double d = r < L.r0 ? L.r0 - r : (r > L.r1 ? r - L.r1 : 0.0);
-        if (d < best) {
-          best = d;
-          gz = L.at(r);
+      if (b0 < b1) {
+        // The sector's lines follow each other in range without overlapping
+        // (r0 <= r1 < the next one's r0), so the nearest is the first one
+        // ending at or beyond r or the one before it (on a tie the one
+        // before, as a scan from the nearest line would pick).
+        const auto first = s.lines.begin() + b0, last = s.lines.begin() + b1;
+        const auto it = std::partition_point(first, last, [r](const Line& L) { return L.r1 < r; });
+        const Line* pick = nullptr;
+        if (it != last) pick = &*it;
+        if (it != first) {
+          const Line& before = *std::prev(it);
+          if (!pick || r - before.r1 <= (r < pick->r0 ? pick->r0 - r : 0.0)) pick = &before;
         }
+        gz = pick->at(r);
       }
       s.ground_z[i] = static_cast<float>(gz);
       s.ground[i] = std::abs(s.lev[i].z() - gz) <= g.ground_threshold_m ? 1 : 0;
