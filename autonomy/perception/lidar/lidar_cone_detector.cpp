@@ -404,20 +404,14 @@ struct LidarConeDetector::Impl {
       const int b0 = s.sector_first[sec], b1 = s.sector_first[sec + 1];
       // No line in the sector: the plane.
       double gz = s.c0 + r * s.plane_b[sec];
-      if (b0 < b1) {
-        // The sector's lines follow each other in range without overlapping
-        // (r0 <= r1 < the next one's r0), so the nearest is the first one
-        // ending at or beyond r or the one before it (on a tie the one
-        // before, as a scan from the nearest line would pick).
-        const auto first = s.lines.begin() + b0, last = s.lines.begin() + b1;
-        const auto it = std::partition_point(first, last, [r](const Line& L) { return L.r1 < r; });
-        const Line* pick = nullptr;
-        if (it != last) pick = &*it;
-        if (it != first) {
-          const Line& before = *std::prev(it);
-          if (!pick || r - before.r1 <= (r < pick->r0 ? pick->r0 - r : 0.0)) pick = &before;
+      double best = std::numeric_limits<double>::infinity();
+      for (int k = b0; k < b1; ++k) {
+        const Line& L = s.lines[k];
+        const double d = r < L.r0 ? L.r0 - r : (r > L.r1 ? r - L.r1 : 0.0);
+        if (d < best) {
+          best = d;
+          gz = L.at(r);
         }
-        gz = pick->at(r);
       }
       s.ground_z[i] = static_cast<float>(gz);
       s.ground[i] = std::abs(s.lev[i].z() - gz) <= g.ground_threshold_m ? 1 : 0;
