@@ -11,9 +11,11 @@
 // body is flat (no pitch/roll from the ground slope). A point is the measured
 // range along the beam, in the sensor frame at its own firing.
 //
-// Range: r = r_true + sigma n, n ~ N(0, 1), sigma = range_noise_m (times the
-// NoiseScaled fault factor); a ray is lost with dropout_probability; returns
-// outside [min_range_m, max_range_m] are dropped.
+// Range: r = r_true + sigma n, n ~ N(0, 1) (a ziggurat draw on a SplitMix64
+// stream per column, seeded by one draw of the passed Rng), sigma =
+// range_noise_m (times the NoiseScaled fault factor); a ray is lost with
+// dropout_probability; returns outside [min_range_m, max_range_m] are
+// dropped.
 //
 // Beam divergence (simple footprint model): the beam is a cone of full angle
 // beam_divergence_rad, so at range t its footprint radius is t * div / 2. A
@@ -303,8 +305,9 @@ struct LidarSim::Impl {
   // its nearest hit. The picking only chooses which cones a ray is tested
   // against (a superset of those it can hit), and cone_hit's result does
   // not depend on the order of the tests, so the rays' results are those of
-  // the ray-by-ray grid walk (cone_hits; the test
-  // LidarScan.ColumnWalkFindsWhatEachRayFinds).
+  // the ray-by-ray grid walk (cone_hits; the tests
+  // LidarScan.ColumnPickFindsWhatEachRayFinds and
+  // LidarScan.FanKeptOrRebuiltGivesTheScanOfANewSensor).
   static constexpr int kFanBuckets = 1024;
   static constexpr double kFanSlackM = 1.5;
   struct Fan {

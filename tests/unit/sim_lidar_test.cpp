@@ -2,6 +2,8 @@
 // scan layout, stripes, motion distortion, faults, determinism and noise.
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -253,11 +255,11 @@ TEST(LidarScan, Vlp16LayoutRingsColumnsAndTimes) {
   EXPECT_LT(p0.x_m, 0.0f);  // the revolution starts looking backwards
 }
 
-// A level mount casts a column's rays along one shared grid walk (with the
-// cones near the column's line picked once, no clip to the grid's box);
-// every return must be the one the ray-by-ray path (LidarSim::cast: its own
-// grid walk per ray) gives for the same beam. Sparse cones far apart, no noise.
-TEST(LidarScan, ColumnWalkFindsWhatEachRayFinds) {
+// A level mount casts a column's rays against one pick of the cones near the
+// column's line (from the azimuth fan); every return must be the one the
+// ray-by-ray path (LidarSim::cast: its own grid walk per ray) gives for the
+// same beam. Sparse cones far apart, no noise.
+TEST(LidarScan, ColumnPickFindsWhatEachRayFinds) {
   std::vector<tracks::Cone> cones;
   for (int i = 0; i < 12; ++i) {
     const double a = 2.0 * std::numbers::pi * i / 12.0 + 0.1;
@@ -299,6 +301,54 @@ TEST(LidarScan, ColumnWalkFindsWhatEachRayFinds) {
   }
   EXPECT_EQ(scan.points.size(), expected);
   EXPECT_GT(cone_returns, 50u);  // the cones were in the beams (98 returns)
+}
+
+// The fan is built for the sensor's position and kept while the sensor stays
+// within its slack (1.5 m): a scan from a sensor that built it elsewhere is
+// the scan of a new sensor, bit for bit (range noise on), near and past the
+// slack, turned and not.
+TEST(LidarScan, FanKeptOrRebuiltGivesTheScanOfANewSensor) {
+  std::vector<tracks::Cone> cones;
+  for (int i = 0; i < 40; ++i) {
+    const double a = 2.0 * std::numbers::pi * i / 40.0;
+    const double r = 4.0 + 0.9 * (i % 9);
+    cones.push_back({r * std::cos(a), r * std::sin(a),
+                     i % 5 == 0 ? tracks::ConeRole::BigOrange : tracks::ConeRole::Right});
+  }
+  const LidarConfig cfg = lidar_preset("vlp16");
+  LidarSim kept(cfg, SceneConfig{});
+  auto world_at = [&](double x, double y, double yaw) {
+    tracks::Track t = track_with(cones);
+    t.start = {x, y, yaw};
+    return World(t, VehicleParams{}, WorldConfig{});
+  };
+  {
+    Rng rng(5);
+    (void)kept.scan_now(world_at(0.0, 0.0, 0.0), rng);  // builds the fan here
+  }
+  for (const auto& [x, y, yaw] : std::vector<std::array<double, 3>>{
+           {0.9, 0.9, 0.0},      // the sensor 1.27 m from where the fan was built: kept
+           {-0.4, 0.0, 0.5},     // 0.71 m: kept
+           {1.2, -0.6, -0.2},    // 1.42 m: kept
+           {3.0, 0.0, 3.1},      // 1.0 m, turned round: kept
+           {6.0, 2.0, 1.0},      // 6.2 m: rebuilt
+           {6.5, 2.8, -1.0}}) {  // 1.0 m from there: kept
+    const World w = world_at(x, y, yaw);
+    LidarSim fresh(cfg, SceneConfig{});
+    Rng ra(11), rb(11);
+    const autonomy::LidarScan a = kept.scan_now(w, ra), b = fresh.scan_now(w, rb);
+    ASSERT_EQ(a.points.size(), b.points.size()) << x << ", " << y;
+    std::size_t cone_returns = 0;
+    for (std::size_t i = 0; i < a.points.size(); ++i) {
+      ASSERT_EQ(a.points[i].x_m, b.points[i].x_m) << i;
+      ASSERT_EQ(a.points[i].y_m, b.points[i].y_m) << i;
+      ASSERT_EQ(a.points[i].z_m, b.points[i].z_m) << i;
+      ASSERT_EQ(a.points[i].intensity, b.points[i].intensity) << i;
+      // The ground under the level sensor is 0.75 m down: higher returns are cones.
+      cone_returns += a.points[i].z_m > -0.70f;
+    }
+    EXPECT_GT(cone_returns, 100u) << x << ", " << y;
+  }
 }
 
 TEST(LidarScan, StripeBandReturnsOtherIntensity) {
