@@ -652,7 +652,6 @@ struct LidarSim::Impl {
     // it has no silhouette return from it. So a cone's effect on best does
     // not depend on which cones were tested before it.
     bool solid = false;
-    const double t_before = best.t;
 
     // Body: (px + t dx)^2 + (py + t dy)^2 = k^2 (apex - pz - t dz)^2, z0 <= z <= z1.
     const double w = s.apex - pz;
@@ -725,8 +724,7 @@ struct LidarSim::Impl {
         if (tn < best.t) best = {tn, std::abs(r.d[axis]), scene.cone_reflectivity, 1.0};
       }
     }
-    (void)solid;
-    if (best.t < t_before || half_div == 0.0 || r.d2 <= 1e-18) return;
+    if (solid || half_div == 0.0 || r.d2 <= 1e-18) return;
     // Near miss inside the beam footprint: a return from the silhouette.
     const double tc = -b * r.inv_d2;
     if (!(tc > kTEps && tc < best.t)) return;
