@@ -332,9 +332,6 @@ struct LidarSim::Impl {
     double h0 = std::numeric_limits<double>::quiet_NaN(), hd = 0.0, t = 0.0, cos_inc = 0.0;
     double ta = 0.0;
     float intensity = 0.0f;
-    // How far the ray goes horizontally before the plane (or the range
-    // limit), widened for the rounding of its direction.
-    double rho_hi = 0.0;
   };
   mutable std::vector<PlaneMemo> plane_memo;
   mutable double reach_h0 = std::numeric_limits<double>::quiet_NaN();  // plane_reach's last h0
@@ -907,7 +904,7 @@ struct LidarSim::Impl {
       // The line's distance from the centre within the bound (as cone_hit's
       // first test, with room for the rounding of the per-ray direction).
       if (cc - bb * bb > shapes[c.shape].bound2 + 1e-9 * (1.0 + cc)) continue;
-      const double s = -bb, rb = bound[c.shape] + 1e-9 * (1.0 + s);
+      const double s = -bb, rb = bound[c.shape] + 1e-9 * (1.0 + std::abs(s));
       if (s + rb <= 0.0 || s - rb >= rho_limit) continue;  // behind the origin or out of reach
       Candidate cand{s - rb, s + rb, i};
       auto it = column.end();
@@ -950,10 +947,10 @@ struct LidarSim::Impl {
       const PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
       const double hd = flat_dz[static_cast<std::size_t>(ch)];
       if (!(mm.h0 == h0 && mm.hd == hd)) fill_memo(ch, h0, hd);
-      rho = std::max(rho, mm.rho_hi);
+      rho = std::max(rho, std::min(mm.t, cfg.max_range_m) * ch_cos[static_cast<std::size_t>(ch)]);
     }
     reach_h0 = h0;
-    reach_rho = rho;
+    reach_rho = rho * (1.0 + 1e-9) + 1e-9;
     return reach_rho;
   }
 
@@ -961,14 +958,11 @@ struct LidarSim::Impl {
   // hd < 0 (h0 >= 0), into a channel's memo.
   void fill_memo(int ch, double h0, double hd) const {
     PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
-    mm = {h0, hd, h0 / -hd, std::abs(hd) * plane_inv_norm, 0.0, 0.0f, 0.0};
+    mm = {h0, hd, h0 / -hd, std::abs(hd) * plane_inv_norm, 0.0, 0.0f};
     double tb = kInf;
     below_cone_tops(h0, hd, mm.ta, tb);  // hd < 0: sets ta only
     mm.intensity =
         static_cast<float>(intensity(HitInfo{mm.t, mm.cos_inc, scene.ground.reflectivity, 1.0}));
-    mm.rho_hi =
-        std::min(mm.t, cfg.max_range_m) * ch_cos[static_cast<std::size_t>(ch)] * (1.0 + 1e-9) +
-        1e-9;
   }
 
   // Fires column k from car pose (x, y, yaw) into scan; c and s are cos and
