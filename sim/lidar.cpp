@@ -316,16 +316,16 @@ struct LidarSim::Impl {
     std::vector<std::uint32_t> start;  // bucket b's cones: idx[start[b] .. start[b + 1])
     std::vector<std::uint32_t> idx;    // into recs
     std::vector<std::int32_t> span;    // scratch: each rec's first and last bucket
+    std::vector<std::uint32_t> fill;   // scratch: each bucket's next free slot in idx
   };
   mutable Fan fan;
   struct Candidate {
     double rho_in, rho_out;  // where the column's line enters and leaves the cone's bound
     std::uint32_t rec;
   };
-  mutable std::vector<Candidate> column;           // the current column's, by rho_in
-  mutable std::vector<std::uint32_t> column_fill;  // build_fan's scratch
-  double bound[2] = {0.0, 0.0};                    // sqrt(shapes[i].bound2)
-  // ground_hit's plane result per channel for the last (h0, hd) it saw.
+  mutable std::vector<Candidate> column;  // the current column's, by rho_in
+  double bound[2] = {0.0, 0.0};           // sqrt(shapes[i].bound2)
+  // The plane hit per channel (plane_hit) for the last (h0, hd) it saw.
   // With it the ray's entry below the cone tops (below_cone_tops' ta) and
   // the intensity of that ground hit, as emitted when nothing nearer is hit.
   struct PlaneMemo {
@@ -875,11 +875,10 @@ struct LidarSim::Impl {
     }
     for (int b = 0; b < kFanBuckets; ++b) f.start[b + 1] += f.start[b];
     f.idx.resize(f.start[kFanBuckets]);
-    std::vector<std::uint32_t>& fill = column_fill;
-    fill.assign(f.start.begin(), f.start.end() - 1);
+    f.fill.assign(f.start.begin(), f.start.end() - 1);
     for (std::size_t i = 0; i < recs.size(); ++i)
       for (std::int32_t b = f.span[2 * i]; b <= f.span[2 * i + 1]; ++b)
-        f.idx[fill[static_cast<std::size_t>((b % kFanBuckets + kFanBuckets) % kFanBuckets)]++] =
+        f.idx[f.fill[static_cast<std::size_t>((b % kFanBuckets + kFanBuckets) % kFanBuckets)]++] =
             static_cast<std::uint32_t>(i);
   }
 
@@ -944,9 +943,7 @@ struct LidarSim::Impl {
     if (reach_h0 == h0) return reach_rho;
     double rho = 0.0;
     for (const int ch : low_channels) {
-      const PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
-      const double hd = flat_dz[static_cast<std::size_t>(ch)];
-      if (!(mm.h0 == h0 && mm.hd == hd)) fill_memo(ch, h0, hd);
+      const PlaneMemo& mm = plane_hit(ch, h0, flat_dz[static_cast<std::size_t>(ch)]);
       rho = std::max(rho, std::min(mm.t, cfg.max_range_m) * ch_cos[static_cast<std::size_t>(ch)]);
     }
     reach_h0 = h0;
@@ -954,15 +951,17 @@ struct LidarSim::Impl {
     return reach_rho;
   }
 
-  // The plane hit of a ray from height h0 above the plane at height rate
-  // hd < 0 (h0 >= 0), into a channel's memo.
-  void fill_memo(int ch, double h0, double hd) const {
+  // Channel ch's memo of the plane hit of a ray from height h0 above the
+  // plane at height rate hd < 0 (h0 >= 0), filled when it holds another.
+  const PlaneMemo& plane_hit(int ch, double h0, double hd) const {
     PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
+    if (mm.h0 == h0 && mm.hd == hd) return mm;
     mm = {h0, hd, h0 / -hd, std::abs(hd) * plane_inv_norm, 0.0, 0.0f};
     double tb = kInf;
     below_cone_tops(h0, hd, mm.ta, tb);  // hd < 0: sets ta only
     mm.intensity =
         static_cast<float>(intensity(HitInfo{mm.t, mm.cos_inc, scene.ground.reflectivity, 1.0}));
+    return mm;
   }
 
   // Fires column k from car pose (x, y, yaw) into scan; c and s are cos and
@@ -1047,9 +1046,7 @@ struct LidarSim::Impl {
       // channel hits (hd < 0 below a sensor above the cones): the return of
       // each is its memo's, as the loop below would find it.
       for (const int ch : low_channels) {
-        const PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
-        const double hd = flat_dz[static_cast<std::size_t>(ch)];
-        if (!(mm.h0 == h0 && mm.hd == hd)) fill_memo(ch, h0, hd);
+        const PlaneMemo& mm = plane_hit(ch, h0, flat_dz[static_cast<std::size_t>(ch)]);
         if (!(mm.t < tmax)) continue;
         const double ds[3] = {ch_cos[static_cast<std::size_t>(ch)] * ca,
                               ch_cos[static_cast<std::size_t>(ch)] * sa,
@@ -1089,8 +1086,7 @@ struct LidarSim::Impl {
         // The plane: on flat ground h0 and hd repeat column after column,
         // so the last divisions of the channel are reused when they do.
         if (!(h0 < 0.0 || hd >= 0.0)) {
-          const PlaneMemo& mm = plane_memo[static_cast<std::size_t>(ch)];
-          if (!(mm.h0 == h0 && mm.hd == hd)) fill_memo(ch, h0, hd);
+          const PlaneMemo& mm = plane_hit(ch, h0, hd);
           if (mm.t < hit.t) hit = {mm.t, mm.cos_inc, g.reflectivity, 1.0};
           plane = &mm;
         }
